@@ -1,0 +1,5 @@
+//! The IBRI tracking service: the tracker core (`tracker`), its named
+//! parameter presets (`presets`), and the tools around it.
+
+pub mod presets;
+pub mod tracker;

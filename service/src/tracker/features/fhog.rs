@@ -1,0 +1,421 @@
+//! Felzenszwalb HOG as in Piotr Dollar's toolbox (`gradientMex`, v3.30),
+//! with cell size 4, 9 orientations and clip 0.2 (spec 6.2).
+//!
+//! Every f32 operation follows the toolbox's order, so results agree with it
+//! to rounding; the only deliberate difference is an exact square root where
+//! the toolbox uses SSE approximations (spec 16).
+
+use std::f32::consts::PI;
+use std::sync::OnceLock;
+
+/// Output channels (the toolbox's 32nd, all-zero channel is dropped).
+pub const HOG_CHANNELS: usize = 31;
+const CELL: usize = 4;
+const ORIENTS: usize = 9;
+const BINS: usize = 2 * ORIENTS;
+const CLIP: f32 = 0.2;
+/// The toolbox's `1e-4f/4/bin/bin/bin/bin` for bin = 4.
+const NORM_EPS: f32 = 1e-4f32 / 4.0 / 4.0 / 4.0 / 4.0 / 4.0;
+
+/// The toolbox's arc-cosine table over `k / 10000`, k = -10000..=10000.
+fn acos_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        (-10000i32..=10000)
+            .map(|i| {
+                let a = ((i as f32 / 10000.0) as f64).acos() as f32;
+                if i >= 10000 { 0.0 } else { a.min(PI - 1e-6) }
+            })
+            .collect()
+    })
+}
+
+/// Per-axis bilinear cell assignment of one pixel coordinate.
+#[derive(Debug, Clone, Copy)]
+struct CellTap {
+    /// Lower cell index, -1 before the first cell centre.
+    lo: i32,
+    /// Distance past the lower cell's centre, in cells.
+    d: f32,
+}
+
+/// Reusable buffers for fHOG.
+#[derive(Debug, Default)]
+pub struct Fhog {
+    mag: Vec<f32>,
+    bin: Vec<u8>,
+    r1: Vec<f32>,
+    r2: Vec<f32>,
+    norm: Vec<f32>,
+    taps_r: Vec<CellTap>,
+    taps_c: Vec<CellTap>,
+}
+
+/// Number of HOG cells along an axis of `n` pixels.
+pub const fn cells(n: usize) -> usize {
+    n / CELL
+}
+
+impl Fhog {
+    /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved) into
+    /// `out`, channel-major: `out[(k * hb + y) * wb + x]` for channel `k` of
+    /// cell `(y, x)`, `hb = h / 4`, `wb = w / 4`.
+    pub fn compute(&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
+        let (hb, wb) = (cells(h), cells(w));
+        assert_eq!(out.len(), HOG_CHANNELS * hb * wb);
+        out.fill(0.0);
+        if hb == 0 || wb == 0 {
+            return;
+        }
+        self.gradients(img, h, w, c);
+        self.histogram(w, hb, wb);
+        self.normalise(hb, wb, out);
+    }
+
+    /// Magnitude and orientation bin of the strongest channel per pixel.
+    fn gradients(&mut self, img: &[u8], h: usize, w: usize, c: usize) {
+        let table = acos_table();
+        let o_mult = BINS as f32 / (2.0 * PI);
+        self.mag.resize(h * w, 0.0);
+        self.bin.resize(h * w, 0);
+        let at = |r: usize, x: usize, ch: usize| img[(r * w + x) * c + ch] as f32;
+        // Central differences inside, one-sided at the borders.
+        let diff = |n: usize, i: usize, get: &dyn Fn(usize) -> f32| -> f32 {
+            if n < 2 {
+                0.0
+            } else if i == 0 {
+                get(1) - get(0)
+            } else if i == n - 1 {
+                get(n - 1) - get(n - 2)
+            } else {
+                (get(i + 1) - get(i - 1)) * 0.5
+            }
+        };
+        for r in 0..h {
+            for x in 0..w {
+                let (mut gx, mut gy, mut m2) = (0.0f32, 0.0f32, -1.0f32);
+                for ch in 0..c {
+                    let dx = diff(w, x, &|i| at(r, i, ch));
+                    let dy = diff(h, r, &|i| at(i, x, ch));
+                    let m = dx * dx + dy * dy;
+                    if m > m2 {
+                        (gx, gy, m2) = (dx, dy, m);
+                    }
+                }
+                let (m, minv) = if m2 > 0.0 {
+                    let m = m2.sqrt();
+                    (m, 1.0 / m)
+                } else {
+                    (1e-10, 1e10)
+                };
+                let mut k = gx * minv * 10000.0;
+                if gy < 0.0 {
+                    k = -k;
+                }
+                let k = (k as i32).clamp(-10000, 10000);
+                let mut theta = table[(k + 10000) as usize];
+                if gy < 0.0 {
+                    theta += PI;
+                }
+                let mut b = (theta * o_mult + 0.5) as usize;
+                if b >= BINS {
+                    b = 0;
+                }
+                self.mag[r * w + x] = m * (1.0 / (CELL * CELL) as f32);
+                self.bin[r * w + x] = b as u8;
+            }
+        }
+    }
+
+    /// Cell histograms with bilinear spatial weights, in the toolbox's
+    /// column-major accumulation order, then the 8/7 border compensation.
+    fn histogram(&mut self, w: usize, hb: usize, wb: usize) {
+        fn taps(out: &mut Vec<CellTap>, n: usize) {
+            out.clear();
+            let mut f = (0.0 + 0.5f32) * 0.25 - 0.5;
+            for i in 0..n {
+                let lo = if i < CELL / 2 { -1 } else { f as i32 };
+                out.push(CellTap { lo, d: f - lo as f32 });
+                f += 0.25;
+            }
+        }
+        taps(&mut self.taps_r, hb * CELL);
+        taps(&mut self.taps_c, wb * CELL);
+        self.r1.clear();
+        self.r1.resize(hb * wb * BINS, 0.0);
+        let (hb_i, wb_i) = (hb as i32, wb as i32);
+        for x in 0..wb * CELL {
+            let tc = self.taps_c[x];
+            let has_left = tc.lo >= 0;
+            let has_right = tc.lo < wb_i - 1;
+            for y in 0..hb * CELL {
+                let tr = self.taps_r[y];
+                // The toolbox stops its two-row branch once the lower row
+                // reaches the last cell.
+                let lo_r = tr.lo.min(hb_i - 1);
+                let yd = tr.d;
+                let xd = tc.d;
+                let xyd = xd * yd;
+                let ms = [1.0 - xd - yd + xyd, yd - xyd, xd - xyd, xyd];
+                let m = self.mag[y * w + x];
+                let b = self.bin[y * w + x] as usize;
+                let mut add = |cy: i32, cx: i32, wgt: f32| {
+                    let i = ((cy as usize) * wb + cx as usize) * BINS + b;
+                    self.r1[i] += wgt * m;
+                };
+                let top = lo_r >= 0;
+                let bottom = lo_r < hb_i - 1;
+                if has_left {
+                    if top {
+                        add(lo_r, tc.lo, ms[0]);
+                    }
+                    if bottom {
+                        add(lo_r + 1, tc.lo, ms[1]);
+                    }
+                }
+                if has_right {
+                    if top {
+                        add(lo_r, tc.lo + 1, ms[2]);
+                    }
+                    if bottom {
+                        add(lo_r + 1, tc.lo + 1, ms[3]);
+                    }
+                }
+            }
+        }
+        let k = 8.0f32 / 7.0;
+        let r1 = &mut self.r1;
+        let mut scale = |y: usize, x: usize| {
+            for v in &mut r1[(y * wb + x) * BINS..][..BINS] {
+                *v *= k;
+            }
+        };
+        (0..hb).for_each(|y| scale(y, 0));
+        (0..wb).for_each(|x| scale(0, x));
+        (0..hb).for_each(|y| scale(y, wb - 1));
+        (0..wb).for_each(|x| scale(hb - 1, x));
+    }
+
+    /// Block normalisation, clipping and the output channels.
+    fn normalise(&mut self, hb: usize, wb: usize, out: &mut [f32]) {
+        let cells = hb * wb;
+        self.r2.clear();
+        self.r2.extend((0..cells * ORIENTS).map(|i| {
+            let (cell, o) = (i / ORIENTS, i % ORIENTS);
+            self.r1[cell * BINS + o] + self.r1[cell * BINS + o + ORIENTS]
+        }));
+        // Block normalisers on an (hb+1) x (wb+1) grid, block (y, x) at
+        // (y+1, x+1), replicated into the border as the toolbox does.
+        let (hb1, wb1) = (hb + 1, wb + 1);
+        self.norm.clear();
+        self.norm.resize(hb1 * wb1, 0.0);
+        let energy = |y: usize, x: usize| -> f32 {
+            self.r2[(y * wb + x) * ORIENTS..][..ORIENTS].iter().fold(0.0f32, |a, v| a + v * v)
+        };
+        for y in 0..hb.saturating_sub(1) {
+            for x in 0..wb.saturating_sub(1) {
+                let s = energy(y, x) + energy(y + 1, x) + energy(y, x + 1) + energy(y + 1, x + 1);
+                self.norm[(y + 1) * wb1 + x + 1] = 1.0 / (s + NORM_EPS).sqrt();
+            }
+        }
+        let n = &mut self.norm;
+        let mut copy = |y: usize, x: usize, dy: isize, dx: isize| {
+            let src = ((y as isize + dy) as usize) * wb1 + (x as isize + dx) as usize;
+            n[y * wb1 + x] = n[src];
+        };
+        copy(0, 0, 1, 1);
+        (0..hb1).for_each(|y| copy(y, 0, 0, 1));
+        copy(hb1 - 1, 0, -1, 1);
+        copy(0, wb1 - 1, 1, -1);
+        (0..hb1).for_each(|y| copy(y, wb1 - 1, 0, -1));
+        copy(hb1 - 1, wb1 - 1, -1, -1);
+        (0..wb1).for_each(|x| copy(0, x, 1, 0));
+        (0..wb1).for_each(|x| copy(hb1 - 1, x, -1, 0));
+
+        for y in 0..hb {
+            for x in 0..wb {
+                let nrm = [
+                    self.norm[(y + 1) * wb1 + x + 1],
+                    self.norm[y * wb1 + x + 1],
+                    self.norm[(y + 1) * wb1 + x],
+                    self.norm[y * wb1 + x],
+                ];
+                let cell = y * wb + x;
+                let put = |out: &mut [f32], ch: usize, v: f32| out[ch * cells + cell] += v;
+                for o in 0..BINS {
+                    let r = self.r1[cell * BINS + o];
+                    for &nj in &nrm {
+                        put(out, o, (r * nj).min(CLIP) * 0.5);
+                    }
+                }
+                for o in 0..ORIENTS {
+                    let r = self.r2[cell * ORIENTS + o];
+                    for &nj in &nrm {
+                        put(out, BINS + o, (r * nj).min(CLIP) * 0.5);
+                    }
+                }
+                for o in 0..BINS {
+                    let r = self.r1[cell * BINS + o];
+                    for (j, &nj) in nrm.iter().enumerate() {
+                        put(out, BINS + ORIENTS + j, (r * nj).min(CLIP) * 0.2357);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fhog(img: &[u8], h: usize, w: usize, c: usize) -> Vec<f32> {
+        let mut out = vec![0.0; HOG_CHANNELS * cells(h) * cells(w)];
+        Fhog::default().compute(img, h, w, c, &mut out);
+        out
+    }
+
+    fn at(f: &[f32], hb: usize, wb: usize, ch: usize, y: usize, x: usize) -> f32 {
+        f[(ch * hb + y) * wb + x]
+    }
+
+    /// Spec 17.3: a vertical step edge.
+    #[test]
+    fn step_edge() {
+        let img: Vec<u8> = (0..256).map(|i| if i % 16 >= 8 { 255 } else { 0 }).collect();
+        let f = fhog(&img, 16, 16, 1);
+        for ch in 0..HOG_CHANNELS {
+            for y in 0..4 {
+                for x in 0..4 {
+                    let inner = x == 1 || x == 2;
+                    let want = match ch {
+                        0 | 18 if inner => 0.4,
+                        27..=30 if inner => 0.2357 * 0.2,
+                        _ => 0.0,
+                    };
+                    let got = at(&f, 4, 4, ch, y, x);
+                    assert!((got - want).abs() < 1e-5, "ch {ch} cell ({y},{x}): {got} != {want}");
+                }
+            }
+        }
+    }
+
+    /// Spec 17.3: a colour ramp where green has the strongest gradient.
+    #[test]
+    fn colour_ramp() {
+        let mut img = vec![0u8; 12 * 12 * 3];
+        for r in 0..12 {
+            for c in 0..12 {
+                let p = &mut img[(r * 12 + c) * 3..][..3];
+                p.copy_from_slice(&[(10 * r + 5 * c) as u8, (255 - 20 * c) as u8, 50]);
+            }
+        }
+        let f = fhog(&img, 12, 12, 3);
+        let sum: f32 = f.iter().sum();
+        assert!((sum - 8.89704).abs() < 1e-4, "sum {sum}");
+        for ch in 0..HOG_CHANNELS {
+            let want = match ch {
+                9 | 18 => 0.4,
+                27..=30 => 0.04714,
+                _ => 0.0,
+            };
+            let got = at(&f, 3, 3, ch, 1, 1);
+            assert!((got - want).abs() < 1e-5, "ch {ch}: {got} != {want}");
+        }
+    }
+
+    /// Against a plain per-pixel implementation written from the paper's
+    /// definitions (float64, direct loops), on a random image.
+    #[test]
+    fn matches_naive_reference_on_random_image() {
+        let (h, w) = (20, 24);
+        let mut state = 12345u32;
+        let img: Vec<u8> = (0..h * w * 3)
+            .map(|_| {
+                state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                (state >> 24) as u8
+            })
+            .collect();
+        let got = fhog(&img, h, w, 3);
+        let want = naive_fhog(&img, h, w, 3);
+        let max = got.iter().zip(&want).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+        assert!(max < 1e-4, "max difference {max}");
+    }
+
+    fn naive_fhog(img: &[u8], h: usize, w: usize, c: usize) -> Vec<f64> {
+        let px = |r: usize, x: usize, ch: usize| img[(r * w + x) * c + ch] as f64;
+        let (hb, wb) = (h / 4, w / 4);
+        let mut r1 = vec![[0.0f64; 18]; hb * wb];
+        for r in 0..hb * 4 {
+            for x in 0..w.min(wb * 4) {
+                let mut best = (0.0, 0.0, -1.0);
+                for ch in 0..c {
+                    let gx = if x == 0 { px(r, 1, ch) - px(r, 0, ch) } else if x == w - 1 { px(r, x, ch) - px(r, x - 1, ch) } else { (px(r, x + 1, ch) - px(r, x - 1, ch)) / 2.0 };
+                    let gy = if r == 0 { px(1, x, ch) - px(0, x, ch) } else if r == h - 1 { px(r, x, ch) - px(r - 1, x, ch) } else { (px(r + 1, x, ch) - px(r - 1, x, ch)) / 2.0 };
+                    if gx * gx + gy * gy > best.2 {
+                        best = (gx, gy, gx * gx + gy * gy);
+                    }
+                }
+                let m = best.2.sqrt();
+                let mut theta = best.1.atan2(best.0);
+                if theta < 0.0 {
+                    theta += 2.0 * std::f64::consts::PI;
+                }
+                let b = ((theta / (2.0 * std::f64::consts::PI) * 18.0 + 0.5) as usize) % 18;
+                let weights = |p: usize, n: usize| -> Vec<(usize, f64)> {
+                    let f = (p as f64 + 0.5) / 4.0 - 0.5;
+                    if f < 0.0 {
+                        return vec![(0, f + 1.0)];
+                    }
+                    let i0 = f as usize;
+                    let d = f - i0 as f64;
+                    let mut v = vec![(i0, 1.0 - d)];
+                    if i0 + 1 < n {
+                        v.push((i0 + 1, d));
+                    }
+                    v
+                };
+                for (cy, wy) in weights(r, hb) {
+                    for (cx, wx) in weights(x, wb) {
+                        r1[cy * wb + cx][b] += wy * wx * m / 16.0;
+                    }
+                }
+            }
+        }
+        for y in 0..hb {
+            for x in 0..wb {
+                let mut k = 1.0;
+                if y == 0 || y == hb - 1 { k *= 8.0 / 7.0; }
+                if x == 0 || x == wb - 1 { k *= 8.0 / 7.0; }
+                r1[y * wb + x].iter_mut().for_each(|v| *v *= k);
+            }
+        }
+        let r2: Vec<[f64; 9]> = r1.iter().map(|h| std::array::from_fn(|o| h[o] + h[o + 9])).collect();
+        let e: Vec<f64> = r2.iter().map(|h| h.iter().map(|v| v * v).sum()).collect();
+        let block = |y: isize, x: isize| {
+            let y = y.clamp(0, hb as isize - 2) as usize;
+            let x = x.clamp(0, wb as isize - 2) as usize;
+            let s = e[y * wb + x] + e[(y + 1) * wb + x] + e[y * wb + x + 1] + e[(y + 1) * wb + x + 1];
+            1.0 / (s + 9.765625e-8).sqrt()
+        };
+        let mut out = vec![0.0; 31 * hb * wb];
+        for y in 0..hb {
+            for x in 0..wb {
+                let (yi, xi) = (y as isize, x as isize);
+                let n = [block(yi, xi), block(yi - 1, xi), block(yi, xi - 1), block(yi - 1, xi - 1)];
+                let cell = y * wb + x;
+                let mut set = |ch: usize, v: f64| out[ch * hb * wb + cell] += v;
+                for o in 0..18 {
+                    for nj in n { set(o, 0.5 * (r1[cell][o] * nj).min(0.2)); }
+                }
+                for o in 0..9 {
+                    for nj in n { set(18 + o, 0.5 * (r2[cell][o] * nj).min(0.2)); }
+                }
+                for (j, nj) in n.iter().enumerate() {
+                    for o in 0..18 { set(27 + j, 0.2357 * (r1[cell][o] * nj).min(0.2)); }
+                }
+            }
+        }
+        out
+    }
+}

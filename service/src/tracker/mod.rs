@@ -1,0 +1,439 @@
+//! The IBRI tracker core: pure computation on borrowed frames.
+//!
+//! A [`Tracker`] is created from parameters, the first frame and the initial
+//! box (`initialize` in pytracking's terms), then [`Tracker::update`] takes
+//! each new frame (`track`). Everything it needs per frame is allocated at
+//! creation; the per-frame path only reuses buffers.
+//!
+//! The numbered steps follow the specification's per-frame pipeline
+//! (`ibri-algorithm.md`, section 13).
+
+pub mod features;
+pub mod frame;
+pub mod params;
+
+mod bucketing;
+mod detect;
+mod fft;
+mod filter;
+mod history;
+mod resize;
+mod sample;
+mod scale;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rustfft::num_complex::Complex32;
+use thiserror::Error;
+
+pub use features::ColorNames;
+pub use frame::{Frame, FrameError};
+pub use params::{HistoryShift, HistoryTerm, Params, ParamsError};
+
+use bucketing::Buckets;
+use detect::{NewtonScratch, Peak};
+use features::Extractor;
+use fft::Fft2;
+use filter::{Admm, Crop};
+use history::History;
+use sample::Sampler;
+use scale::ScaleFilter;
+
+/// Side of a feature cell in pixels.
+const CELL: usize = 4;
+/// Half-width in cells of the window around the peak that the
+/// peak-to-sidelobe ratio leaves out.
+const PSR_EXCLUDE: i64 = 5;
+
+/// An axis-aligned box in image pixels: top-left corner and size, 0-based
+/// (the top-left pixel of the image spans [0, 1) x [0, 1)). A toolkit box
+/// `x,y,w,h` (1-based) is `Rect { x: x - 1, y: y - 1, width: w, height: h }`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rect {
+    pub x: f64,
+    pub y: f64,
+    pub width: f64,
+    pub height: f64,
+}
+
+impl Rect {
+    /// From a 1-based toolkit box (`groundtruth.txt`).
+    pub fn from_one_based(x: f64, y: f64, width: f64, height: f64) -> Rect {
+        Rect { x: x - 1.0, y: y - 1.0, width, height }
+    }
+
+    /// As a 1-based toolkit box `[x, y, w, h]`.
+    pub fn to_one_based(self) -> [f64; 4] {
+        [self.x + 1.0, self.y + 1.0, self.width, self.height]
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.width.is_finite() && self.height.is_finite()
+    }
+}
+
+/// Time spent in each stage of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Sampling, resizing and feature extraction (search and training).
+    pub features: Duration,
+    /// Response, peak refinement, bucketing and history alignment.
+    pub detection: Duration,
+    /// Scale sampling, detection and model update.
+    pub scale: Duration,
+    /// Model update and ADMM.
+    pub training: Duration,
+}
+
+impl StageTimes {
+    pub fn total(&self) -> Duration {
+        self.features + self.detection + self.scale + self.training
+    }
+}
+
+/// What the tracker reports for a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The target box.
+    pub rect: Rect,
+    /// Response at the refined peak (the integer peak where Newton fell back).
+    pub peak: f32,
+    /// Peak-to-sidelobe ratio of the response: (peak - mean) / std over the
+    /// response cells outside the 11 x 11 cells centred on the integer peak
+    /// (wrapping around); 0 when the sidelobe is flat.
+    pub confidence: f32,
+    /// Target size relative to the initial box.
+    pub scale: f64,
+    pub times: StageTimes,
+}
+
+/// Why a tracker could not start.
+#[derive(Debug, Error, PartialEq)]
+pub enum TrackerError {
+    #[error("initial box {0:?} is not finite")]
+    NotFinite(Rect),
+    #[error("initial box {0:?} has a side shorter than 1 pixel")]
+    TooSmall(Rect),
+    #[error("initial box {rect:?} lies outside the {width}x{height} frame")]
+    OutsideFrame { rect: Rect, width: usize, height: usize },
+    #[error("the preset uses Color Names but no table was supplied")]
+    MissingColorNames,
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+}
+
+/// Fixed sizes derived at initialisation (spec 3).
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    /// Target size at scale factor 1 (rows, cols).
+    base: [f64; 2],
+    /// Sample side in pixels after resizing.
+    support: usize,
+    /// Feature grid side.
+    n: usize,
+    /// Channels read from the frame: 3 (colour) or 1.
+    channels: usize,
+}
+
+/// The IBRI tracker.
+#[derive(Debug)]
+pub struct Tracker {
+    params: Params,
+    geometry: Geometry,
+    /// Target centre (1-based row, col) and scale factor.
+    pos: [f64; 2],
+    csf: f64,
+    initial_csf: f64,
+    /// 1-based index of the last frame seen.
+    frame_index: u32,
+    sampler: Sampler,
+    extractor: Extractor,
+    fft: Fft2,
+    patch: Vec<u8>,
+    features: Vec<f32>,
+    window: Vec<f32>,
+    yhat: Vec<Complex32>,
+    /// Spectrum of the current search or training sample, with the centre
+    /// and scale factor it was taken at.
+    sample: Vec<Complex32>,
+    sample_at: ([i64; 2], f64),
+    model: Vec<Complex32>,
+    admm: Admm,
+    g: Vec<Complex32>,
+    rf: Vec<Complex32>,
+    work: Vec<Complex32>,
+    resp: Vec<f32>,
+    shifted: Vec<f32>,
+    newton: NewtonScratch,
+    history: History,
+    buckets: Option<Buckets>,
+    scale: ScaleFilter,
+}
+
+/// MATLAB's `round` (half away from zero) of a 1-based position.
+fn round_pos(p: [f64; 2]) -> [i64; 2] {
+    [p[0].round() as i64, p[1].round() as i64]
+}
+
+impl Tracker {
+    /// Initialises on the first frame with the initial box (frame 1 of
+    /// spec 13).
+    pub fn new(
+        params: &Params,
+        colornames: Option<Arc<ColorNames>>,
+        frame: &Frame<'_>,
+        init: Rect,
+    ) -> Result<Tracker, TrackerError> {
+        params.validate()?;
+        if !init.is_finite() {
+            return Err(TrackerError::NotFinite(init));
+        }
+        if init.width < 1.0 || init.height < 1.0 {
+            return Err(TrackerError::TooSmall(init));
+        }
+        let (fw, fh) = (frame.width() as f64, frame.height() as f64);
+        if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0 {
+            return Err(TrackerError::OutsideFrame { rect: init, width: frame.width(), height: frame.height() });
+        }
+        let colour = frame.is_colour();
+        let set = params.feature_set(colour);
+        if set.colornames && colornames.is_none() {
+            return Err(TrackerError::MissingColorNames);
+        }
+        let p = params.clone();
+
+        // Spec 3: derived quantities.
+        let target = [init.height, init.width];
+        let [x1, y1, ..] = init.to_one_based();
+        let pos = [y1 + (target[0] - 1.0) / 2.0, x1 + (target[1] - 1.0) / 2.0];
+        let area = (p.search_area_scale * target[0]) * (p.search_area_scale * target[1]);
+        let csf = if area > p.max_image_sample_size {
+            (area / p.max_image_sample_size).sqrt()
+        } else if area < p.min_image_sample_size {
+            (area / p.min_image_sample_size).sqrt()
+        } else {
+            1.0
+        };
+        let base = [target[0] / csf, target[1] / csf];
+        let side = ((p.search_area_scale * base[0]) * (p.search_area_scale * base[1])).sqrt();
+        let support = ((side / CELL as f64).round() as usize).max(1) * CELL;
+        let n = support / CELL;
+        let t = n * n;
+        let geometry = Geometry { base, support, n, channels: if colour { 3 } else { 1 } };
+        let cells = [(base[0] / CELL as f64).floor(), (base[1] / CELL as f64).floor()];
+        let crop = Crop::centred(n, cells[0] as usize, cells[1] as usize);
+        let sigma = (cells[0] * cells[1]).sqrt() * p.output_sigma_factor;
+
+        // Spec 7: cosine window and Gaussian label.
+        let hann: Vec<f64> = (0..n)
+            .map(|k| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * k as f64 / (n as f64 - 1.0)).cos()))
+            .collect();
+        let window = (0..t).map(|i| (hann[i / n] * hann[i % n]) as f32).collect();
+        let mut fft = Fft2::new(n);
+        let mut yhat: Vec<Complex32> = (0..t)
+            .map(|i| {
+                let (r, c) = (detect::signed_index(i / n, n) as f64, detect::signed_index(i % n, n) as f64);
+                // Sigma 0 (a target under one cell) would divide by zero: a
+                // delta label is its limit.
+                let v = if sigma > 0.0 { (-0.5 * (r * r + c * c) / (sigma * sigma)).exp() } else { (r == 0.0 && c == 0.0) as u8 as f64 };
+                Complex32::new(v as f32, 0.0)
+            })
+            .collect();
+        fft.forward(&mut yhat);
+
+        let extractor = Extractor::new(set, colornames);
+        let d = extractor.channels();
+        let gammas: Vec<f64> = p.history_gammas().collect();
+        let history = History::new(n, gammas, p.history_shift, p.history_term);
+        let buckets = p
+            .bucketing
+            .then(|| Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor));
+        let scale = ScaleFilter::new(&p, target, base, support, [frame.height(), frame.width()]);
+        let z = Complex32::default();
+        let mut tracker = Tracker {
+            geometry,
+            pos,
+            csf,
+            initial_csf: csf,
+            frame_index: 1,
+            sampler: Sampler::default(),
+            extractor,
+            fft,
+            patch: Vec::new(),
+            features: vec![0.0; d * t],
+            window,
+            yhat,
+            sample: vec![z; d * t],
+            sample_at: ([i64::MIN; 2], f64::NAN),
+            model: vec![z; d * t],
+            admm: Admm::new(n, d, crop),
+            g: vec![z; t],
+            rf: vec![z; t],
+            work: vec![z; t],
+            resp: vec![0.0; t],
+            shifted: vec![0.0; t],
+            newton: NewtonScratch::default(),
+            history,
+            buckets,
+            scale,
+            params: p,
+        };
+        tracker.initialise(frame);
+        Ok(tracker)
+    }
+
+    fn initialise(&mut self, frame: &Frame<'_>) {
+        // Steps 2-3: training sample, model, filter with G = 0.
+        self.take_sample(frame, round_pos(self.pos), self.csf);
+        self.model.copy_from_slice(&self.sample);
+        self.g.fill(Complex32::default());
+        self.admm.train(&self.model, &self.yhat, &self.g, self.history.c(), &self.params, &mut self.fft);
+        // Step 4: the filter's response on its own training sample.
+        detect::response_spectrum(&self.admm.q, &self.model, &mut self.rf);
+        detect::symmetric_inverse(&self.rf, self.geometry.n, &mut self.fft, &mut self.work, &mut self.resp);
+        history::fftshift(&self.resp, &mut self.shifted, self.geometry.n);
+        let q = detect::first_max(&self.shifted, self.geometry.n);
+        self.history.start(&self.shifted, q);
+        // Step 5: scale model.
+        self.scale.sample(frame, self.pos, self.geometry.base, self.csf, self.geometry.channels);
+        self.scale.learn(1.0);
+    }
+
+    /// Features of the patch centred at `centre` for scale factor `csf`,
+    /// windowed and transformed, into `self.sample`.
+    fn take_sample(&mut self, frame: &Frame<'_>, centre: [i64; 2], csf: f64) {
+        if self.sample_at == (centre, csf) {
+            return;
+        }
+        let g = self.geometry;
+        let raw = ((g.support as f64 * csf).round() as usize).max(1);
+        let raw = if raw < 1 { 2 } else { raw };
+        self.sampler.sample(frame, centre, [raw, raw], [g.support, g.support], g.channels, &mut self.patch);
+        self.extractor.compute(&self.patch, g.support, g.channels, &mut self.features);
+        let t = g.n * g.n;
+        for (spec, feat) in self.sample.chunks_exact_mut(t).zip(self.features.chunks_exact(t)) {
+            for ((s, &f), &w) in spec.iter_mut().zip(feat).zip(&self.window) {
+                *s = Complex32::new(f * w, 0.0);
+            }
+            self.fft.forward(spec);
+        }
+        self.sample_at = (centre, csf);
+    }
+
+    /// The current box.
+    pub fn rect(&self) -> Rect {
+        let size = [self.geometry.base[0] * self.csf, self.geometry.base[1] * self.csf];
+        Rect {
+            x: self.pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
+            y: self.pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
+            width: size[1],
+            height: size[0],
+        }
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Tracks the target into the next frame (frame k >= 2 of spec 13).
+    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+        self.frame_index = self.frame_index.saturating_add(1);
+        let n = self.geometry.n;
+        let mut times = StageTimes::default();
+
+        // Step 2: search sample at the previous position and scale.
+        let clock = Instant::now();
+        let prev_csf = self.csf;
+        self.take_sample(frame, round_pos(self.pos), prev_csf);
+        times.features += clock.elapsed();
+
+        // Step 3: response, peak, new position.
+        let clock = Instant::now();
+        detect::response_spectrum(&self.admm.q, &self.sample, &mut self.rf);
+        detect::symmetric_inverse(&self.rf, n, &mut self.fft, &mut self.work, &mut self.resp);
+        let peak: Peak = detect::refine_peak(&self.rf, &self.resp, n, self.params.newton_iterations, &mut self.newton);
+        let confidence = psr(&self.resp, n, peak.index);
+        let step = CELL as f64 * prev_csf;
+        let centre = round_pos(self.pos);
+        self.pos = [centre[0] as f64 + peak.disp[0] * step, centre[1] as f64 + peak.disp[1] * step];
+        times.detection += clock.elapsed();
+
+        // Step 4: scale at the new position with the previous scale factor.
+        let clock = Instant::now();
+        self.scale.sample(frame, self.pos, self.geometry.base, prev_csf, self.geometry.channels);
+        let j = self.scale.detect();
+        self.csf = (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
+        times.scale += clock.elapsed();
+
+        // Steps 5-6: bucketing of the shifted response, history alignment.
+        let clock = Instant::now();
+        history::fftshift(&self.resp, &mut self.shifted, n);
+        if let Some(b) = &mut self.buckets {
+            b.apply(&mut self.shifted);
+        }
+        let p = detect::first_max(&self.shifted, n);
+        self.history.align(p);
+        times.detection += clock.elapsed();
+
+        // Step 7: training sample and model update.
+        let clock = Instant::now();
+        self.take_sample(frame, round_pos(self.pos), self.csf);
+        times.features += clock.elapsed();
+        let clock = Instant::now();
+        let eta = self.params.learning_rate_at(self.frame_index) as f32;
+        for (m, x) in self.model.iter_mut().zip(&self.sample) {
+            *m = *m * (1.0 - eta) + x * eta;
+        }
+        // Steps 8-9: ADMM with the interval term, then the history push.
+        self.history.term(&mut self.g, &mut self.fft);
+        self.admm.train(&self.model, &self.yhat, &self.g, self.history.c(), &self.params, &mut self.fft);
+        self.history.push(&self.shifted, p);
+        times.training += clock.elapsed();
+
+        // Step 10: scale model update (the detection sample is reused when
+        // the scale did not change).
+        let clock = Instant::now();
+        if self.csf != prev_csf {
+            self.scale.sample(frame, self.pos, self.geometry.base, self.csf, self.geometry.channels);
+        }
+        self.scale.learn(self.params.scale_learning_rate);
+        times.scale += clock.elapsed();
+
+        Estimate {
+            rect: self.rect(),
+            peak: peak.max as f32,
+            confidence,
+            scale: self.csf / self.initial_csf,
+            times,
+        }
+    }
+}
+
+/// Peak-to-sidelobe ratio of `resp` around its integer peak `at`.
+fn psr(resp: &[f32], n: usize, at: (usize, usize)) -> f32 {
+    let n_i = n as i64;
+    let near = |i: usize, c: usize| {
+        let d = (i as i64 - c as i64).rem_euclid(n_i);
+        d.min(n_i - d) <= PSR_EXCLUDE
+    };
+    let (mut s, mut s2, mut k) = (0.0f64, 0.0f64, 0usize);
+    for r in 0..n {
+        for c in 0..n {
+            if near(r, at.0) && near(c, at.1) {
+                continue;
+            }
+            let v = resp[r * n + c] as f64;
+            s += v;
+            s2 += v * v;
+            k += 1;
+        }
+    }
+    if k < 2 {
+        return 0.0;
+    }
+    let mean = s / k as f64;
+    let std = (s2 / k as f64 - mean * mean).max(0.0).sqrt();
+    let peak = resp[at.0 * n + at.1] as f64;
+    if std > 0.0 { ((peak - mean) / std) as f32 } else { 0.0 }
+}

@@ -1,0 +1,184 @@
+//! Tracker parameters. Every number the algorithm uses is a field here, and
+//! the named presets in `presets/` are data, loaded from TOML.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::features::FeatureSet;
+
+/// How the stored response maps enter the g-step (spec 8.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HistoryTerm {
+    /// The authors' code: the spatial (fftshifted) maps used as if they were
+    /// spectra, without the label's 1/T.
+    Spatial,
+    /// The paper's eq. (11): maps moved back to the origin, transformed and
+    /// scaled like the label.
+    Spectrum,
+}
+
+/// How stored maps are moved onto the current peak (spec 12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HistoryShift {
+    /// The authors' code: the recorded peak is never updated, so a map's
+    /// shifts accumulate while it stays in the history.
+    Accumulate,
+    /// The paper: each map is moved once onto the current peak.
+    ToPeak,
+}
+
+/// Parameters of the IBRI tracker (spec 2). Field names are the keys of the
+/// preset files and of `--set key=value`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    /// Grayscale feature channel (1 channel).
+    pub feature_gray: bool,
+    /// fHOG feature channels (31 channels).
+    pub feature_hog: bool,
+    /// Color Names feature channels (10 channels; colour input only).
+    pub feature_colornames: bool,
+
+    /// Search area side as a multiple of the target side.
+    pub search_area_scale: f64,
+    /// Smallest search area in pixels^2 (smaller ones are upsampled).
+    pub min_image_sample_size: f64,
+    /// Largest search area in pixels^2 (larger ones are downsampled).
+    pub max_image_sample_size: f64,
+    /// Label sigma as a fraction of the target size in cells.
+    pub output_sigma_factor: f64,
+
+    /// Model learning rate from frame `learning_rate_early_frames + 1` on.
+    pub learning_rate: f64,
+    /// Model learning rate in frames 2..=`learning_rate_early_frames`.
+    pub learning_rate_early: f64,
+    /// Last frame (1-based) that uses `learning_rate_early`; 0 for none.
+    pub learning_rate_early_frames: u32,
+
+    /// ADMM iterations per frame.
+    pub admm_iterations: u32,
+    /// Initial ADMM penalty mu (reset every frame).
+    pub admm_mu0: f64,
+    /// Growth factor of mu per iteration.
+    pub admm_beta: f64,
+    /// Largest mu.
+    pub admm_mu_max: f64,
+    /// Filter regularisation lambda of the w-step.
+    pub admm_lambda: f64,
+
+    /// Interval length F: how many past response maps are kept.
+    pub history_length: usize,
+    /// Frame weight base: map f (1 = newest) has weight `base^f`.
+    pub history_gamma_base: f64,
+    /// How stored maps enter training.
+    pub history_term: HistoryTerm,
+    /// How stored maps follow the current peak.
+    pub history_shift: HistoryShift,
+
+    /// Disruptor-aware bucketing of the response maps (spec 11).
+    pub bucketing: bool,
+    /// Buckets per side (alpha).
+    pub bucket_count: usize,
+    /// Disruptor threshold pi, relative to the global maximum.
+    pub disruptor_threshold: f64,
+    /// Disruptor factor delta.
+    pub disruptor_factor: f64,
+
+    /// Newton iterations of the sub-cell peak refinement.
+    pub newton_iterations: u32,
+
+    /// Number of scales of the scale filter.
+    pub scale_count: usize,
+    /// Ratio between neighbouring scales.
+    pub scale_step: f64,
+    /// Scale label sigma as a fraction of sqrt(scale_count).
+    pub scale_sigma_factor: f64,
+    /// Scale model learning rate.
+    pub scale_learning_rate: f64,
+    /// Scale filter regularisation.
+    pub scale_lambda: f64,
+    /// Scale model size relative to the target.
+    pub scale_model_factor: f64,
+    /// Largest scale model area in pixels^2.
+    pub scale_model_max_area: f64,
+}
+
+/// A parameter set that cannot run.
+#[derive(Debug, Error, PartialEq)]
+pub enum ParamsError {
+    #[error("parameter {name} = {value} is out of range ({expected})")]
+    OutOfRange { name: &'static str, value: f64, expected: &'static str },
+    #[error("no feature is enabled")]
+    NoFeatures,
+}
+
+impl Params {
+    /// The feature channels to compute for colour (or grayscale) input.
+    pub fn feature_set(&self, colour: bool) -> FeatureSet {
+        FeatureSet {
+            gray: self.feature_gray,
+            hog: self.feature_hog,
+            colornames: self.feature_colornames && colour,
+        }
+    }
+
+    /// Learning rate of frame `k` (1-based, k >= 2).
+    pub fn learning_rate_at(&self, k: u32) -> f64 {
+        if k <= self.learning_rate_early_frames {
+            self.learning_rate_early
+        } else {
+            self.learning_rate
+        }
+    }
+
+    /// Frame weights gamma_1..gamma_F.
+    pub fn history_gammas(&self) -> impl Iterator<Item = f64> + '_ {
+        (1..=self.history_length).map(|f| self.history_gamma_base.powi(f as i32))
+    }
+
+    /// Rejects values the algorithm cannot run with.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        fn check(name: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), ParamsError> {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(ParamsError::OutOfRange { name, value, expected })
+            }
+        }
+        if !(self.feature_gray || self.feature_hog || self.feature_colornames) {
+            return Err(ParamsError::NoFeatures);
+        }
+        let unit = |v: f64| (0.0..=1.0).contains(&v);
+        check("search_area_scale", self.search_area_scale, self.search_area_scale >= 1.0, ">= 1")?;
+        check("min_image_sample_size", self.min_image_sample_size, self.min_image_sample_size >= 64.0, ">= 64")?;
+        check(
+            "max_image_sample_size",
+            self.max_image_sample_size,
+            self.max_image_sample_size >= self.min_image_sample_size,
+            ">= min_image_sample_size",
+        )?;
+        check("output_sigma_factor", self.output_sigma_factor, self.output_sigma_factor > 0.0, "> 0")?;
+        check("learning_rate", self.learning_rate, unit(self.learning_rate), "0..=1")?;
+        check("learning_rate_early", self.learning_rate_early, unit(self.learning_rate_early), "0..=1")?;
+        check("admm_iterations", self.admm_iterations as f64, self.admm_iterations >= 1, ">= 1")?;
+        check("admm_mu0", self.admm_mu0, self.admm_mu0 > 0.0, "> 0")?;
+        check("admm_beta", self.admm_beta, self.admm_beta >= 1.0, ">= 1")?;
+        check("admm_mu_max", self.admm_mu_max, self.admm_mu_max >= self.admm_mu0, ">= admm_mu0")?;
+        check("admm_lambda", self.admm_lambda, self.admm_lambda >= 0.0, ">= 0")?;
+        check("history_length", self.history_length as f64, self.history_length <= 16, "0..=16")?;
+        check("history_gamma_base", self.history_gamma_base, self.history_gamma_base >= 0.0, ">= 0")?;
+        check("bucket_count", self.bucket_count as f64, self.bucket_count >= 1, ">= 1")?;
+        check("disruptor_threshold", self.disruptor_threshold, unit(self.disruptor_threshold), "0..=1")?;
+        check("disruptor_factor", self.disruptor_factor, self.disruptor_factor > 0.0, "> 0")?;
+        check("scale_count", self.scale_count as f64, (1..=255).contains(&self.scale_count), "1..=255")?;
+        check("scale_step", self.scale_step, self.scale_step > 1.0, "> 1")?;
+        check("scale_sigma_factor", self.scale_sigma_factor, self.scale_sigma_factor > 0.0, "> 0")?;
+        check("scale_learning_rate", self.scale_learning_rate, unit(self.scale_learning_rate), "0..=1")?;
+        check("scale_lambda", self.scale_lambda, self.scale_lambda > 0.0, "> 0")?;
+        check("scale_model_factor", self.scale_model_factor, self.scale_model_factor > 0.0, "> 0")?;
+        check("scale_model_max_area", self.scale_model_max_area, self.scale_model_max_area >= 64.0, ">= 64")?;
+        Ok(())
+    }
+}

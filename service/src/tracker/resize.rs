@@ -1,0 +1,355 @@
+//! `resize_auto`: the authors' `mexResize(..., 'auto')`, i.e. OpenCV 2.4's
+//! `cv::resize` for 8-bit images, reproduced to the bit (spec 5.3).
+//!
+//! The source is any [`RowSource`], so a patch can be resized straight out of
+//! a borrowed frame (through its replicate-padded index tables) without first
+//! being copied. All buffers live in the [`Resizer`] and only grow.
+
+/// A `rows x cols x channels` 8-bit image read one row at a time.
+pub(crate) trait RowSource {
+    fn rows(&self) -> usize;
+    fn cols(&self) -> usize;
+    fn channels(&self) -> usize;
+    /// Writes row `r` (interleaved channels) into `out` (`cols * channels`).
+    fn read_row(&self, r: usize, out: &mut [u8]);
+}
+
+/// Fixed-point precision of the bilinear weights (OpenCV's
+/// `INTER_RESIZE_COEF_BITS`).
+const COEF_ONE: f32 = 2048.0;
+
+/// One destination index of a bilinear pass: source indices and weights.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tap {
+    s0: usize,
+    s1: usize,
+    w0: i32,
+    w1: i32,
+}
+
+/// Scratch space and tables for [`Resizer::resize`].
+#[derive(Debug, Default)]
+pub(crate) struct Resizer {
+    taps_x: Vec<Tap>,
+    taps_y: Vec<Tap>,
+    src_row: Vec<u8>,
+    /// Two horizontally resized source rows, with the source row each holds.
+    hrows: [Vec<i32>; 2],
+    hrow_of: [Option<usize>; 2],
+    /// Area shrink: per destination column, its span of (source column,
+    /// overlap) pairs.
+    area_x: Vec<(usize, u64)>,
+    area_x_span: Vec<(usize, usize)>,
+    area_y: Vec<(usize, u64)>,
+    hsum: Vec<u64>,
+    acc: Vec<u64>,
+}
+
+/// Round half to even, OpenCV's `cvRound`.
+fn rne(v: f32) -> i32 {
+    v.round_ties_even() as i32
+}
+
+impl Resizer {
+    /// Resizes `src` to `out_rows x out_cols` into `out` (interleaved,
+    /// resized to fit). The method choice reproduces the upstream quirk:
+    /// LINEAR when the new column count exceeds the old row count, else AREA.
+    pub(crate) fn resize(
+        &mut self,
+        src: &impl RowSource,
+        out_rows: usize,
+        out_cols: usize,
+        out: &mut Vec<u8>,
+    ) {
+        let (h, w, ch) = (src.rows(), src.cols(), src.channels());
+        out.resize(out_rows * out_cols * ch, 0);
+        self.src_row.resize(w * ch, 0);
+        if out_cols > h {
+            self.bilinear(src, out_rows, out_cols, false, out);
+        } else if out_rows <= h && out_cols <= w {
+            let scale_y = 1.0 / (out_rows as f64 / h as f64);
+            let scale_x = 1.0 / (out_cols as f64 / w as f64);
+            let integer = |s: f64| (s - s.round_ties_even()).abs() < f64::EPSILON;
+            if integer(scale_y) && integer(scale_x) {
+                self.area_blocks(src, h / out_rows, w / out_cols, out_rows, out_cols, out);
+            } else {
+                self.area_exact(src, out_rows, out_cols, out);
+            }
+        } else {
+            self.bilinear(src, out_rows, out_cols, true, out);
+        }
+    }
+
+    /// Bilinear taps for one axis; `area_mode` selects the coordinate rule of
+    /// AREA with enlargement, `clamp_weights` the column-axis clamping.
+    fn taps(taps: &mut Vec<Tap>, l: usize, l_out: usize, area_mode: bool, clamp_weights: bool) {
+        let inv_scale = l_out as f64 / l as f64;
+        let scale = 1.0 / inv_scale;
+        taps.clear();
+        for d in 0..l_out {
+            let (mut s, mut a) = if area_mode {
+                let s = (d as f64 * scale).floor() as i64;
+                let a = ((d + 1) as f64 - (s + 1) as f64 * inv_scale) as f32;
+                (s, if a <= 0.0 { 0.0 } else { a - a.floor() })
+            } else {
+                let f = ((d as f64 + 0.5) * scale - 0.5) as f32;
+                let s = f.floor();
+                (s as i64, f - s)
+            };
+            if clamp_weights {
+                if s < 0 {
+                    s = 0;
+                    a = 0.0;
+                }
+                if s >= l as i64 - 1 {
+                    s = l as i64 - 1;
+                    a = 0.0;
+                }
+            }
+            let clamp = |i: i64| i.clamp(0, l as i64 - 1) as usize;
+            taps.push(Tap {
+                s0: clamp(s),
+                s1: clamp(s + 1),
+                w0: rne((1.0 - a) * COEF_ONE),
+                w1: rne(a * COEF_ONE),
+            });
+        }
+    }
+
+    fn bilinear(
+        &mut self,
+        src: &impl RowSource,
+        out_rows: usize,
+        out_cols: usize,
+        area_mode: bool,
+        out: &mut [u8],
+    ) {
+        let (h, w, ch) = (src.rows(), src.cols(), src.channels());
+        Self::taps(&mut self.taps_x, w, out_cols, area_mode, true);
+        Self::taps(&mut self.taps_y, h, out_rows, area_mode, false);
+        let width = out_cols * ch;
+        for buf in &mut self.hrows {
+            buf.resize(width, 0);
+        }
+        self.hrow_of = [None, None];
+        for dy in 0..out_rows {
+            let ty = self.taps_y[dy];
+            let i0 = self.horizontal(src, ty.s0);
+            let i1 = self.horizontal_keeping(src, ty.s1, i0);
+            let (t0, t1) = (&self.hrows[i0], &self.hrows[i1]);
+            let dst = &mut out[dy * width..][..width];
+            // OpenCV 2.4.2's SSE2 vertical pass (VResizeLinearVec_32s8u).
+            for ((o, &a), &b) in dst.iter_mut().zip(t0.iter()).zip(t1.iter()) {
+                let v = (((a >> 4) * ty.w0) >> 16) + (((b >> 4) * ty.w1) >> 16) + 2;
+                *o = (v >> 2).clamp(0, 255) as u8;
+            }
+        }
+    }
+
+    /// Index of the buffer holding the horizontal pass of source row `r`.
+    fn horizontal(&mut self, src: &impl RowSource, r: usize) -> usize {
+        self.horizontal_keeping(src, r, usize::MAX)
+    }
+
+    /// Like [`Self::horizontal`], never overwriting buffer `keep`.
+    fn horizontal_keeping(&mut self, src: &impl RowSource, r: usize, keep: usize) -> usize {
+        if let Some(i) = self.hrow_of.iter().position(|&x| x == Some(r)) {
+            return i;
+        }
+        let slot = if keep == 0 { 1 } else if keep == 1 { 0 } else {
+            // Rows come in increasing order: replace the older one.
+            match self.hrow_of {
+                [Some(a), Some(b)] if a > b => 1,
+                [None, _] => 0,
+                [_, None] => 1,
+                _ => 0,
+            }
+        };
+        let ch = src.channels();
+        src.read_row(r, &mut self.src_row);
+        let buf = &mut self.hrows[slot];
+        for (d, tap) in self.taps_x.iter().enumerate() {
+            let p0 = &self.src_row[tap.s0 * ch..][..ch];
+            let p1 = &self.src_row[tap.s1 * ch..][..ch];
+            for c in 0..ch {
+                buf[d * ch + c] = p0[c] as i32 * tap.w0 + p1[c] as i32 * tap.w1;
+            }
+        }
+        self.hrow_of[slot] = Some(r);
+        slot
+    }
+
+    /// AREA with integer ratios: block sums scaled by an f32 reciprocal, as
+    /// OpenCV's `resizeAreaFast`.
+    fn area_blocks(
+        &mut self,
+        src: &impl RowSource,
+        ky: usize,
+        kx: usize,
+        out_rows: usize,
+        out_cols: usize,
+        out: &mut [u8],
+    ) {
+        let ch = src.channels();
+        let width = out_cols * ch;
+        let scale = 1.0f32 / (ky * kx) as f32;
+        self.acc.resize(width, 0);
+        for dy in 0..out_rows {
+            self.acc.fill(0);
+            for r in dy * ky..(dy + 1) * ky {
+                src.read_row(r, &mut self.src_row);
+                for dx in 0..out_cols {
+                    for c in 0..ch {
+                        let mut s = 0u64;
+                        for x in dx * kx..(dx + 1) * kx {
+                            s += self.src_row[x * ch + c] as u64;
+                        }
+                        self.acc[dx * ch + c] += s;
+                    }
+                }
+            }
+            for (o, &b) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
+                *o = rne(b as f32 * scale).clamp(0, 255) as u8;
+            }
+        }
+    }
+
+    /// AREA shrink with non-integer ratios: exact area averaging, rounded
+    /// half to even (the specified rule; spec 5.3).
+    fn area_exact(&mut self, src: &impl RowSource, out_rows: usize, out_cols: usize, out: &mut [u8]) {
+        let (h, w, ch) = (src.rows(), src.cols(), src.channels());
+        // In units where a source pixel is `l_out` long and a destination
+        // pixel `l` long, overlaps are integers.
+        fn overlaps(l: usize, l_out: usize, d: usize, mut f: impl FnMut(usize, u64)) {
+            let (lo, hi) = (d * l, (d + 1) * l);
+            for s in lo / l_out..hi.div_ceil(l_out) {
+                let o = hi.min((s + 1) * l_out) - lo.max(s * l_out);
+                if o > 0 {
+                    f(s, o as u64);
+                }
+            }
+        }
+        self.area_x.clear();
+        self.area_x_span.clear();
+        for dx in 0..out_cols {
+            let start = self.area_x.len();
+            let taps = &mut self.area_x;
+            overlaps(w, out_cols, dx, |s, o| taps.push((s, o)));
+            self.area_x_span.push((start, self.area_x.len()));
+        }
+        let width = out_cols * ch;
+        let denom = (h * w) as u64;
+        self.acc.resize(width, 0);
+        self.hsum.resize(width, 0);
+        for dy in 0..out_rows {
+            self.acc.fill(0);
+            let mut rows = std::mem::take(&mut self.area_y);
+            rows.clear();
+            overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
+            for &(r, oy) in &rows {
+                src.read_row(r, &mut self.src_row);
+                for (dx, &(a, b)) in self.area_x_span.iter().enumerate() {
+                    for c in 0..ch {
+                        let s: u64 = self.area_x[a..b]
+                            .iter()
+                            .map(|&(x, ox)| ox * self.src_row[x * ch + c] as u64)
+                            .sum();
+                        self.acc[dx * ch + c] += oy * s;
+                    }
+                }
+            }
+            for (o, &s) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
+                let (q, r) = (s / denom, s % denom);
+                let up = 2 * r > denom || (2 * r == denom && q % 2 == 1);
+                *o = (q + up as u64).min(255) as u8;
+            }
+            self.area_y = rows;
+        }
+    }
+}
+
+/// A plain in-memory image.
+#[cfg(test)]
+#[derive(Debug)]
+pub(crate) struct Image<'a> {
+    pub data: &'a [u8],
+    pub rows: usize,
+    pub cols: usize,
+    pub channels: usize,
+}
+
+#[cfg(test)]
+impl RowSource for Image<'_> {
+    fn rows(&self) -> usize {
+        self.rows
+    }
+    fn cols(&self) -> usize {
+        self.cols
+    }
+    fn channels(&self) -> usize {
+        self.channels
+    }
+    fn read_row(&self, r: usize, out: &mut [u8]) {
+        let n = self.cols * self.channels;
+        out.copy_from_slice(&self.data[r * n..][..n]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn resize(data: &[u8], rows: usize, cols: usize, out_rows: usize, out_cols: usize) -> Vec<u8> {
+        let mut out = Vec::new();
+        let img = Image { data, rows, cols, channels: 1 };
+        Resizer::default().resize(&img, out_rows, out_cols, &mut out);
+        out
+    }
+
+    // The four cases of spec 17.3, outputs of the shipped mexResize binary.
+    #[test]
+    fn linear_enlarge_matches_opencv_2_4_2() {
+        let src = [0, 100, 200, 50, 150, 250, 0, 0, 0];
+        let want = [
+            0, 40, 100, 160, 200, 20, 60, 120, 180, 220, 50, 90, 150, 210, 250, 20, 36, 60, 84,
+            100, 0, 0, 0, 0, 0,
+        ];
+        assert_eq!(resize(&src, 3, 3, 5, 5), want);
+    }
+
+    #[test]
+    fn area_shrink_matches_opencv_2_4_2() {
+        let src: Vec<u8> = (0..36).map(|i| (7 * i) as u8).collect();
+        let want = [16, 26, 37, 47, 72, 82, 93, 103, 142, 152, 163, 173, 198, 208, 219, 229];
+        assert_eq!(resize(&src, 6, 6, 4, 4), want);
+    }
+
+    #[test]
+    fn method_choice_compares_new_columns_with_old_rows() {
+        let src: Vec<u8> = (0..24).map(|i| (7 * i) as u8).collect();
+        let want = [
+            1, 9, 17, 26, 34, 30, 38, 47, 55, 64, 64, 72, 81, 89, 97, 97, 106, 114, 122, 131, 127,
+            135, 143, 152, 160,
+        ];
+        assert_eq!(resize(&src, 4, 6, 5, 5), want);
+    }
+
+    #[test]
+    fn area_with_enlarging_rows_uses_the_area_bilinear_variant() {
+        let src: Vec<u8> = (0..30).map(|i| (8 * i) as u8).collect();
+        let want = [
+            2, 11, 21, 30, 35, 44, 54, 64, 68, 78, 87, 97, 102, 111, 121, 130, 135, 144, 154, 163,
+            168, 178, 187, 197, 202, 211, 221, 230,
+        ];
+        assert_eq!(resize(&src, 6, 5, 7, 4), want);
+    }
+
+    #[test]
+    fn integer_area_shrink_is_a_block_mean_and_same_size_a_copy() {
+        let src: Vec<u8> = (0..16).map(|i| (i * 13) as u8).collect();
+        assert_eq!(resize(&src, 4, 4, 4, 4), src);
+        let half = resize(&src, 4, 4, 2, 2);
+        let mean = |a: u32, b: u32, c: u32, d: u32| ((a + b + c + d) as f32 / 4.0).round_ties_even() as u8;
+        assert_eq!(half[0], mean(0, 13, 52, 65));
+    }
+}
