@@ -3,3 +3,4 @@
 
 pub mod presets;
 pub mod tracker;
+pub mod dataset;

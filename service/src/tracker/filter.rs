@@ -60,6 +60,11 @@ impl Admm {
         }
     }
 
+    #[cfg(test)]
+    pub(crate) fn crop(&self) -> Crop {
+        self.crop
+    }
+
     /// Trains the filter on the model spectrum `x` with label spectrum
     /// `yhat`, history term `g` and `c = 1 + sum gamma`; the result is in
     /// `self.q`.

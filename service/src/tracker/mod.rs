@@ -13,6 +13,8 @@ pub mod frame;
 pub mod params;
 
 mod bucketing;
+#[cfg(test)]
+mod checkpoints;
 mod detect;
 mod fft;
 mod filter;
@@ -154,10 +156,10 @@ pub struct Tracker {
     features: Vec<f32>,
     window: Vec<f32>,
     yhat: Vec<Complex32>,
-    /// Spectrum of the current search or training sample, with the centre
-    /// and scale factor it was taken at.
+    /// Spectrum of the latest search or training sample, with the centre
+    /// and scale factor it was taken at in the current frame.
     sample: Vec<Complex32>,
-    sample_at: ([i64; 2], f64),
+    sample_at: Option<([i64; 2], f64)>,
     model: Vec<Complex32>,
     admm: Admm,
     g: Vec<Complex32>,
@@ -265,7 +267,7 @@ impl Tracker {
             window,
             yhat,
             sample: vec![z; d * t],
-            sample_at: ([i64::MIN; 2], f64::NAN),
+            sample_at: None,
             model: vec![z; d * t],
             admm: Admm::new(n, d, crop),
             g: vec![z; t],
@@ -303,7 +305,7 @@ impl Tracker {
     /// Features of the patch centred at `centre` for scale factor `csf`,
     /// windowed and transformed, into `self.sample`.
     fn take_sample(&mut self, frame: &Frame<'_>, centre: [i64; 2], csf: f64) {
-        if self.sample_at == (centre, csf) {
+        if self.sample_at == Some((centre, csf)) {
             return;
         }
         let g = self.geometry;
@@ -318,7 +320,7 @@ impl Tracker {
             }
             self.fft.forward(spec);
         }
-        self.sample_at = (centre, csf);
+        self.sample_at = Some((centre, csf));
     }
 
     /// The current box.
@@ -344,6 +346,7 @@ impl Tracker {
 
         // Step 2: search sample at the previous position and scale.
         let clock = Instant::now();
+        self.sample_at = None;
         let prev_csf = self.csf;
         self.take_sample(frame, round_pos(self.pos), prev_csf);
         times.features += clock.elapsed();

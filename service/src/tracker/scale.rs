@@ -117,6 +117,12 @@ impl ScaleFilter {
         self.factors[j]
     }
 
+    /// Model denominator at scale-DFT bin `j`.
+    #[cfg(test)]
+    pub(crate) fn den(&self, j: usize) -> f64 {
+        self.den[j]
+    }
+
     /// Samples the scale pyramid at `pos` (1-based, row/col) for scale
     /// factor `csf` into `self.xs` (spec 10.2).
     pub(crate) fn sample(&mut self, frame: &Frame<'_>, pos: [f64; 2], base: [f64; 2], csf: f64, channels: usize) {
