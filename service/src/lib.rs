@@ -4,3 +4,7 @@
 pub mod presets;
 pub mod tracker;
 pub mod dataset;
+pub mod eval;
+pub mod synth;
+pub mod resources;
+pub mod cli;

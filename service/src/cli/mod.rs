@@ -1,0 +1,89 @@
+//! The `ibri` command line: argument parsing and dispatch. Each subcommand
+//! lives in its own module.
+
+mod demo;
+mod eval;
+mod presets;
+mod synth;
+mod track;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::resources::{self, ResourceError};
+use crate::tracker::{ColorNames, Params};
+
+#[derive(Debug, Parser)]
+#[command(name = "ibri", version, about = "IBRI visual object tracking: tracker, evaluation and service tools")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Track image sequences and score them against their ground truth.
+    Track(track::TrackArgs),
+    /// Score result files with One-Pass Evaluation (precision and success AUC).
+    Eval(eval::EvalArgs),
+    /// Write a deterministic synthetic aerial sequence.
+    Synth(synth::SynthArgs),
+    /// Print the built-in parameter presets (or one, fully resolved).
+    Presets(presets::PresetsArgs),
+    /// Synthesise a scene, track it and print the scores: no data needed.
+    Demo(demo::DemoArgs),
+}
+
+/// Tracker selection shared by the commands that run a tracker.
+#[derive(Debug, Clone, Args)]
+pub(crate) struct TrackerArgs {
+    /// Parameter preset: a built-in name or a .toml file.
+    #[arg(long, default_value = crate::presets::DEFAULT)]
+    preset: String,
+    /// Override one parameter, e.g. --set admm_lambda=9.1 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Color Names table (else $IBRI_COLORNAMES).
+    #[arg(long, value_name = "PATH")]
+    colornames: Option<PathBuf>,
+}
+
+impl TrackerArgs {
+    fn params(&self) -> anyhow::Result<Params> {
+        Ok(crate::presets::load(&self.preset, &self.overrides)?)
+    }
+
+    /// The table when the preset uses Color Names, and why it is missing
+    /// otherwise (reported only if a colour sequence needs it).
+    fn colornames(&self, params: &Params) -> (Option<Arc<ColorNames>>, Option<ResourceError>) {
+        if !params.feature_colornames {
+            return (None, None);
+        }
+        match resources::colornames(self.colornames.as_deref()) {
+            Ok(t) => (Some(t), None),
+            Err(e) => (None, Some(e)),
+        }
+    }
+}
+
+/// Runs the command line; errors are printed with their causes.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Track(a) => track::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Presets(a) => presets::run(a),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! `ibri synth`: write a synthetic sequence.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::synth::{self, SynthConfig};
+
+#[derive(Debug, Args)]
+pub(crate) struct SynthArgs {
+    /// Output sequence folder (gets img/ and groundtruth.txt).
+    dir: PathBuf,
+    #[arg(long, default_value_t = SynthConfig::default().frames)]
+    frames: usize,
+    #[arg(long, default_value_t = SynthConfig::default().seed)]
+    seed: u64,
+    /// Target size in the last frame relative to the first.
+    #[arg(long, default_value_t = 1.0)]
+    growth: f64,
+    /// Aspect ratio in the last frame relative to the first.
+    #[arg(long, default_value_t = 1.0)]
+    aspect_change: f64,
+    /// Hide the target completely: START:LENGTH (0-based frames).
+    #[arg(long, value_name = "START:LENGTH", value_parser = parse_occlusion)]
+    occlusion: Option<(usize, usize)>,
+}
+
+fn parse_occlusion(s: &str) -> Result<(usize, usize), String> {
+    let (a, b) = s.split_once(':').ok_or("expected START:LENGTH")?;
+    Ok((a.parse().map_err(|e| format!("{e}"))?, b.parse().map_err(|e| format!("{e}"))?))
+}
+
+pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
+    anyhow::ensure!(a.growth > 0.0 && a.aspect_change > 0.0, "--growth and --aspect-change must be positive");
+    let cfg = SynthConfig {
+        frames: a.frames,
+        seed: a.seed,
+        growth: a.growth,
+        aspect_change: a.aspect_change,
+        occlusion: a.occlusion,
+        ..SynthConfig::default()
+    };
+    synth::write(&a.dir, &cfg)?;
+    println!("wrote {} frames to {}", cfg.frames, a.dir.display());
+    Ok(())
+}

@@ -1,0 +1,92 @@
+//! `ibri track`: run a tracker over sequences, write toolkit result files
+//! and print speed and scores.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::TrackerArgs;
+use crate::dataset::{self, Sequence};
+use crate::eval::run::{run_sequence, RunError};
+use crate::eval::Score;
+use crate::tracker::TrackerError;
+
+#[derive(Debug, Args)]
+pub(crate) struct TrackArgs {
+    /// Sequence folders, or folders of sequence folders.
+    #[arg(required = true)]
+    sequences: Vec<PathBuf>,
+    #[command(flatten)]
+    tracker: TrackerArgs,
+    /// Where to write <seq>.txt result files [default: results/<preset>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
+    let mut seqs = Vec::new();
+    for s in &a.sequences {
+        seqs.extend(dataset::discover(s)?);
+    }
+    let preset_name = Path::new(&a.tracker.preset).file_stem().map(|s| s.to_string_lossy().into_owned());
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(preset_name.unwrap_or_default()));
+    track_all(&a.tracker, &seqs, &out)?;
+    Ok(())
+}
+
+/// Tracks every sequence, writes `<out>/<seq>.txt` and prints a table;
+/// returns the sequence-averaged score.
+pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyhow::Result<Score> {
+    let params = t.params()?;
+    let (table, missing) = t.colornames(&params);
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    println!("preset {}, results in {}", t.preset, out.display());
+    println!("{:<14} {:>6} {:>9} {:>9} {:>7}", "sequence", "frames", "fps", "precision", "AUC");
+    let mut scores = Vec::new();
+    let mut total_frames = 0usize;
+    let mut total_time = 0.0f64;
+    for seq in seqs {
+        let bar = ProgressBar::new(seq.frames.len() as u64).with_style(
+            ProgressStyle::with_template("{msg:<14} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_message(seq.name.clone());
+        let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
+        bar.finish_and_clear();
+        let run = match (result, &missing) {
+            (Err(RunError::Tracker { source: TrackerError::MissingColorNames, .. }), Some(why)) => {
+                anyhow::bail!("{}: {why}", seq.name)
+            }
+            (r, _) => r?,
+        };
+        let path = out.join(format!("{}.txt", seq.name));
+        std::fs::write(&path, dataset::format_results(&run.boxes))
+            .with_context(|| format!("writing {}", path.display()))?;
+        let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
+        let score = Score::new(&seq.groundtruth, &boxes);
+        println!(
+            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3}",
+            seq.name,
+            seq.frames.len(),
+            run.fps(),
+            score.precision,
+            score.auc
+        );
+        total_frames += run.boxes.len().saturating_sub(1);
+        total_time += run.update_time.as_secs_f64();
+        scores.push(score);
+    }
+    let overall = Score::combine(&scores, false);
+    if seqs.len() > 1 {
+        let weighted = Score::combine(&scores, true);
+        let fps = if total_time > 0.0 { total_frames as f64 / total_time } else { 0.0 };
+        println!(
+            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3}   (frame-weighted {:.3} / {:.3})",
+            "overall", total_frames, fps, overall.precision, overall.auc, weighted.precision, weighted.auc
+        );
+    }
+    Ok(overall)
+}

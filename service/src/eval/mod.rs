@@ -1,0 +1,150 @@
+//! One-Pass Evaluation as the OTB, UAV123 and UAVDT toolkits compute it:
+//! per frame the centre error and the overlap (IoU) against the ground
+//! truth; precision = fraction of frames with centre error <= 20 px; success
+//! AUC = mean over the 21 IoU thresholds 0, 0.05, ..., 1 of the fraction of
+//! frames with IoU > threshold. Frames without ground truth (NaN or zero
+//! size) are left out.
+
+pub mod plot;
+pub mod run;
+
+use serde::Serialize;
+
+use crate::tracker::Rect;
+
+/// Centre-error threshold of the precision score, in pixels.
+pub const PRECISION_THRESHOLD: f64 = 20.0;
+/// Thresholds of the precision plot: 0..=50 px.
+pub const PRECISION_STEPS: usize = 51;
+/// Thresholds of the success plot: 0, 0.05, ..., 1.
+pub const SUCCESS_STEPS: usize = 21;
+
+/// Overlap of two boxes (intersection over union).
+pub fn iou(a: &Rect, b: &Rect) -> f64 {
+    let w = ((a.x + a.width).min(b.x + b.width) - a.x.max(b.x)).max(0.0);
+    let h = ((a.y + a.height).min(b.y + b.height) - a.y.max(b.y)).max(0.0);
+    let inter = w * h;
+    let union = a.width * a.height + b.width * b.height - inter;
+    if union > 0.0 { inter / union } else { 0.0 }
+}
+
+/// Distance between box centres.
+pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
+    let dx = (a.x + a.width / 2.0) - (b.x + b.width / 2.0);
+    let dy = (a.y + a.height / 2.0) - (b.y + b.height / 2.0);
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// Scores of one tracker on one sequence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Score {
+    /// Frames with ground truth (the ones scored).
+    pub frames: usize,
+    /// Fraction of frames with centre error <= t px, t = 0..=50.
+    pub precision_curve: Vec<f64>,
+    /// Fraction of frames with IoU > t, t = 0, 0.05, ..., 1.
+    pub success_curve: Vec<f64>,
+    pub precision: f64,
+    pub auc: f64,
+}
+
+impl Score {
+    /// Scores `result` against `truth`, frame by frame. A missing result
+    /// (or a missing frame at the end) counts as a failure.
+    pub fn new(truth: &[Option<Rect>], result: &[Option<Rect>]) -> Score {
+        let mut errors = Vec::new();
+        let mut overlaps = Vec::new();
+        for (i, gt) in truth.iter().enumerate() {
+            let Some(gt) = gt else { continue };
+            match result.get(i).copied().flatten().filter(|r| r.is_finite()) {
+                Some(r) => {
+                    errors.push(centre_error(gt, &r));
+                    overlaps.push(iou(gt, &r));
+                }
+                None => {
+                    errors.push(f64::INFINITY);
+                    overlaps.push(0.0);
+                }
+            }
+        }
+        let frames = errors.len();
+        let frac = |k: usize| if frames == 0 { 0.0 } else { k as f64 / frames as f64 };
+        let precision_curve: Vec<f64> =
+            (0..PRECISION_STEPS).map(|t| frac(errors.iter().filter(|&&e| e <= t as f64).count())).collect();
+        let success_curve: Vec<f64> = (0..SUCCESS_STEPS)
+            .map(|t| frac(overlaps.iter().filter(|&&o| o > t as f64 * 0.05).count()))
+            .collect();
+        Score::from_curves(frames, precision_curve, success_curve)
+    }
+
+    fn from_curves(frames: usize, precision_curve: Vec<f64>, success_curve: Vec<f64>) -> Score {
+        let precision = precision_curve[PRECISION_THRESHOLD as usize];
+        let auc = success_curve.iter().sum::<f64>() / success_curve.len() as f64;
+        Score { frames, precision_curve, success_curve, precision, auc }
+    }
+
+    /// The average of per-sequence curves (`frame_weighted` false, the
+    /// toolkits' overall score) or their frame-weighted average.
+    pub fn combine(scores: &[Score], frame_weighted: bool) -> Score {
+        let weight = |s: &Score| if frame_weighted { s.frames as f64 } else { 1.0 };
+        let total: f64 = scores.iter().map(weight).sum();
+        let avg = |curve: fn(&Score) -> &Vec<f64>, len: usize| -> Vec<f64> {
+            (0..len)
+                .map(|i| {
+                    if total == 0.0 { 0.0 } else { scores.iter().map(|s| weight(s) * curve(s)[i]).sum::<f64>() / total }
+                })
+                .collect()
+        };
+        let frames = scores.iter().map(|s| s.frames).sum();
+        Score::from_curves(frames, avg(|s| &s.precision_curve, PRECISION_STEPS), avg(|s| &s.success_curve, SUCCESS_STEPS))
+    }
+}
+
+/// Mean per-frame IoU between two trajectories (frames where both have a box).
+pub fn mean_iou(a: &[Option<Rect>], b: &[Option<Rect>]) -> f64 {
+    let v: Vec<f64> = a.iter().zip(b).filter_map(|(x, y)| Some(iou(x.as_ref()?, y.as_ref()?))).collect();
+    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn r(x: f64, y: f64, w: f64, h: f64) -> Option<Rect> {
+        Some(Rect { x, y, width: w, height: h })
+    }
+
+    #[test]
+    fn perfect_tracker_scores_one_and_twenty_over_twenty_one() {
+        let gt = vec![r(0.0, 0.0, 10.0, 10.0), None, r(5.0, 5.0, 4.0, 4.0)];
+        let s = Score::new(&gt, &gt);
+        assert_eq!(s.frames, 2);
+        assert_eq!(s.precision, 1.0);
+        assert!((s.auc - 20.0 / 21.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn overlap_and_centre_error_follow_the_toolkit_definitions() {
+        let a = Rect { x: 0.0, y: 0.0, width: 10.0, height: 10.0 };
+        let b = Rect { x: 5.0, y: 0.0, width: 10.0, height: 10.0 };
+        assert!((iou(&a, &b) - 50.0 / 150.0).abs() < 1e-12);
+        assert_eq!(centre_error(&a, &b), 5.0);
+        let far = Rect { x: 100.0, ..a };
+        assert_eq!(iou(&a, &far), 0.0);
+        // A failed frame (no box) scores zero overlap and infinite error.
+        let s = Score::new(&[Some(a), Some(a)], &[Some(a), None]);
+        assert_eq!(s.precision, 0.5);
+        assert_eq!(s.success_curve[0], 0.5);
+    }
+
+    #[test]
+    fn overall_scores_average_curves_per_sequence_or_per_frame() {
+        let a = Rect { x: 0.0, y: 0.0, width: 10.0, height: 10.0 };
+        let good = Score::new(&[Some(a)], &[Some(a)]);
+        let bad = Score::new(&[Some(a), Some(a), Some(a)], &[None, None, None]);
+        let per_seq = Score::combine(&[good.clone(), bad.clone()], false);
+        let per_frame = Score::combine(&[good, bad], true);
+        assert_eq!(per_seq.precision, 0.5);
+        assert_eq!(per_frame.precision, 0.25);
+    }
+}

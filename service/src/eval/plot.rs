@@ -1,0 +1,99 @@
+//! Precision and success plots (PNG), one line per tracker with its score
+//! in the legend, as the tracking benchmarks draw them.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use thiserror::Error;
+
+use super::{Score, PRECISION_STEPS, SUCCESS_STEPS};
+
+#[derive(Debug, Error)]
+pub enum PlotError {
+    #[error("no TrueType font found for the plot labels (looked at $IBRI_FONT and {0}); set IBRI_FONT to a .ttf file")]
+    NoFont(String),
+    #[error("drawing {path}: {message}")]
+    Draw { path: PathBuf, message: String },
+}
+
+/// Fonts tried when `IBRI_FONT` is not set (Debian's fonts-dejavu-core).
+const FONT_PATHS: [&str; 2] =
+    ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"];
+
+/// Registers a system font once per process as plotters' "sans-serif".
+fn register_font() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        let candidates = std::env::var("IBRI_FONT").into_iter().chain(FONT_PATHS.iter().map(|s| s.to_string()));
+        for path in candidates {
+            if let Ok(bytes) = std::fs::read(&path) {
+                // plotters keeps fonts for the life of the process.
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    });
+    if ok { Ok(()) } else { Err(PlotError::NoFont(FONT_PATHS.join(", "))) }
+}
+
+/// Draws the precision plot (left) and success plot (right) of the named
+/// overall scores into `path`.
+pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
+    register_font()?;
+    let err = |e: &dyn std::fmt::Display| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() };
+    let root = BitMapBackend::new(path, (1400, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (left, right) = root.split_horizontally(700);
+    let mut precision: Vec<&(String, Score)> = scores.iter().collect();
+    precision.sort_by(|a, b| b.1.precision.total_cmp(&a.1.precision));
+    let mut success: Vec<&(String, Score)> = scores.iter().collect();
+    success.sort_by(|a, b| b.1.auc.total_cmp(&a.1.auc));
+
+    let panels = [
+        (left, "Precision plot", "Location error threshold (px)", "Precision", 50.0, &precision, true),
+        (right, "Success plot", "Overlap threshold", "Success rate", 1.0, &success, false),
+    ];
+    for (area, title, xlabel, ylabel, xmax, list, is_precision) in panels {
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..xmax, 0.0..1.0)
+            .map_err(|e| err(&e))?;
+        chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().map_err(|e| err(&e))?;
+        for (i, (name, s)) in list.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let points: Vec<(f64, f64)> = if is_precision {
+                (0..PRECISION_STEPS).map(|t| (t as f64, s.precision_curve[t])).collect()
+            } else {
+                (0..SUCCESS_STEPS).map(|t| (t as f64 * 0.05, s.success_curve[t])).collect()
+            };
+            let label = if is_precision {
+                format!("{name} [{:.3}]", s.precision)
+            } else {
+                format!("{name} [{:.3}]", s.auc)
+            };
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+        }
+        let position = if is_precision { SeriesLabelPosition::LowerRight } else { SeriesLabelPosition::LowerLeft };
+        chart
+            .configure_series_labels()
+            .position(position)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 16))
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

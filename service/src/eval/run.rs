@@ -1,0 +1,72 @@
+//! Running a tracker over a whole sequence, timing the update calls only.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use thiserror::Error;
+
+use crate::dataset::images::{self, ImageError};
+use crate::dataset::Sequence;
+use crate::tracker::{ColorNames, Params, Rect, StageTimes, Tracker, TrackerError};
+
+#[derive(Debug, Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Image(#[from] ImageError),
+    #[error("{sequence}: {source}")]
+    Tracker { sequence: String, source: TrackerError },
+    #[error("{sequence} frame {frame}: {message}")]
+    Frame { sequence: String, frame: usize, message: String },
+}
+
+/// The outcome of one run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// One box per frame; frame 1 is the initial box.
+    pub boxes: Vec<Rect>,
+    /// Total time in `update` calls (decoding excluded).
+    pub update_time: Duration,
+    /// Per-stage totals over all updates.
+    pub stages: StageTimes,
+}
+
+impl Run {
+    /// Frames per second of the update calls.
+    pub fn fps(&self) -> f64 {
+        let updates = self.boxes.len().saturating_sub(1);
+        if self.update_time.is_zero() { 0.0 } else { updates as f64 / self.update_time.as_secs_f64() }
+    }
+}
+
+/// Tracks `seq` from its first ground-truth box. `progress` is called after
+/// each frame with the number of frames done.
+pub fn run_sequence(
+    params: &Params,
+    colornames: Option<Arc<ColorNames>>,
+    seq: &Sequence,
+    mut progress: impl FnMut(usize),
+) -> Result<Run, RunError> {
+    let frame_err = |frame: usize, message: String| RunError::Frame { sequence: seq.name.clone(), frame, message };
+    let first = images::decode(&seq.frames[0])?;
+    let view = first.frame().map_err(|e| frame_err(1, e.to_string()))?;
+    let mut tracker = Tracker::new(params, colornames, &view, seq.initial_box())
+        .map_err(|source| RunError::Tracker { sequence: seq.name.clone(), source })?;
+    let mut boxes = vec![seq.initial_box()];
+    let mut update_time = Duration::ZERO;
+    let mut stages = StageTimes::default();
+    progress(1);
+    for (k, path) in seq.frames.iter().enumerate().skip(1) {
+        let img = images::decode(path)?;
+        let view = img.frame().map_err(|e| frame_err(k + 1, e.to_string()))?;
+        let clock = Instant::now();
+        let e = tracker.update(&view);
+        update_time += clock.elapsed();
+        stages.features += e.times.features;
+        stages.detection += e.times.detection;
+        stages.scale += e.times.scale;
+        stages.training += e.times.training;
+        boxes.push(e.rect);
+        progress(k + 1);
+    }
+    Ok(Run { boxes, update_time, stages })
+}

@@ -1,0 +1,33 @@
+//! Locating what the tracker reads at start-up: the Color Names table.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use thiserror::Error;
+
+use crate::tracker::ColorNames;
+
+/// The environment variable naming the Color Names table.
+pub const COLORNAMES_ENV: &str = "IBRI_COLORNAMES";
+
+#[derive(Debug, Error)]
+pub enum ResourceError {
+    #[error(
+        "the preset uses Color Names on colour frames, but no table was given: pass --colornames PATH \
+         or set {COLORNAMES_ENV} to the file cn_table_32768x10_f32le.bin (32768 x 10 little-endian f32)"
+    )]
+    NoColorNames,
+    #[error("cannot read the Color Names table {path}: {message}")]
+    BadColorNames { path: PathBuf, message: String },
+}
+
+/// The table at `explicit`, else at `$IBRI_COLORNAMES`.
+pub fn colornames(explicit: Option<&Path>) -> Result<Arc<ColorNames>, ResourceError> {
+    let path = explicit
+        .map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(COLORNAMES_ENV).map(PathBuf::from))
+        .ok_or(ResourceError::NoColorNames)?;
+    let bad = |message: String| ResourceError::BadColorNames { path: path.clone(), message };
+    let bytes = std::fs::read(&path).map_err(|e| bad(e.to_string()))?;
+    Ok(Arc::new(ColorNames::from_bytes(&bytes).map_err(|e| bad(e.to_string()))?))
+}

@@ -1,0 +1,161 @@
+//! End-to-end runs of every preset on the real dev sequences
+//! (`$IBRI_DATA/sequences`, else `../shared/data/sequences`):
+//!
+//! * `ibri-reference` against the authors' own code on the same sequences;
+//! * `arcf` against the original ARCF-HC results;
+//! * every preset against the checked-in regression table
+//!   (`regression.toml` beside this file), so a change in behaviour shows.
+//!
+//! `IBRI_BLESS=1` rewrites the table's entries for the presets run, instead
+//! of checking them.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use ibri_service::dataset::{self, Sequence};
+use ibri_service::eval::run::run_sequence;
+use ibri_service::eval::{mean_iou, Score};
+use ibri_service::tracker::{ColorNames, Rect};
+use ibri_service::{presets, resources};
+use serde::{Deserialize, Serialize};
+
+/// Scores may move by this much before the table is considered broken.
+const SCORE_TOLERANCE: f64 = 0.01;
+/// Agreement with a reference trajectory may drop by this much.
+const IOU_TOLERANCE: f64 = 0.02;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+struct Row {
+    precision: f64,
+    auc: f64,
+    /// Mean per-frame IoU against the reference trajectory, where there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reference_iou: Option<f64>,
+}
+
+type Table = BTreeMap<String, BTreeMap<String, Row>>;
+
+fn table_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/regression.toml")
+}
+
+fn colornames() -> Arc<ColorNames> {
+    let default = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
+    let path = std::env::var_os(resources::COLORNAMES_ENV).map(PathBuf::from).unwrap_or(default);
+    resources::colornames(Some(&path)).expect("Color Names table")
+}
+
+struct PresetRun {
+    seqs: Vec<Sequence>,
+    boxes: Vec<Vec<Option<Rect>>>,
+    scores: Vec<Score>,
+}
+
+fn run_preset(name: &str) -> PresetRun {
+    let params = presets::load(name, &[]).unwrap();
+    let seqs = dataset::discover(&dataset::data_root().join("sequences")).unwrap();
+    let table = colornames();
+    let mut boxes = Vec::new();
+    let mut scores = Vec::new();
+    for seq in &seqs {
+        let run = run_sequence(&params, Some(table.clone()), seq, |_| {}).unwrap();
+        let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
+        scores.push(Score::new(&seq.groundtruth, &b));
+        boxes.push(b);
+    }
+    PresetRun { seqs, boxes, scores }
+}
+
+fn reference(kind: &str, seq: &str) -> Vec<Option<Rect>> {
+    dataset::read_results(&dataset::data_root().join(format!("reference/{kind}/{seq}.txt"))).unwrap()
+}
+
+/// Checks (or with IBRI_BLESS=1 records) the preset's rows of the table.
+fn check_table(preset: &str, run: &PresetRun, reference_kind: Option<&str>) {
+    let measured: BTreeMap<String, Row> = run
+        .seqs
+        .iter()
+        .enumerate()
+        .map(|(i, seq)| {
+            let reference_iou = reference_kind.map(|k| mean_iou(&run.boxes[i], &reference(k, &seq.name)));
+            (seq.name.clone(), Row { precision: run.scores[i].precision, auc: run.scores[i].auc, reference_iou })
+        })
+        .collect();
+    for (seq, row) in &measured {
+        eprintln!("{preset} {seq}: precision {:.3} AUC {:.3} reference IoU {:?}", row.precision, row.auc, row.reference_iou);
+    }
+    if std::env::var_os("IBRI_BLESS").is_some() {
+        bless(preset, measured);
+        return;
+    }
+    let text = std::fs::read_to_string(table_path()).expect("regression table");
+    let table: Table = toml::from_str(&text).expect("valid table");
+    let expected = table.get(preset).unwrap_or_else(|| panic!("no rows for {preset} in the table"));
+    assert_eq!(expected.keys().collect::<Vec<_>>(), measured.keys().collect::<Vec<_>>(), "{preset}: sequences");
+    for (seq, want) in expected {
+        let got = &measured[seq];
+        assert!((got.precision - want.precision).abs() <= SCORE_TOLERANCE, "{preset} {seq}: precision {} vs {}", got.precision, want.precision);
+        assert!((got.auc - want.auc).abs() <= SCORE_TOLERANCE, "{preset} {seq}: AUC {} vs {}", got.auc, want.auc);
+        if let (Some(g), Some(w)) = (got.reference_iou, want.reference_iou) {
+            assert!(g >= w - IOU_TOLERANCE, "{preset} {seq}: IoU against the reference fell to {g} (table {w})");
+        }
+    }
+}
+
+fn bless(preset: &str, rows: BTreeMap<String, Row>) {
+    // Tests run in parallel: serialise the read-modify-write.
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = LOCK.lock().unwrap();
+    let mut table: Table = std::fs::read_to_string(table_path())
+        .ok()
+        .and_then(|t| toml::from_str(&t).ok())
+        .unwrap_or_default();
+    let rounded = rows
+        .into_iter()
+        .map(|(k, r)| {
+            let round = |v: f64| (v * 1e4).round() / 1e4;
+            (k, Row { precision: round(r.precision), auc: round(r.auc), reference_iou: r.reference_iou.map(round) })
+        })
+        .collect();
+    table.insert(preset.into(), rounded);
+    let header = "# Precision at 20 px and success AUC of every preset on the dev sequences,\n\
+                  # and the mean IoU against the reference trajectory where there is one.\n\
+                  # Checked by tests/sequences.rs; regenerate with IBRI_BLESS=1 cargo test --test sequences.\n\n";
+    std::fs::write(table_path(), format!("{header}{}", toml::to_string(&table).unwrap())).unwrap();
+}
+
+#[test]
+fn ibri_reference_agrees_with_the_authors_code() {
+    let run = run_preset("ibri-reference");
+    let mut close = 0;
+    let mut ref_scores = Vec::new();
+    for (i, seq) in run.seqs.iter().enumerate() {
+        let theirs = reference("IBRI-reference", &seq.name);
+        let iou = mean_iou(&run.boxes[i], &theirs);
+        eprintln!("{}: mean IoU with the authors' code {iou:.3}", seq.name);
+        close += (iou >= 0.9) as usize;
+        ref_scores.push(Score::new(&seq.groundtruth, &theirs));
+    }
+    assert!(close >= 6, "mean IoU >= 0.9 on only {close} of 7 sequences");
+    let (ours, theirs) = (Score::combine(&run.scores, false), Score::combine(&ref_scores, false));
+    assert!((ours.precision - theirs.precision).abs() <= 0.01, "precision {} vs {}", ours.precision, theirs.precision);
+    assert!((ours.auc - theirs.auc).abs() <= 0.01, "AUC {} vs {}", ours.auc, theirs.auc);
+    check_table("ibri-reference", &run, Some("IBRI-reference"));
+}
+
+#[test]
+fn arcf_agrees_with_the_original_arcf_results() {
+    let run = run_preset("arcf");
+    check_table("arcf", &run, Some("ARCF"));
+}
+
+#[test]
+fn ibri_paper_preset_holds_its_scores() {
+    check_table("ibri", &run_preset("ibri"), None);
+}
+
+#[test]
+fn ibri_without_bucketing_holds_its_scores() {
+    check_table("ibri-no-da", &run_preset("ibri-no-da"), None);
+}
