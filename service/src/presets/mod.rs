@@ -20,7 +20,7 @@ pub const BUILTIN: [(&str, &str); 4] = [
 ];
 
 /// The preset used when none is named. Chosen by measurement; see README.
-pub const DEFAULT: &str = "ibri";
+pub const DEFAULT: &str = "ibri-reference";
 
 #[derive(Debug, Error)]
 pub enum PresetError {

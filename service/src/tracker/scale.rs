@@ -194,6 +194,56 @@ impl ScaleFilter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tracker::Frame;
+
+    /// A smooth texture, rendered zoomed by `zoom` about `(cy, cx)`.
+    fn textured(zoom: f64, cy: f64, cx: f64) -> Vec<u8> {
+        let (h, w) = (200usize, 200usize);
+        let mut img = vec![0u8; h * w];
+        for y in 0..h {
+            for x in 0..w {
+                let (u, v) = ((y as f64 - cy) / zoom, (x as f64 - cx) / zoom);
+                let t = (u * 0.31).sin() * (v * 0.23).cos() + (u * 0.11 + v * 0.17).sin() + ((u - v) * 0.41).cos() * 0.5;
+                img[y * w + x] = (128.0 + 50.0 * t) as u8;
+            }
+        }
+        img
+    }
+
+    #[test]
+    fn picks_the_scale_of_a_zoomed_target() {
+        let p = crate::presets::load("ibri-reference", &[]).unwrap();
+        let (cy, cx) = (100.0, 100.0);
+        let frame0 = textured(1.0, cy, cx);
+        let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
+        let target = [40.0, 40.0];
+        let mut s = ScaleFilter::new(&p, target, target, 200, [200, 200]);
+        // 1-based centre of the zoom origin.
+        let pos = [cy + 1.0, cx + 1.0];
+        s.sample(&f0, pos, target, 1.0, 1);
+        s.learn(1.0);
+        for steps in [-8i32, -3, -1, 0, 2, 5, 8] {
+            let zoom = p.scale_step.powi(steps);
+            let img = textured(zoom, cy, cx);
+            let f = Frame::packed(&img, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
+            // As over consecutive frames: detect, apply, until the filter
+            // sees no further change. The first step already points the right way.
+            let mut csf = 1.0;
+            for round in 0..20 {
+                s.sample(&f, pos, target, csf, 1);
+                let j = s.detect();
+                if round == 0 {
+                    assert_eq!((j as i32 - 16).signum(), -steps.signum(), "zoom 1.03^{steps}: first step {j}");
+                }
+                if j == 16 {
+                    break;
+                }
+                csf *= s.factor(j);
+            }
+            let found = csf.ln() / p.scale_step.ln();
+            assert!((found - steps as f64).abs() <= 1.0 + 1e-9, "zoom 1.03^{steps}: converged to 1.03^{found:.2}");
+        }
+    }
 
     #[test]
     fn constants_match_spec_17_1() {
