@@ -1,10 +1,10 @@
 //! The IBRI tracking service: the tracker core (`tracker`), its named
 //! parameter presets (`presets`), and the tools around it.
 
-pub mod presets;
-pub mod tracker;
+pub mod cli;
 pub mod dataset;
 pub mod eval;
-pub mod synth;
+pub mod presets;
 pub mod resources;
-pub mod cli;
+pub mod synth;
+pub mod tracker;

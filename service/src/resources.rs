@@ -27,7 +27,12 @@ pub fn colornames(explicit: Option<&Path>) -> Result<Arc<ColorNames>, ResourceEr
         .map(Path::to_path_buf)
         .or_else(|| std::env::var_os(COLORNAMES_ENV).map(PathBuf::from))
         .ok_or(ResourceError::NoColorNames)?;
-    let bad = |message: String| ResourceError::BadColorNames { path: path.clone(), message };
+    let bad = |message: String| ResourceError::BadColorNames {
+        path: path.clone(),
+        message,
+    };
     let bytes = std::fs::read(&path).map_err(|e| bad(e.to_string()))?;
-    Ok(Arc::new(ColorNames::from_bytes(&bytes).map_err(|e| bad(e.to_string()))?))
+    Ok(Arc::new(
+        ColorNames::from_bytes(&bytes).map_err(|e| bad(e.to_string()))?,
+    ))
 }

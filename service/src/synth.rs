@@ -10,8 +10,8 @@ use ibri_proto::PixelFormat;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::dataset::images::{write_png, Image, ImageError};
 use crate::dataset::format_results;
+use crate::dataset::images::{write_png, Image, ImageError};
 use crate::tracker::Rect;
 
 /// What to synthesise.
@@ -84,7 +84,10 @@ impl Ground {
         }
         let max = acc.iter().copied().fold(f32::MIN, f32::max);
         let min = acc.iter().copied().fold(f32::MAX, f32::min);
-        let texels = acc.iter().map(|v| (60.0 + 110.0 * (v - min) / (max - min)) as u8).collect();
+        let texels = acc
+            .iter()
+            .map(|v| (60.0 + 110.0 * (v - min) / (max - min)) as u8)
+            .collect();
         Ground { width, texels }
     }
 }
@@ -93,7 +96,10 @@ impl Ground {
 /// windscreen, a shadow to one side.
 fn paint_vehicle(img: &mut Image, r: &Rect) {
     let (x0, y0) = (r.x.round() as i64, r.y.round() as i64);
-    let (w, h) = (r.width.round().max(2.0) as i64, r.height.round().max(2.0) as i64);
+    let (w, h) = (
+        r.width.round().max(2.0) as i64,
+        r.height.round().max(2.0) as i64,
+    );
     for y in y0..y0 + h + 2 {
         for x in x0..x0 + w + 2 {
             if x < 0 || y < 0 || x >= img.width as i64 || y >= img.height as i64 {
@@ -123,7 +129,9 @@ pub fn render(cfg: &SynthConfig) -> Scene {
     let ground = Ground::new(cfg.width + 2 * margin, cfg.height + 2 * margin, &mut rng);
     let phase: f64 = rng.random::<f64>() * std::f64::consts::TAU;
     let n = cfg.frames.max(1);
-    let path_y = |t: f64| margin as f64 + cfg.height as f64 * (0.5 + 0.15 * (t * std::f64::consts::TAU).sin());
+    let path_y = |t: f64| {
+        margin as f64 + cfg.height as f64 * (0.5 + 0.15 * (t * std::f64::consts::TAU).sin())
+    };
     // Where the path passes the sign: 0.25 + 0.5 t = 0.42.
     let sign_y = path_y(0.34);
     let mut frames = Vec::with_capacity(n);
@@ -132,7 +140,8 @@ pub fn render(cfg: &SynthConfig) -> Scene {
         let t = k as f64 / (n.max(2) - 1) as f64;
         // Camera drift (integer, in world pixels).
         let cam = (
-            (margin as f64 + 30.0 * (2.0 * t * std::f64::consts::TAU / 3.0 + phase).sin()).round() as usize,
+            (margin as f64 + 30.0 * (2.0 * t * std::f64::consts::TAU / 3.0 + phase).sin()).round()
+                as usize,
             (margin as f64 + 20.0 * (t * std::f64::consts::TAU + phase).cos()).round() as usize,
         );
         let mut img = Image {
@@ -148,7 +157,10 @@ pub fn render(cfg: &SynthConfig) -> Scene {
         // Target path in world coordinates, then into the frame.
         let scale = 1.0 + (cfg.growth - 1.0) * t;
         let aspect = 1.0 + (cfg.aspect_change - 1.0) * t;
-        let (w, h) = (cfg.target.0 * scale * aspect.sqrt(), cfg.target.1 * scale / aspect.sqrt());
+        let (w, h) = (
+            cfg.target.0 * scale * aspect.sqrt(),
+            cfg.target.1 * scale / aspect.sqrt(),
+        );
         let cx = margin as f64 + cfg.width as f64 * (0.25 + 0.5 * t);
         let cy = path_y(t);
         let target = Rect {
@@ -159,7 +171,11 @@ pub fn render(cfg: &SynthConfig) -> Scene {
         };
         // The look-alike drives a parallel lane, 3.5 target heights away.
         let lane = 3.5 * cfg.target.1.max(h);
-        let distractor = Rect { x: target.x - 3.0 * w, y: target.y + lane, ..target };
+        let distractor = Rect {
+            x: target.x - 3.0 * w,
+            y: target.y + lane,
+            ..target
+        };
         paint_vehicle(&mut img, &distractor);
         paint_vehicle(&mut img, &target);
         // A partial occluder (an overhead sign), fixed on the ground where
@@ -171,11 +187,16 @@ pub fn render(cfg: &SynthConfig) -> Scene {
                 img.data[y as usize * cfg.width + x as usize] = 200;
             }
         }
-        let hidden = cfg.occlusion.is_some_and(|(start, len)| (start..start + len).contains(&k));
+        let hidden = cfg
+            .occlusion
+            .is_some_and(|(start, len)| (start..start + len).contains(&k));
         if hidden {
             // A full occluder: a canopy of trees over the target's area.
             let pad = 2.0 * h.max(w);
-            let (x0, y0) = ((target.x - pad).max(0.0) as usize, (target.y - pad).max(0.0) as usize);
+            let (x0, y0) = (
+                (target.x - pad).max(0.0) as usize,
+                (target.y - pad).max(0.0) as usize,
+            );
             let x1 = ((target.x + target.width + pad) as usize).min(cfg.width);
             let y1 = ((target.y + target.height + pad) as usize).min(cfg.height);
             for y in y0..y1 {
@@ -195,7 +216,10 @@ pub fn render(cfg: &SynthConfig) -> Scene {
 /// frames and `groundtruth.txt`).
 pub fn write(dir: &Path, cfg: &SynthConfig) -> Result<Scene, ImageError> {
     let scene = render(cfg);
-    let io = |e: std::io::Error| ImageError::Decode { path: dir.display().to_string(), message: e.to_string() };
+    let io = |e: std::io::Error| ImageError::Decode {
+        path: dir.display().to_string(),
+        message: e.to_string(),
+    };
     std::fs::create_dir_all(dir.join("img")).map_err(io)?;
     for (k, img) in scene.frames.iter().enumerate() {
         write_png(&dir.join(format!("img/{:06}.png", k + 1)), img)?;
@@ -204,7 +228,10 @@ pub fn write(dir: &Path, cfg: &SynthConfig) -> Result<Scene, ImageError> {
     let gt: String = scene
         .truth
         .iter()
-        .map(|b| b.map(|b| format_results(&[b])).unwrap_or_else(|| nan.to_string()))
+        .map(|b| {
+            b.map(|b| format_results(&[b]))
+                .unwrap_or_else(|| nan.to_string())
+        })
         .collect();
     std::fs::write(dir.join("groundtruth.txt"), gt).map_err(io)?;
     Ok(scene)
@@ -216,9 +243,16 @@ mod tests {
 
     #[test]
     fn scenes_are_deterministic_and_seeds_differ() {
-        let cfg = SynthConfig { frames: 5, ..SynthConfig::default() };
+        let cfg = SynthConfig {
+            frames: 5,
+            ..SynthConfig::default()
+        };
         let (a, b) = (render(&cfg), render(&cfg));
-        assert!(a.frames.iter().zip(&b.frames).all(|(x, y)| x.data == y.data));
+        assert!(a
+            .frames
+            .iter()
+            .zip(&b.frames)
+            .all(|(x, y)| x.data == y.data));
         assert_eq!(a.truth, b.truth);
         let c = render(&SynthConfig { seed: 2, ..cfg });
         assert_ne!(a.frames[0].data, c.frames[0].data);
@@ -226,7 +260,13 @@ mod tests {
 
     #[test]
     fn growth_and_occlusion_show_in_the_truth() {
-        let cfg = SynthConfig { frames: 20, growth: 3.0, aspect_change: 2.0, occlusion: Some((5, 3)), ..SynthConfig::default() };
+        let cfg = SynthConfig {
+            frames: 20,
+            growth: 3.0,
+            aspect_change: 2.0,
+            occlusion: Some((5, 3)),
+            ..SynthConfig::default()
+        };
         let s = render(&cfg);
         let (first, last) = (s.truth[0].unwrap(), s.truth[19].unwrap());
         assert!((last.width * last.height / (first.width * first.height) - 9.0).abs() < 1.0);

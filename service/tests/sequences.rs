@@ -42,7 +42,9 @@ fn table_path() -> PathBuf {
 
 fn colornames() -> Arc<ColorNames> {
     let default = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
-    let path = std::env::var_os(resources::COLORNAMES_ENV).map(PathBuf::from).unwrap_or(default);
+    let path = std::env::var_os(resources::COLORNAMES_ENV)
+        .map(PathBuf::from)
+        .unwrap_or(default);
     resources::colornames(Some(&path)).expect("Color Names table")
 }
 
@@ -64,11 +66,16 @@ fn run_preset(name: &str) -> PresetRun {
         scores.push(Score::new(&seq.groundtruth, &b));
         boxes.push(b);
     }
-    PresetRun { seqs, boxes, scores }
+    PresetRun {
+        seqs,
+        boxes,
+        scores,
+    }
 }
 
 fn reference(kind: &str, seq: &str) -> Vec<Option<Rect>> {
-    dataset::read_results(&dataset::data_root().join(format!("reference/{kind}/{seq}.txt"))).unwrap()
+    dataset::read_results(&dataset::data_root().join(format!("reference/{kind}/{seq}.txt")))
+        .unwrap()
 }
 
 /// Checks (or with IBRI_BLESS=1 records) the preset's rows of the table.
@@ -78,12 +85,23 @@ fn check_table(preset: &str, run: &PresetRun, reference_kind: Option<&str>) {
         .iter()
         .enumerate()
         .map(|(i, seq)| {
-            let reference_iou = reference_kind.map(|k| mean_iou(&run.boxes[i], &reference(k, &seq.name)));
-            (seq.name.clone(), Row { precision: run.scores[i].precision, auc: run.scores[i].auc, reference_iou })
+            let reference_iou =
+                reference_kind.map(|k| mean_iou(&run.boxes[i], &reference(k, &seq.name)));
+            (
+                seq.name.clone(),
+                Row {
+                    precision: run.scores[i].precision,
+                    auc: run.scores[i].auc,
+                    reference_iou,
+                },
+            )
         })
         .collect();
     for (seq, row) in &measured {
-        eprintln!("{preset} {seq}: precision {:.3} AUC {:.3} reference IoU {:?}", row.precision, row.auc, row.reference_iou);
+        eprintln!(
+            "{preset} {seq}: precision {:.3} AUC {:.3} reference IoU {:?}",
+            row.precision, row.auc, row.reference_iou
+        );
     }
     if std::env::var_os("IBRI_BLESS").is_some() {
         bless(preset, measured);
@@ -91,14 +109,33 @@ fn check_table(preset: &str, run: &PresetRun, reference_kind: Option<&str>) {
     }
     let text = std::fs::read_to_string(table_path()).expect("regression table");
     let table: Table = toml::from_str(&text).expect("valid table");
-    let expected = table.get(preset).unwrap_or_else(|| panic!("no rows for {preset} in the table"));
-    assert_eq!(expected.keys().collect::<Vec<_>>(), measured.keys().collect::<Vec<_>>(), "{preset}: sequences");
+    let expected = table
+        .get(preset)
+        .unwrap_or_else(|| panic!("no rows for {preset} in the table"));
+    assert_eq!(
+        expected.keys().collect::<Vec<_>>(),
+        measured.keys().collect::<Vec<_>>(),
+        "{preset}: sequences"
+    );
     for (seq, want) in expected {
         let got = &measured[seq];
-        assert!((got.precision - want.precision).abs() <= SCORE_TOLERANCE, "{preset} {seq}: precision {} vs {}", got.precision, want.precision);
-        assert!((got.auc - want.auc).abs() <= SCORE_TOLERANCE, "{preset} {seq}: AUC {} vs {}", got.auc, want.auc);
+        assert!(
+            (got.precision - want.precision).abs() <= SCORE_TOLERANCE,
+            "{preset} {seq}: precision {} vs {}",
+            got.precision,
+            want.precision
+        );
+        assert!(
+            (got.auc - want.auc).abs() <= SCORE_TOLERANCE,
+            "{preset} {seq}: AUC {} vs {}",
+            got.auc,
+            want.auc
+        );
         if let (Some(g), Some(w)) = (got.reference_iou, want.reference_iou) {
-            assert!(g >= w - IOU_TOLERANCE, "{preset} {seq}: IoU against the reference fell to {g} (table {w})");
+            assert!(
+                g >= w - IOU_TOLERANCE,
+                "{preset} {seq}: IoU against the reference fell to {g} (table {w})"
+            );
         }
     }
 }
@@ -115,14 +152,25 @@ fn bless(preset: &str, rows: BTreeMap<String, Row>) {
         .into_iter()
         .map(|(k, r)| {
             let round = |v: f64| (v * 1e4).round() / 1e4;
-            (k, Row { precision: round(r.precision), auc: round(r.auc), reference_iou: r.reference_iou.map(round) })
+            (
+                k,
+                Row {
+                    precision: round(r.precision),
+                    auc: round(r.auc),
+                    reference_iou: r.reference_iou.map(round),
+                },
+            )
         })
         .collect();
     table.insert(preset.into(), rounded);
     let header = "# Precision at 20 px and success AUC of every preset on the dev sequences,\n\
                   # and the mean IoU against the reference trajectory where there is one.\n\
                   # Checked by tests/sequences.rs; regenerate with IBRI_BLESS=1 cargo test --test sequences.\n\n";
-    std::fs::write(table_path(), format!("{header}{}", toml::to_string(&table).unwrap())).unwrap();
+    std::fs::write(
+        table_path(),
+        format!("{header}{}", toml::to_string(&table).unwrap()),
+    )
+    .unwrap();
 }
 
 #[test]
@@ -138,9 +186,22 @@ fn ibri_reference_agrees_with_the_authors_code() {
         ref_scores.push(Score::new(&seq.groundtruth, &theirs));
     }
     assert!(close >= 6, "mean IoU >= 0.9 on only {close} of 7 sequences");
-    let (ours, theirs) = (Score::combine(&run.scores, false), Score::combine(&ref_scores, false));
-    assert!((ours.precision - theirs.precision).abs() <= 0.01, "precision {} vs {}", ours.precision, theirs.precision);
-    assert!((ours.auc - theirs.auc).abs() <= 0.01, "AUC {} vs {}", ours.auc, theirs.auc);
+    let (ours, theirs) = (
+        Score::combine(&run.scores, false),
+        Score::combine(&ref_scores, false),
+    );
+    assert!(
+        (ours.precision - theirs.precision).abs() <= 0.01,
+        "precision {} vs {}",
+        ours.precision,
+        theirs.precision
+    );
+    assert!(
+        (ours.auc - theirs.auc).abs() <= 0.01,
+        "AUC {} vs {}",
+        ours.auc,
+        theirs.auc
+    );
     check_table("ibri-reference", &run, Some("IBRI-reference"));
 }
 

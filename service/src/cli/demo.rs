@@ -21,9 +21,19 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
     let dir = tempfile::tempdir()?;
     let seq_dir = dir.path().join("synthetic");
-    let cfg = SynthConfig { frames: a.frames, seed: a.seed, ..SynthConfig::default() };
+    let cfg = SynthConfig {
+        frames: a.frames,
+        seed: a.seed,
+        ..SynthConfig::default()
+    };
     synth::write(&seq_dir, &cfg)?;
-    println!("synthetic scene: {} frames of {}x{} in {}", cfg.frames, cfg.width, cfg.height, seq_dir.display());
+    println!(
+        "synthetic scene: {} frames of {}x{} in {}",
+        cfg.frames,
+        cfg.width,
+        cfg.height,
+        seq_dir.display()
+    );
     let seq = Sequence::open(&seq_dir)?;
     super::track::track_all(&a.tracker, &[seq], &dir.path().join("results"))?;
     Ok(())

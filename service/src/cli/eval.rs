@@ -37,17 +37,24 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
     let seqs = dataset::discover(&a.sequences)?;
     let mut reports: Vec<(String, TrackerReport)> = Vec::new();
     for spec in &a.results {
-        let (name, dir) = spec.split_once('=').with_context(|| format!("--results {spec}: expected NAME=DIR"))?;
+        let (name, dir) = spec
+            .split_once('=')
+            .with_context(|| format!("--results {spec}: expected NAME=DIR"))?;
         let mut per_seq = BTreeMap::new();
         for seq in &seqs {
             let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
-            let boxes = dataset::read_results(&file).with_context(|| format!("results of {name}"))?;
+            let boxes =
+                dataset::read_results(&file).with_context(|| format!("results of {name}"))?;
             per_seq.insert(seq.name.clone(), Score::new(&seq.groundtruth, &boxes));
         }
         let all: Vec<Score> = per_seq.values().cloned().collect();
         reports.push((
             name.to_string(),
-            TrackerReport { overall: Score::combine(&all, false), frame_weighted: Score::combine(&all, true), sequences: per_seq },
+            TrackerReport {
+                overall: Score::combine(&all, false),
+                frame_weighted: Score::combine(&all, true),
+                sequences: per_seq,
+            },
         ));
     }
     print!("{:<16}", "tracker");
@@ -63,16 +70,24 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
         println!(
             " {:>13} {:>15}",
             format!("{:.3}/{:.3}", r.overall.precision, r.overall.auc),
-            format!("{:.3}/{:.3}", r.frame_weighted.precision, r.frame_weighted.auc)
+            format!(
+                "{:.3}/{:.3}",
+                r.frame_weighted.precision, r.frame_weighted.auc
+            )
         );
     }
     println!("(precision at 20 px / success AUC; NaN frames excluded)");
     if let Some(path) = &a.json {
-        let map: BTreeMap<&str, &TrackerReport> = reports.iter().map(|(n, r)| (n.as_str(), r)).collect();
-        std::fs::write(path, serde_json::to_string_pretty(&map)?).with_context(|| format!("writing {}", path.display()))?;
+        let map: BTreeMap<&str, &TrackerReport> =
+            reports.iter().map(|(n, r)| (n.as_str(), r)).collect();
+        std::fs::write(path, serde_json::to_string_pretty(&map)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &a.plot {
-        let overall: Vec<(String, Score)> = reports.iter().map(|(n, r)| (n.clone(), r.overall.clone())).collect();
+        let overall: Vec<(String, Score)> = reports
+            .iter()
+            .map(|(n, r)| (n.clone(), r.overall.clone()))
+            .collect();
         plot::draw(path, &overall)?;
         println!("plots written to {}", path.display());
     }

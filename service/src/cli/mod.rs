@@ -17,7 +17,11 @@ use crate::resources::{self, ResourceError};
 use crate::tracker::{ColorNames, Params};
 
 #[derive(Debug, Parser)]
-#[command(name = "ibri", version, about = "IBRI visual object tracking: tracker, evaluation and service tools")]
+#[command(
+    name = "ibri",
+    version,
+    about = "IBRI visual object tracking: tracker, evaluation and service tools"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -13,11 +13,18 @@ pub(crate) struct PresetsArgs {
 pub(crate) fn run(args: PresetsArgs) -> anyhow::Result<()> {
     let names: Vec<String> = match args.name {
         Some(n) => vec![n],
-        None => presets::BUILTIN.iter().map(|(n, _)| n.to_string()).collect(),
+        None => presets::BUILTIN
+            .iter()
+            .map(|(n, _)| n.to_string())
+            .collect(),
     };
     for name in names {
         let p = presets::load(&name, &[])?;
-        let default = if name == presets::DEFAULT { " (default)" } else { "" };
+        let default = if name == presets::DEFAULT {
+            " (default)"
+        } else {
+            ""
+        };
         println!("# preset: {name}{default}\n{}", presets::to_toml(&p));
     }
     Ok(())

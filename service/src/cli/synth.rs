@@ -27,12 +27,18 @@ pub(crate) struct SynthArgs {
 
 fn parse_occlusion(s: &str) -> Result<(usize, usize), String> {
     let (a, b) = s.split_once(':').ok_or("expected START:LENGTH")?;
-    Ok((a.parse().map_err(|e| format!("{e}"))?, b.parse().map_err(|e| format!("{e}"))?))
+    Ok((
+        a.parse().map_err(|e| format!("{e}"))?,
+        b.parse().map_err(|e| format!("{e}"))?,
+    ))
 }
 
 pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
-    anyhow::ensure!(a.growth > 0.0 && a.aspect_change > 0.0, "--growth and --aspect-change must be positive");
+    anyhow::ensure!(
+        a.growth > 0.0 && a.aspect_change > 0.0,
+        "--growth and --aspect-change must be positive"
+    );
     let cfg = SynthConfig {
         frames: a.frames,
         seed: a.seed,

@@ -30,8 +30,13 @@ pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
     for s in &a.sequences {
         seqs.extend(dataset::discover(s)?);
     }
-    let preset_name = Path::new(&a.tracker.preset).file_stem().map(|s| s.to_string_lossy().into_owned());
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(preset_name.unwrap_or_default()));
+    let preset_name = Path::new(&a.tracker.preset)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned());
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(preset_name.unwrap_or_default()));
     track_all(&a.tracker, &seqs, &out)?;
     Ok(())
 }
@@ -43,21 +48,32 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
     let (table, missing) = t.colornames(&params);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     println!("preset {}, results in {}", t.preset, out.display());
-    println!("{:<14} {:>6} {:>9} {:>9} {:>7}", "sequence", "frames", "fps", "precision", "AUC");
+    println!(
+        "{:<14} {:>6} {:>9} {:>9} {:>7}",
+        "sequence", "frames", "fps", "precision", "AUC"
+    );
     let mut scores = Vec::new();
     let mut total_frames = 0usize;
     let mut total_time = 0.0f64;
     for seq in seqs {
         let bar = ProgressBar::new(seq.frames.len() as u64).with_style(
-            ProgressStyle::with_template("{msg:<14} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{msg:<14} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         bar.set_message(seq.name.clone());
         let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
         bar.finish_and_clear();
         let run = match (result, &missing) {
-            (Err(RunError::Tracker { source: TrackerError::MissingColorNames, .. }), Some(why)) => {
+            (
+                Err(RunError::Tracker {
+                    source: TrackerError::MissingColorNames,
+                    ..
+                }),
+                Some(why),
+            ) => {
                 anyhow::bail!("{}: {why}", seq.name)
             }
             (r, _) => r?,
@@ -82,10 +98,20 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
     let overall = Score::combine(&scores, false);
     if seqs.len() > 1 {
         let weighted = Score::combine(&scores, true);
-        let fps = if total_time > 0.0 { total_frames as f64 / total_time } else { 0.0 };
+        let fps = if total_time > 0.0 {
+            total_frames as f64 / total_time
+        } else {
+            0.0
+        };
         println!(
             "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3}   (frame-weighted {:.3} / {:.3})",
-            "overall", total_frames, fps, overall.precision, overall.auc, weighted.precision, weighted.auc
+            "overall",
+            total_frames,
+            fps,
+            overall.precision,
+            overall.auc,
+            weighted.precision,
+            weighted.auc
         );
     }
     Ok(overall)

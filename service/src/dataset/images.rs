@@ -33,7 +33,9 @@ impl Image {
 }
 
 fn extension(path: &Path) -> String {
-    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default()
 }
 
 /// Whether `path` names a frame file this module decodes.
@@ -44,7 +46,10 @@ pub fn is_image(path: &Path) -> bool {
 /// Decodes a JPEG or PNG file to RGB8 (colour) or Gray8.
 pub fn decode(path: &Path) -> Result<Image, ImageError> {
     let name = path.display().to_string();
-    let err = |m: String| ImageError::Decode { path: name.clone(), message: m };
+    let err = |m: String| ImageError::Decode {
+        path: name.clone(),
+        message: m,
+    };
     let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
     match extension(path).as_str() {
         "jpg" | "jpeg" => decode_jpeg(&bytes).map_err(err),
@@ -53,9 +58,19 @@ pub fn decode(path: &Path) -> Result<Image, ImageError> {
                 .map_err(|e| err(e.to_string()))?;
             let (width, height) = (img.width() as usize, img.height() as usize);
             Ok(if img.color().has_color() {
-                Image { data: img.into_rgb8().into_raw(), width, height, format: PixelFormat::Rgb8 }
+                Image {
+                    data: img.into_rgb8().into_raw(),
+                    width,
+                    height,
+                    format: PixelFormat::Rgb8,
+                }
             } else {
-                Image { data: img.into_luma8().into_raw(), width, height, format: PixelFormat::Gray8 }
+                Image {
+                    data: img.into_luma8().into_raw(),
+                    width,
+                    height,
+                    format: PixelFormat::Gray8,
+                }
             })
         }
         _ => Err(ImageError::Unsupported { path: name }),
@@ -72,12 +87,22 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Image, String> {
             let mut s = d.grayscale().map_err(|e| e.to_string())?;
             let data: Vec<u8> = s.read_scanlines().map_err(|e| e.to_string())?;
             s.finish().map_err(|e| e.to_string())?;
-            Ok(Image { data, width, height, format: PixelFormat::Gray8 })
+            Ok(Image {
+                data,
+                width,
+                height,
+                format: PixelFormat::Gray8,
+            })
         } else {
             let mut s = d.rgb().map_err(|e| e.to_string())?;
             let px: Vec<[u8; 3]> = s.read_scanlines().map_err(|e| e.to_string())?;
             s.finish().map_err(|e| e.to_string())?;
-            Ok(Image { data: px.concat(), width, height, format: PixelFormat::Rgb8 })
+            Ok(Image {
+                data: px.concat(),
+                width,
+                height,
+                format: PixelFormat::Rgb8,
+            })
         }
     })
     .unwrap_or_else(|_| Err("corrupt JPEG data".into()))
@@ -85,12 +110,22 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Image, String> {
 
 /// Writes a Gray8 or RGB8 image as PNG.
 pub fn write_png(path: &Path, img: &Image) -> Result<(), ImageError> {
-    let err = |m: String| ImageError::Decode { path: path.display().to_string(), message: m };
+    let err = |m: String| ImageError::Decode {
+        path: path.display().to_string(),
+        message: m,
+    };
     let color = match img.format {
         PixelFormat::Gray8 => image::ExtendedColorType::L8,
         PixelFormat::Rgb8 => image::ExtendedColorType::Rgb8,
         other => return Err(err(format!("cannot write {other:?} as PNG"))),
     };
-    image::save_buffer_with_format(path, &img.data, img.width as u32, img.height as u32, color, image::ImageFormat::Png)
-        .map_err(|e| err(e.to_string()))
+    image::save_buffer_with_format(
+        path,
+        &img.data,
+        img.width as u32,
+        img.height as u32,
+        color,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| err(e.to_string()))
 }

@@ -14,17 +14,28 @@ use crate::tracker::Rect;
 #[derive(Debug, Error)]
 pub enum DatasetError {
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{0}: neither a sequence (img/ and groundtruth.txt) nor a folder of sequences")]
     NotASequence(PathBuf),
     #[error("{path}: no JPEG or PNG frames in img/")]
     NoFrames { path: PathBuf },
     #[error("{path} line {line}: expected four numbers x,y,w,h, got {text:?}")]
-    BadLine { path: PathBuf, line: usize, text: String },
+    BadLine {
+        path: PathBuf,
+        line: usize,
+        text: String,
+    },
     #[error("{path}: the first box must be a finite box of positive size")]
     BadFirstBox { path: PathBuf },
     #[error("{path}: {boxes} ground-truth boxes for {frames} frames")]
-    LengthMismatch { path: PathBuf, boxes: usize, frames: usize },
+    LengthMismatch {
+        path: PathBuf,
+        boxes: usize,
+        frames: usize,
+    },
 }
 
 /// One sequence: its frames and ground truth (`None` where the target is
@@ -38,7 +49,10 @@ pub struct Sequence {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
-    move |source| DatasetError::Io { path: path.to_path_buf(), source }
+    move |source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn is_sequence(dir: &Path) -> bool {
@@ -85,8 +99,16 @@ impl Sequence {
                 frames: frames.len(),
             });
         }
-        let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        Ok(Sequence { name, dir: dir.to_path_buf(), frames, groundtruth })
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(Sequence {
+            name,
+            dir: dir.to_path_buf(),
+            frames,
+            groundtruth,
+        })
     }
 
     /// The initial box (the first ground-truth row, checked when parsed).
@@ -109,9 +131,17 @@ pub fn parse_groundtruth(text: &str, path: &Path) -> Result<Vec<Option<Rect>>, D
             .filter(|s| !s.is_empty())
             .map(|s| s.parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| DatasetError::BadLine { path: path.into(), line: i + 1, text: line.into() })?;
+            .map_err(|_| DatasetError::BadLine {
+                path: path.into(),
+                line: i + 1,
+                text: line.into(),
+            })?;
         let [x, y, w, h] = values[..] else {
-            return Err(DatasetError::BadLine { path: path.into(), line: i + 1, text: line.into() });
+            return Err(DatasetError::BadLine {
+                path: path.into(),
+                line: i + 1,
+                text: line.into(),
+            });
         };
         let rect = Rect::from_one_based(x, y, w, h);
         boxes.push((rect.is_finite() && w > 0.0 && h > 0.0).then_some(rect));
@@ -154,19 +184,45 @@ mod tests {
     #[test]
     fn parses_separators_nan_rows_and_rejects_garbage() {
         let p = Path::new("gt.txt");
-        let b = parse_groundtruth("1,2,3,4\n5\t6\t7\t8\n9 10 11 12\nNaN,NaN,NaN,NaN\n1,1,0,0\n", p).unwrap();
+        let b = parse_groundtruth(
+            "1,2,3,4\n5\t6\t7\t8\n9 10 11 12\nNaN,NaN,NaN,NaN\n1,1,0,0\n",
+            p,
+        )
+        .unwrap();
         assert_eq!(b.len(), 5);
-        assert_eq!(b[0], Some(Rect { x: 0.0, y: 1.0, width: 3.0, height: 4.0 }));
+        assert_eq!(
+            b[0],
+            Some(Rect {
+                x: 0.0,
+                y: 1.0,
+                width: 3.0,
+                height: 4.0
+            })
+        );
         assert_eq!(b[2].unwrap().to_one_based(), [9.0, 10.0, 11.0, 12.0]);
         assert_eq!((b[3], b[4]), (None, None));
-        assert!(matches!(parse_groundtruth("NaN,NaN,NaN,NaN\n", p), Err(DatasetError::BadFirstBox { .. })));
-        assert!(matches!(parse_groundtruth("1,2,3\n", p), Err(DatasetError::BadLine { line: 1, .. })));
-        assert!(matches!(parse_groundtruth("1,2,3,4\na,b,c,d\n", p), Err(DatasetError::BadLine { line: 2, .. })));
+        assert!(matches!(
+            parse_groundtruth("NaN,NaN,NaN,NaN\n", p),
+            Err(DatasetError::BadFirstBox { .. })
+        ));
+        assert!(matches!(
+            parse_groundtruth("1,2,3\n", p),
+            Err(DatasetError::BadLine { line: 1, .. })
+        ));
+        assert!(matches!(
+            parse_groundtruth("1,2,3,4\na,b,c,d\n", p),
+            Err(DatasetError::BadLine { line: 2, .. })
+        ));
     }
 
     #[test]
     fn results_round_trip_at_full_precision() {
-        let r = Rect { x: 561.4561767578125, y: 125.39022827148438, width: 20.0, height: 23.000000000000004 };
+        let r = Rect {
+            x: 561.4561767578125,
+            y: 125.39022827148438,
+            width: 20.0,
+            height: 23.000000000000004,
+        };
         let text = format_results(&[r]);
         let back = parse_groundtruth(&text, Path::new("r.txt")).unwrap();
         assert_eq!(back[0], Some(r));

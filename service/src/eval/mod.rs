@@ -25,7 +25,11 @@ pub fn iou(a: &Rect, b: &Rect) -> f64 {
     let h = ((a.y + a.height).min(b.y + b.height) - a.y.max(b.y)).max(0.0);
     let inter = w * h;
     let union = a.width * a.height + b.width * b.height - inter;
-    if union > 0.0 { inter / union } else { 0.0 }
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
 }
 
 /// Distance between box centres.
@@ -68,9 +72,16 @@ impl Score {
             }
         }
         let frames = errors.len();
-        let frac = |k: usize| if frames == 0 { 0.0 } else { k as f64 / frames as f64 };
-        let precision_curve: Vec<f64> =
-            (0..PRECISION_STEPS).map(|t| frac(errors.iter().filter(|&&e| e <= t as f64).count())).collect();
+        let frac = |k: usize| {
+            if frames == 0 {
+                0.0
+            } else {
+                k as f64 / frames as f64
+            }
+        };
+        let precision_curve: Vec<f64> = (0..PRECISION_STEPS)
+            .map(|t| frac(errors.iter().filter(|&&e| e <= t as f64).count()))
+            .collect();
         let success_curve: Vec<f64> = (0..SUCCESS_STEPS)
             .map(|t| frac(overlaps.iter().filter(|&&o| o > t as f64 * 0.05).count()))
             .collect();
@@ -80,7 +91,13 @@ impl Score {
     fn from_curves(frames: usize, precision_curve: Vec<f64>, success_curve: Vec<f64>) -> Score {
         let precision = precision_curve[PRECISION_THRESHOLD as usize];
         let auc = success_curve.iter().sum::<f64>() / success_curve.len() as f64;
-        Score { frames, precision_curve, success_curve, precision, auc }
+        Score {
+            frames,
+            precision_curve,
+            success_curve,
+            precision,
+            auc,
+        }
     }
 
     /// The average of per-sequence curves (`frame_weighted` false, the
@@ -91,19 +108,35 @@ impl Score {
         let avg = |curve: fn(&Score) -> &Vec<f64>, len: usize| -> Vec<f64> {
             (0..len)
                 .map(|i| {
-                    if total == 0.0 { 0.0 } else { scores.iter().map(|s| weight(s) * curve(s)[i]).sum::<f64>() / total }
+                    if total == 0.0 {
+                        0.0
+                    } else {
+                        scores.iter().map(|s| weight(s) * curve(s)[i]).sum::<f64>() / total
+                    }
                 })
                 .collect()
         };
         let frames = scores.iter().map(|s| s.frames).sum();
-        Score::from_curves(frames, avg(|s| &s.precision_curve, PRECISION_STEPS), avg(|s| &s.success_curve, SUCCESS_STEPS))
+        Score::from_curves(
+            frames,
+            avg(|s| &s.precision_curve, PRECISION_STEPS),
+            avg(|s| &s.success_curve, SUCCESS_STEPS),
+        )
     }
 }
 
 /// Mean per-frame IoU between two trajectories (frames where both have a box).
 pub fn mean_iou(a: &[Option<Rect>], b: &[Option<Rect>]) -> f64 {
-    let v: Vec<f64> = a.iter().zip(b).filter_map(|(x, y)| Some(iou(x.as_ref()?, y.as_ref()?))).collect();
-    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+    let v: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .filter_map(|(x, y)| Some(iou(x.as_ref()?, y.as_ref()?)))
+        .collect();
+    if v.is_empty() {
+        0.0
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
 }
 
 #[cfg(test)]
@@ -111,7 +144,12 @@ mod tests {
     use super::*;
 
     fn r(x: f64, y: f64, w: f64, h: f64) -> Option<Rect> {
-        Some(Rect { x, y, width: w, height: h })
+        Some(Rect {
+            x,
+            y,
+            width: w,
+            height: h,
+        })
     }
 
     #[test]
@@ -125,8 +163,18 @@ mod tests {
 
     #[test]
     fn overlap_and_centre_error_follow_the_toolkit_definitions() {
-        let a = Rect { x: 0.0, y: 0.0, width: 10.0, height: 10.0 };
-        let b = Rect { x: 5.0, y: 0.0, width: 10.0, height: 10.0 };
+        let a = Rect {
+            x: 0.0,
+            y: 0.0,
+            width: 10.0,
+            height: 10.0,
+        };
+        let b = Rect {
+            x: 5.0,
+            y: 0.0,
+            width: 10.0,
+            height: 10.0,
+        };
         assert!((iou(&a, &b) - 50.0 / 150.0).abs() < 1e-12);
         assert_eq!(centre_error(&a, &b), 5.0);
         let far = Rect { x: 100.0, ..a };
@@ -139,7 +187,12 @@ mod tests {
 
     #[test]
     fn overall_scores_average_curves_per_sequence_or_per_frame() {
-        let a = Rect { x: 0.0, y: 0.0, width: 10.0, height: 10.0 };
+        let a = Rect {
+            x: 0.0,
+            y: 0.0,
+            width: 10.0,
+            height: 10.0,
+        };
         let good = Score::new(&[Some(a)], &[Some(a)]);
         let bad = Score::new(&[Some(a), Some(a), Some(a)], &[None, None, None]);
         let per_seq = Score::combine(&[good.clone(), bad.clone()], false);

@@ -18,14 +18,18 @@ pub enum PlotError {
 }
 
 /// Fonts tried when `IBRI_FONT` is not set (Debian's fonts-dejavu-core).
-const FONT_PATHS: [&str; 2] =
-    ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"];
+const FONT_PATHS: [&str; 2] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
 
 /// Registers a system font once per process as plotters' "sans-serif".
 fn register_font() -> Result<(), PlotError> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let ok = *DONE.get_or_init(|| {
-        let candidates = std::env::var("IBRI_FONT").into_iter().chain(FONT_PATHS.iter().map(|s| s.to_string()));
+        let candidates = std::env::var("IBRI_FONT")
+            .into_iter()
+            .chain(FONT_PATHS.iter().map(|s| s.to_string()));
         for path in candidates {
             if let Ok(bytes) = std::fs::read(&path) {
                 // plotters keeps fonts for the life of the process.
@@ -37,14 +41,21 @@ fn register_font() -> Result<(), PlotError> {
         }
         false
     });
-    if ok { Ok(()) } else { Err(PlotError::NoFont(FONT_PATHS.join(", "))) }
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::NoFont(FONT_PATHS.join(", ")))
+    }
 }
 
 /// Draws the precision plot (left) and success plot (right) of the named
 /// overall scores into `path`.
 pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
     register_font()?;
-    let err = |e: &dyn std::fmt::Display| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() };
+    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
     let root = BitMapBackend::new(path, (1400, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (left, right) = root.split_horizontally(700);
@@ -54,8 +65,24 @@ pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
     success.sort_by(|a, b| b.1.auc.total_cmp(&a.1.auc));
 
     let panels = [
-        (left, "Precision plot", "Location error threshold (px)", "Precision", 50.0, &precision, true),
-        (right, "Success plot", "Overlap threshold", "Success rate", 1.0, &success, false),
+        (
+            left,
+            "Precision plot",
+            "Location error threshold (px)",
+            "Precision",
+            50.0,
+            &precision,
+            true,
+        ),
+        (
+            right,
+            "Success plot",
+            "Overlap threshold",
+            "Success rate",
+            1.0,
+            &success,
+            false,
+        ),
     ];
     for (area, title, xlabel, ylabel, xmax, list, is_precision) in panels {
         let mut chart = ChartBuilder::on(&area)
@@ -65,13 +92,22 @@ pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
             .y_label_area_size(55)
             .build_cartesian_2d(0.0..xmax, 0.0..1.0)
             .map_err(|e| err(&e))?;
-        chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .draw()
+            .map_err(|e| err(&e))?;
         for (i, (name, s)) in list.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
             let points: Vec<(f64, f64)> = if is_precision {
-                (0..PRECISION_STEPS).map(|t| (t as f64, s.precision_curve[t])).collect()
+                (0..PRECISION_STEPS)
+                    .map(|t| (t as f64, s.precision_curve[t]))
+                    .collect()
             } else {
-                (0..SUCCESS_STEPS).map(|t| (t as f64 * 0.05, s.success_curve[t])).collect()
+                (0..SUCCESS_STEPS)
+                    .map(|t| (t as f64 * 0.05, s.success_curve[t]))
+                    .collect()
             };
             let label = if is_precision {
                 format!("{name} [{:.3}]", s.precision)
@@ -82,9 +118,15 @@ pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
                 .map_err(|e| err(&e))?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
         }
-        let position = if is_precision { SeriesLabelPosition::LowerRight } else { SeriesLabelPosition::LowerLeft };
+        let position = if is_precision {
+            SeriesLabelPosition::LowerRight
+        } else {
+            SeriesLabelPosition::LowerLeft
+        };
         chart
             .configure_series_labels()
             .position(position)

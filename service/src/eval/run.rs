@@ -14,9 +14,16 @@ pub enum RunError {
     #[error(transparent)]
     Image(#[from] ImageError),
     #[error("{sequence}: {source}")]
-    Tracker { sequence: String, source: TrackerError },
+    Tracker {
+        sequence: String,
+        source: TrackerError,
+    },
     #[error("{sequence} frame {frame}: {message}")]
-    Frame { sequence: String, frame: usize, message: String },
+    Frame {
+        sequence: String,
+        frame: usize,
+        message: String,
+    },
 }
 
 /// The outcome of one run.
@@ -34,7 +41,11 @@ impl Run {
     /// Frames per second of the update calls.
     pub fn fps(&self) -> f64 {
         let updates = self.boxes.len().saturating_sub(1);
-        if self.update_time.is_zero() { 0.0 } else { updates as f64 / self.update_time.as_secs_f64() }
+        if self.update_time.is_zero() {
+            0.0
+        } else {
+            updates as f64 / self.update_time.as_secs_f64()
+        }
     }
 }
 
@@ -46,11 +57,20 @@ pub fn run_sequence(
     seq: &Sequence,
     mut progress: impl FnMut(usize),
 ) -> Result<Run, RunError> {
-    let frame_err = |frame: usize, message: String| RunError::Frame { sequence: seq.name.clone(), frame, message };
+    let frame_err = |frame: usize, message: String| RunError::Frame {
+        sequence: seq.name.clone(),
+        frame,
+        message,
+    };
     let first = images::decode(&seq.frames[0])?;
     let view = first.frame().map_err(|e| frame_err(1, e.to_string()))?;
-    let mut tracker = Tracker::new(params, colornames, &view, seq.initial_box())
-        .map_err(|source| RunError::Tracker { sequence: seq.name.clone(), source })?;
+    let mut tracker =
+        Tracker::new(params, colornames, &view, seq.initial_box()).map_err(|source| {
+            RunError::Tracker {
+                sequence: seq.name.clone(),
+                source,
+            }
+        })?;
     let mut boxes = vec![seq.initial_box()];
     let mut update_time = Duration::ZERO;
     let mut stages = StageTimes::default();
@@ -68,5 +88,9 @@ pub fn run_sequence(
         boxes.push(e.rect);
         progress(k + 1);
     }
-    Ok(Run { boxes, update_time, stages })
+    Ok(Run {
+        boxes,
+        update_time,
+        stages,
+    })
 }

@@ -27,9 +27,15 @@ pub enum PresetError {
     #[error("unknown preset '{0}' (built-in: ibri-reference, ibri, ibri-no-da, arcf; or a path to a .toml file)")]
     Unknown(String),
     #[error("cannot read preset file {path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("preset {name}: {source}")]
-    Toml { name: String, source: toml::de::Error },
+    Toml {
+        name: String,
+        source: toml::de::Error,
+    },
     #[error("preset {0}: 'base' must be a preset name")]
     BadBase(String),
     #[error("preset {0}: its bases form a cycle")]
@@ -48,17 +54,24 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
     let mut table = resolve(name, 0)?;
     let known: Vec<String> = table.keys().cloned().collect();
     for o in overrides {
-        let (key, value) = o.split_once('=').ok_or_else(|| PresetError::SetSyntax(o.clone()))?;
+        let (key, value) = o
+            .split_once('=')
+            .ok_or_else(|| PresetError::SetSyntax(o.clone()))?;
         let key = key.trim();
         if !table.contains_key(key) {
-            return Err(PresetError::SetUnknown { key: key.into(), known: known.join(", ") });
+            return Err(PresetError::SetUnknown {
+                key: key.into(),
+                known: known.join(", "),
+            });
         }
         table.insert(key.into(), parse_value(value.trim()));
     }
     let params: Params = Value::Table(table)
         .try_into()
         .map_err(|e: toml::de::Error| PresetError::Invalid(e.to_string()))?;
-    params.validate().map_err(|e| PresetError::Invalid(e.to_string()))?;
+    params
+        .validate()
+        .map_err(|e| PresetError::Invalid(e.to_string()))?;
     Ok(params)
 }
 
@@ -77,12 +90,18 @@ fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
     }
     let text = match BUILTIN.iter().find(|(n, _)| *n == name) {
         Some((_, text)) => text.to_string(),
-        None if name.ends_with(".toml") => std::fs::read_to_string(Path::new(name))
-            .map_err(|source| PresetError::Read { path: name.into(), source })?,
+        None if name.ends_with(".toml") => {
+            std::fs::read_to_string(Path::new(name)).map_err(|source| PresetError::Read {
+                path: name.into(),
+                source,
+            })?
+        }
         None => return Err(PresetError::Unknown(name.into())),
     };
-    let mut table: Table =
-        text.parse().map_err(|source| PresetError::Toml { name: name.into(), source })?;
+    let mut table: Table = text.parse().map_err(|source| PresetError::Toml {
+        name: name.into(),
+        source,
+    })?;
     match table.remove("base") {
         None => Ok(table),
         Some(Value::String(base)) => {
@@ -124,21 +143,46 @@ mod tests {
         };
         assert_eq!(back, reference);
         let no_da = load("ibri-no-da", &[]).unwrap();
-        assert_eq!(Params { bucketing: true, ..no_da }, paper);
+        assert_eq!(
+            Params {
+                bucketing: true,
+                ..no_da
+            },
+            paper
+        );
         let arcf = load("arcf", &[]).unwrap();
-        assert_eq!((arcf.history_length, arcf.admm_lambda, arcf.bucketing), (1, 0.01, false));
+        assert_eq!(
+            (arcf.history_length, arcf.admm_lambda, arcf.bucketing),
+            (1, 0.01, false)
+        );
     }
 
     #[test]
     fn overrides_apply_and_bad_ones_are_named() {
-        let p = load("ibri", &["admm_lambda=2.5".into(), "bucketing=false".into()]).unwrap();
+        let p = load(
+            "ibri",
+            &["admm_lambda=2.5".into(), "bucketing=false".into()],
+        )
+        .unwrap();
         assert_eq!((p.admm_lambda, p.bucketing), (2.5, false));
         let p = load("ibri", &["history_term=spatial".into()]).unwrap();
         assert_eq!(p.history_term, HistoryTerm::Spatial);
-        assert!(matches!(load("ibri", &["nope=1".into()]), Err(PresetError::SetUnknown { .. })));
-        assert!(matches!(load("ibri", &["admm_lambda".into()]), Err(PresetError::SetSyntax(_))));
-        assert!(matches!(load("ibri", &["admm_lambda=x".into()]), Err(PresetError::Invalid(_))));
-        assert!(matches!(load("ibri", &["scale_step=0.5".into()]), Err(PresetError::Invalid(_))));
+        assert!(matches!(
+            load("ibri", &["nope=1".into()]),
+            Err(PresetError::SetUnknown { .. })
+        ));
+        assert!(matches!(
+            load("ibri", &["admm_lambda".into()]),
+            Err(PresetError::SetSyntax(_))
+        ));
+        assert!(matches!(
+            load("ibri", &["admm_lambda=x".into()]),
+            Err(PresetError::Invalid(_))
+        ));
+        assert!(matches!(
+            load("ibri", &["scale_step=0.5".into()]),
+            Err(PresetError::Invalid(_))
+        ));
         assert!(matches!(load("nope", &[]), Err(PresetError::Unknown(_))));
     }
 

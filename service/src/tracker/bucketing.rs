@@ -52,7 +52,8 @@ impl Buckets {
     /// attenuated.
     pub(crate) fn apply(&mut self, m: &mut [f32]) -> usize {
         let m_max = m.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        if !(m_max > 0.0) {
+        // Also catches NaN maps: nothing is masked then.
+        if m_max.is_nan() || m_max <= 0.0 {
             return 0;
         }
         self.regional_maxima(m);
@@ -60,7 +61,8 @@ impl Buckets {
         let mut masked = 0;
         for &(r0, rl) in &self.ranges {
             for &(c0, cl) in &self.ranges {
-                let cells = || (r0..r0 + rl).flat_map(move |r| (c0..c0 + cl).map(move |c| r * n + c));
+                let cells =
+                    || (r0..r0 + rl).flat_map(move |r| (c0..c0 + cl).map(move |c| r * n + c));
                 let bucket_max = cells().map(|i| m[i]).fold(f32::NEG_INFINITY, f32::max);
                 if rl == 0 || cl == 0 || bucket_max == m_max {
                     continue;
@@ -126,6 +128,7 @@ impl Buckets {
 }
 
 #[cfg(test)]
+#[allow(clippy::excessive_precision)]
 mod tests {
     use super::*;
 
@@ -152,8 +155,10 @@ mod tests {
         m[23 * n + 10] = 0.55;
         let mut b = Buckets::new(n, 11, 0.47, 2.94);
         b.regional_maxima(&m);
-        let rm: Vec<(usize, usize)> =
-            (0..n * n).filter(|&i| b.regional[i] && m[i] > 0.0).map(|i| (i / n, i % n)).collect();
+        let rm: Vec<(usize, usize)> = (0..n * n)
+            .filter(|&i| b.regional[i] && m[i] > 0.0)
+            .map(|i| (i / n, i % n))
+            .collect();
         assert_eq!(rm, [(5, 30), (19, 19), (22, 10), (30, 5)]);
         let masked = b.apply(&mut m);
         assert_eq!(masked, 2);

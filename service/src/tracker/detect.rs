@@ -8,7 +8,11 @@ use super::fft::Fft2;
 /// Signed frequency (or displacement) of index `k` on an axis of length
 /// `n`: 0, 1, ..., ceil((n-1)/2), -floor((n-1)/2), ..., -1.
 pub(crate) fn signed_index(k: usize, n: usize) -> i64 {
-    if k <= (n - 1).div_ceil(2) { k as i64 } else { k as i64 - n as i64 }
+    if k <= (n - 1).div_ceil(2) {
+        k as i64
+    } else {
+        k as i64 - n as i64
+    }
 }
 
 /// First maximum in column-major order (MATLAB's tie-break): (row, col).
@@ -51,7 +55,7 @@ pub(crate) fn symmetric_inverse(
     let half = n / 2;
     for u in 0..n {
         for v in 0..n {
-            let self_half_column = v == 0 || (n % 2 == 0 && v == half);
+            let self_half_column = v == 0 || (n.is_multiple_of(2) && v == half);
             work[u * n + v] = if v > half {
                 rf[((n - u) % n) * n + (n - v)].conj()
             } else if self_half_column && u > half {
@@ -112,7 +116,11 @@ pub(crate) fn refine_peak(
             *e = Complex64::from_polar(1.0, k * x);
         }
         for u in 0..n {
-            let (mut a0, mut a1, mut a2) = (Complex64::default(), Complex64::default(), Complex64::default());
+            let (mut a0, mut a1, mut a2) = (
+                Complex64::default(),
+                Complex64::default(),
+                Complex64::default(),
+            );
             for v in 0..n {
                 let r = rf[u * n + v];
                 let t = Complex64::new(r.re as f64, r.im as f64) * er[v];
@@ -127,7 +135,11 @@ pub(crate) fn refine_peak(
         let mut s = [Complex64::default(); 6];
         for u in 0..n {
             let e = Complex64::from_polar(1.0, kf[u] * y);
-            let (a0, a1, a2) = (rowsum[3 * u] * e, rowsum[3 * u + 1] * e, rowsum[3 * u + 2] * e);
+            let (a0, a1, a2) = (
+                rowsum[3 * u] * e,
+                rowsum[3 * u + 1] * e,
+                rowsum[3 * u + 2] * e,
+            );
             let ku = kf[u];
             s[0] += a0; // f
             s[1] += a0 * ku; // sum kr
@@ -151,11 +163,18 @@ pub(crate) fn refine_peak(
     }
     let t = (n * n) as f64;
     let mut m = eval(y, x)[0].re / t;
-    if !(m >= m_int as f64) {
+    // A NaN refinement falls back too.
+    if m.is_nan() || m < m_int as f64 {
         (y, x, m) = (y0, x0, m_int as f64);
     }
-    let cells = |a: f64| ((a + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI) * nn / tau;
-    Peak { disp: [cells(y), cells(x)], integer_max: m_int, max: m, index: (r_star, c_star) }
+    let cells =
+        |a: f64| ((a + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI) * nn / tau;
+    Peak {
+        disp: [cells(y), cells(x)],
+        integer_max: m_int,
+        max: m,
+        index: (r_star, c_star),
+    }
 }
 
 /// Buffers of [`refine_peak`].
@@ -167,6 +186,7 @@ pub(crate) struct NewtonScratch {
 }
 
 #[cfg(test)]
+#[allow(clippy::excessive_precision)]
 mod tests {
     use super::*;
 
@@ -178,7 +198,11 @@ mod tests {
         let q_sp: Vec<f32> = (0..t).map(|i| ((i * 7 % 13) as f32 - 6.0) / 6.0).collect();
         let z_sp: Vec<f32> = (0..t).map(|i| ((i * 5 % 11) as f32 - 5.0) / 5.0).collect();
         let mut fft = Fft2::new(n);
-        let to_c = |v: &[f32]| v.iter().map(|&x| Complex32::new(x, 0.0)).collect::<Vec<_>>();
+        let to_c = |v: &[f32]| {
+            v.iter()
+                .map(|&x| Complex32::new(x, 0.0))
+                .collect::<Vec<_>>()
+        };
         let (mut q, mut z) = (to_c(&q_sp), to_c(&z_sp));
         fft.forward(&mut q);
         fft.forward(&mut z);
@@ -192,7 +216,8 @@ mod tests {
                 let mut s = 0.0f64;
                 for r in 0..n {
                     for c in 0..n {
-                        s += q_sp[r * n + c] as f64 * z_sp[((r + dr) % n) * n + (c + dc) % n] as f64;
+                        s +=
+                            q_sp[r * n + c] as f64 * z_sp[((r + dr) % n) * n + (c + dc) % n] as f64;
                     }
                 }
                 assert!((resp[dr * n + dc] as f64 - s).abs() < 1e-3, "({dr},{dc})");
@@ -206,8 +231,9 @@ mod tests {
     fn symmetric_inverse_reads_only_the_specified_half() {
         for n in [8usize, 9] {
             let t = n * n;
-            let rf: Vec<Complex32> =
-                (0..t).map(|i| Complex32::new((i as f32 * 0.3).sin(), (i as f32 * 0.7).cos())).collect();
+            let rf: Vec<Complex32> = (0..t)
+                .map(|i| Complex32::new((i as f32 * 0.3).sin(), (i as f32 * 0.7).cos()))
+                .collect();
             let mut fft = Fft2::new(n);
             let mut work = vec![Complex32::default(); t];
             let mut a = vec![0.0; t];
@@ -216,7 +242,7 @@ mod tests {
             let half = n / 2;
             for u in 0..n {
                 for v in 0..n {
-                    let in_self_col = v == 0 || (n % 2 == 0 && v == half);
+                    let in_self_col = v == 0 || (n.is_multiple_of(2) && v == half);
                     if v > half || (in_self_col && u > half) {
                         changed[u * n + v] += Complex32::new(5.0, -3.0);
                     }
@@ -242,7 +268,8 @@ mod tests {
         let mut rf = vec![Complex32::default(); t];
         for r in 0..n {
             for c in 0..n {
-                let v = (-0.5 * d(r, cr).powi(2) / sr.powi(2)).exp() * (-0.5 * d(c, cc).powi(2) / sc.powi(2)).exp();
+                let v = (-0.5 * d(r, cr).powi(2) / sr.powi(2)).exp()
+                    * (-0.5 * d(c, cc).powi(2) / sc.powi(2)).exp();
                 resp[r * n + c] = v as f32;
                 rf[r * n + c] = Complex32::new(v as f32, 0.0);
             }
@@ -257,11 +284,17 @@ mod tests {
         let p = periodic_gaussian_peak(38, 2.3, 1.5, -1.6, 1.5);
         assert_eq!(p.index, (2, 36));
         assert!((p.integer_max - 0.9459594689).abs() < 1e-6);
-        assert!((p.disp[0] - 2.29998223).abs() < 1e-5 && (p.disp[1] + 1.60001098).abs() < 1e-5, "{p:?}");
+        assert!(
+            (p.disp[0] - 2.29998223).abs() < 1e-5 && (p.disp[1] + 1.60001098).abs() < 1e-5,
+            "{p:?}"
+        );
         assert!((p.max - 0.99999148).abs() < 1e-5);
         let p = periodic_gaussian_peak(38, -18.7, 1.2, 0.45, 1.0);
         assert_eq!(p.index, (19, 0));
-        assert!((p.disp[0] + 18.70069783).abs() < 1e-4 && (p.disp[1] - 0.44841344).abs() < 1e-4, "{p:?}");
+        assert!(
+            (p.disp[0] + 18.70069783).abs() < 1e-4 && (p.disp[1] - 0.44841344).abs() < 1e-4,
+            "{p:?}"
+        );
     }
 
     #[test]

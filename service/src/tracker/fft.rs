@@ -26,7 +26,9 @@ impl Fft2 {
         let mut planner = FftPlanner::new();
         let forward = planner.plan_fft_forward(n);
         let inverse = planner.plan_fft_inverse(n);
-        let len = forward.get_inplace_scratch_len().max(inverse.get_inplace_scratch_len());
+        let len = forward
+            .get_inplace_scratch_len()
+            .max(inverse.get_inplace_scratch_len());
         Fft2 {
             n,
             forward,
@@ -79,7 +81,8 @@ mod tests {
                 let mut s = rustfft::num_complex::Complex64::default();
                 for r in 0..n {
                     for c in 0..n {
-                        let ang = sign * 2.0 * std::f64::consts::PI * ((u * r + v * c) as f64) / n as f64;
+                        let ang =
+                            sign * 2.0 * std::f64::consts::PI * ((u * r + v * c) as f64) / n as f64;
                         let x = a[r * n + c];
                         s += rustfft::num_complex::Complex64::new(x.re as f64, x.im as f64)
                             * rustfft::num_complex::Complex64::from_polar(1.0, ang);
@@ -94,8 +97,9 @@ mod tests {
     #[test]
     fn matches_naive_dft_and_inverts() {
         let n = 7;
-        let a: Vec<Complex32> =
-            (0..n * n).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32 * 0.11).cos())).collect();
+        let a: Vec<Complex32> = (0..n * n)
+            .map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32 * 0.11).cos()))
+            .collect();
         let mut fft = Fft2::new(n);
         let mut b = a.clone();
         fft.forward(&mut b);

@@ -20,7 +20,12 @@ impl Crop {
     /// `(fh, fw)` cells, clamped to 1..=n (spec 14).
     pub(crate) fn centred(n: usize, fh: usize, fw: usize) -> Crop {
         let (rows, cols) = (fh.clamp(1, n), fw.clamp(1, n));
-        Crop { r0: n / 2 - rows / 2, c0: n / 2 - cols / 2, rows, cols }
+        Crop {
+            r0: n / 2 - rows / 2,
+            c0: n / 2 - cols / 2,
+            rows,
+            cols,
+        }
     }
 }
 
@@ -95,7 +100,11 @@ impl Admm {
             let b_add = (tf * mu / c) as f32;
             self.slx.fill(Complex32::default());
             self.shx.fill(Complex32::default());
-            for ((xd, ld), hd) in x.chunks_exact(t).zip(self.l.chunks_exact(t)).zip(self.h.chunks_exact(t)) {
+            for ((xd, ld), hd) in x
+                .chunks_exact(t)
+                .zip(self.l.chunks_exact(t))
+                .zip(self.h.chunks_exact(t))
+            {
                 for i in 0..t {
                     let xc = xd[i].conj();
                     self.slx[i] += xc * ld[i];
@@ -127,7 +136,11 @@ impl Admm {
             }
             let w_scale = (tf / (mu * tf + p.admm_lambda)) as f32;
             for d in 0..self.channels {
-                let (qd, hd, ld) = (&self.q[d * t..][..t], &mut self.h[d * t..][..t], &mut self.l[d * t..][..t]);
+                let (qd, hd, ld) = (
+                    &self.q[d * t..][..t],
+                    &mut self.h[d * t..][..t],
+                    &mut self.l[d * t..][..t],
+                );
                 for i in 0..t {
                     self.spatial[i] = qd[i] * muf + ld[i];
                 }
@@ -168,7 +181,9 @@ mod tests {
         let t = n * n;
         let mut state = 7u64;
         let mut rnd = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 33) as f32 / (1u64 << 31) as f32) - 0.5
         };
         let mut fft = Fft2::new(n);
@@ -187,7 +202,10 @@ mod tests {
         let base = presets::load("ibri-reference", &[]).unwrap();
         // Residual ||Q - P(Q)|| (energy outside the support) after k iterations.
         let outside = |iters: u32, fft: &mut Fft2| -> f64 {
-            let p = Params { admm_iterations: iters, ..base.clone() };
+            let p = Params {
+                admm_iterations: iters,
+                ..base.clone()
+            };
             let mut admm = Admm::new(n, d, crop);
             admm.train(&x, &y, &g, 1.726187307, &p, fft);
             let mut total = 0.0;
@@ -208,7 +226,10 @@ mod tests {
         };
         let r: Vec<f64> = (1..=5).map(|k| outside(k, &mut fft)).collect();
         for k in 1..r.len() {
-            assert!(r[k] < r[k - 1], "constraint residual did not decrease: {r:?}");
+            assert!(
+                r[k] < r[k - 1],
+                "constraint residual did not decrease: {r:?}"
+            );
         }
         assert!(r[4] < 1e-3 * r[0], "residual {r:?}");
     }

@@ -40,9 +40,13 @@ impl<'a> Frame<'a> {
         if width == 0 || height == 0 {
             return Err(FrameError::Empty { width, height });
         }
-        let row = width
-            .checked_mul(format.bytes_per_pixel())
-            .ok_or(FrameError::BufferTooSmall { needed: usize::MAX, len: data.len() })?;
+        let row =
+            width
+                .checked_mul(format.bytes_per_pixel())
+                .ok_or(FrameError::BufferTooSmall {
+                    needed: usize::MAX,
+                    len: data.len(),
+                })?;
         if stride < row {
             return Err(FrameError::StrideTooSmall { stride, row });
         }
@@ -51,9 +55,18 @@ impl<'a> Frame<'a> {
             .and_then(|n| n.checked_add(row))
             .unwrap_or(usize::MAX);
         if data.len() < needed {
-            return Err(FrameError::BufferTooSmall { needed, len: data.len() });
+            return Err(FrameError::BufferTooSmall {
+                needed,
+                len: data.len(),
+            });
         }
-        Ok(Frame { data, width, height, stride, format })
+        Ok(Frame {
+            data,
+            width,
+            height,
+            stride,
+            format,
+        })
     }
 
     /// A tightly packed frame (stride = width x bytes per pixel).
@@ -63,7 +76,13 @@ impl<'a> Frame<'a> {
         height: usize,
         format: PixelFormat,
     ) -> Result<Frame<'a>, FrameError> {
-        Frame::new(data, width, height, width * format.bytes_per_pixel(), format)
+        Frame::new(
+            data,
+            width,
+            height,
+            width * format.bytes_per_pixel(),
+            format,
+        )
     }
 
     pub fn width(&self) -> usize {
@@ -122,14 +141,20 @@ mod tests {
     #[test]
     fn rejects_inconsistent_geometry() {
         let buf = [0u8; 12];
-        assert!(matches!(Frame::new(&buf, 0, 1, 3, PixelFormat::Rgb8), Err(FrameError::Empty { .. })));
+        assert!(matches!(
+            Frame::new(&buf, 0, 1, 3, PixelFormat::Rgb8),
+            Err(FrameError::Empty { .. })
+        ));
         assert!(matches!(
             Frame::new(&buf, 2, 2, 5, PixelFormat::Rgb8),
             Err(FrameError::StrideTooSmall { .. })
         ));
         assert!(matches!(
             Frame::new(&buf, 2, 3, 6, PixelFormat::Rgb8),
-            Err(FrameError::BufferTooSmall { needed: 18, len: 12 })
+            Err(FrameError::BufferTooSmall {
+                needed: 18,
+                len: 12
+            })
         ));
         // The last row needs only its pixels, not a whole stride.
         assert!(Frame::new(&[0u8; 13], 2, 2, 7, PixelFormat::Rgb8).is_ok());
@@ -147,6 +172,8 @@ mod tests {
         assert_eq!(red, [10, 40]);
         assert!(f.is_colour());
         let gray = [7u8, 7, 7, 9, 9, 9];
-        assert!(!Frame::packed(&gray, 2, 1, PixelFormat::Rgb8).unwrap().is_colour());
+        assert!(!Frame::packed(&gray, 2, 1, PixelFormat::Rgb8)
+            .unwrap()
+            .is_colour());
     }
 }

@@ -38,7 +38,12 @@ pub(crate) struct History {
 }
 
 impl History {
-    pub(crate) fn new(n: usize, gammas: Vec<f64>, shift: HistoryShift, term: HistoryTerm) -> History {
+    pub(crate) fn new(
+        n: usize,
+        gammas: Vec<f64>,
+        shift: HistoryShift,
+        term: HistoryTerm,
+    ) -> History {
         History {
             n,
             maps: vec![vec![0.0; n * n]; gammas.len()],
@@ -139,7 +144,10 @@ mod tests {
     #[test]
     fn shifts_accumulate_in_the_code_and_not_in_the_paper() {
         let n = 8;
-        for (rule, want) in [(HistoryShift::Accumulate, (6, 4)), (HistoryShift::ToPeak, (5, 4))] {
+        for (rule, want) in [
+            (HistoryShift::Accumulate, (6, 4)),
+            (HistoryShift::ToPeak, (5, 4)),
+        ] {
             let mut h = History::new(n, vec![0.5], rule, HistoryTerm::Spatial);
             h.start(&map_with_peak(n, (4, 4)), (4, 4));
             h.align((5, 4));
@@ -152,7 +160,12 @@ mod tests {
     #[test]
     fn spectrum_term_is_the_scaled_dft_of_the_origin_centred_maps() {
         let n = 6;
-        let mut h = History::new(n, vec![0.5, 0.25], HistoryShift::ToPeak, HistoryTerm::Spectrum);
+        let mut h = History::new(
+            n,
+            vec![0.5, 0.25],
+            HistoryShift::ToPeak,
+            HistoryTerm::Spectrum,
+        );
         // A map peaked at the fftshifted origin is a delta at (0, 0): flat spectrum.
         h.start(&map_with_peak(n, (3, 3)), (3, 3));
         let mut g = vec![Complex32::default(); n * n];
@@ -166,7 +179,12 @@ mod tests {
     #[test]
     fn push_keeps_the_newest_first() {
         let n = 4;
-        let mut h = History::new(n, vec![1.0, 1.0, 1.0], HistoryShift::Accumulate, HistoryTerm::Spatial);
+        let mut h = History::new(
+            n,
+            vec![1.0, 1.0, 1.0],
+            HistoryShift::Accumulate,
+            HistoryTerm::Spatial,
+        );
         h.start(&map_with_peak(n, (0, 0)), (0, 0));
         h.push(&map_with_peak(n, (1, 1)), (1, 1));
         assert_eq!(h.peaks, [(1, 1), (0, 0), (0, 0)]);

@@ -62,7 +62,12 @@ pub struct Rect {
 impl Rect {
     /// From a 1-based toolkit box (`groundtruth.txt`).
     pub fn from_one_based(x: f64, y: f64, width: f64, height: f64) -> Rect {
-        Rect { x: x - 1.0, y: y - 1.0, width, height }
+        Rect {
+            x: x - 1.0,
+            y: y - 1.0,
+            width,
+            height,
+        }
     }
 
     /// As a 1-based toolkit box `[x, y, w, h]`.
@@ -71,7 +76,10 @@ impl Rect {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.width.is_finite() && self.height.is_finite()
+        self.x.is_finite()
+            && self.y.is_finite()
+            && self.width.is_finite()
+            && self.height.is_finite()
     }
 }
 
@@ -118,7 +126,11 @@ pub enum TrackerError {
     #[error("initial box {0:?} has a side shorter than 1 pixel")]
     TooSmall(Rect),
     #[error("initial box {rect:?} lies outside the {width}x{height} frame")]
-    OutsideFrame { rect: Rect, width: usize, height: usize },
+    OutsideFrame {
+        rect: Rect,
+        width: usize,
+        height: usize,
+    },
     #[error("the preset uses Color Names but no table was supplied")]
     MissingColorNames,
     #[error(transparent)]
@@ -195,8 +207,13 @@ impl Tracker {
             return Err(TrackerError::TooSmall(init));
         }
         let (fw, fh) = (frame.width() as f64, frame.height() as f64);
-        if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0 {
-            return Err(TrackerError::OutsideFrame { rect: init, width: frame.width(), height: frame.height() });
+        if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0
+        {
+            return Err(TrackerError::OutsideFrame {
+                rect: init,
+                width: frame.width(),
+                height: frame.height(),
+            });
         }
         let colour = frame.is_colour();
         let set = params.feature_set(colour);
@@ -222,8 +239,16 @@ impl Tracker {
         let support = ((side / CELL as f64).round() as usize).max(1) * CELL;
         let n = support / CELL;
         let t = n * n;
-        let geometry = Geometry { base, support, n, channels: if colour { 3 } else { 1 } };
-        let cells = [(base[0] / CELL as f64).floor(), (base[1] / CELL as f64).floor()];
+        let geometry = Geometry {
+            base,
+            support,
+            n,
+            channels: if colour { 3 } else { 1 },
+        };
+        let cells = [
+            (base[0] / CELL as f64).floor(),
+            (base[1] / CELL as f64).floor(),
+        ];
         let crop = Crop::centred(n, cells[0] as usize, cells[1] as usize);
         let sigma = (cells[0] * cells[1]).sqrt() * p.output_sigma_factor;
 
@@ -235,10 +260,17 @@ impl Tracker {
         let mut fft = Fft2::new(n);
         let mut yhat: Vec<Complex32> = (0..t)
             .map(|i| {
-                let (r, c) = (detect::signed_index(i / n, n) as f64, detect::signed_index(i % n, n) as f64);
+                let (r, c) = (
+                    detect::signed_index(i / n, n) as f64,
+                    detect::signed_index(i % n, n) as f64,
+                );
                 // Sigma 0 (a target under one cell) would divide by zero: a
                 // delta label is its limit.
-                let v = if sigma > 0.0 { (-0.5 * (r * r + c * c) / (sigma * sigma)).exp() } else { (r == 0.0 && c == 0.0) as u8 as f64 };
+                let v = if sigma > 0.0 {
+                    (-0.5 * (r * r + c * c) / (sigma * sigma)).exp()
+                } else {
+                    (r == 0.0 && c == 0.0) as u8 as f64
+                };
                 Complex32::new(v as f32, 0.0)
             })
             .collect();
@@ -290,15 +322,34 @@ impl Tracker {
         self.take_sample(frame, round_pos(self.pos), self.csf);
         self.model.copy_from_slice(&self.sample);
         self.g.fill(Complex32::default());
-        self.admm.train(&self.model, &self.yhat, &self.g, self.history.c(), &self.params, &mut self.fft);
+        self.admm.train(
+            &self.model,
+            &self.yhat,
+            &self.g,
+            self.history.c(),
+            &self.params,
+            &mut self.fft,
+        );
         // Step 4: the filter's response on its own training sample.
         detect::response_spectrum(&self.admm.q, &self.model, &mut self.rf);
-        detect::symmetric_inverse(&self.rf, self.geometry.n, &mut self.fft, &mut self.work, &mut self.resp);
+        detect::symmetric_inverse(
+            &self.rf,
+            self.geometry.n,
+            &mut self.fft,
+            &mut self.work,
+            &mut self.resp,
+        );
         history::fftshift(&self.resp, &mut self.shifted, self.geometry.n);
         let q = detect::first_max(&self.shifted, self.geometry.n);
         self.history.start(&self.shifted, q);
         // Step 5: scale model.
-        self.scale.sample(frame, self.pos, self.geometry.base, self.csf, self.geometry.channels);
+        self.scale.sample(
+            frame,
+            self.pos,
+            self.geometry.base,
+            self.csf,
+            self.geometry.channels,
+        );
         self.scale.learn(1.0);
     }
 
@@ -311,10 +362,22 @@ impl Tracker {
         let g = self.geometry;
         let raw = ((g.support as f64 * csf).round() as usize).max(1);
         let raw = if raw < 1 { 2 } else { raw };
-        self.sampler.sample(frame, centre, [raw, raw], [g.support, g.support], g.channels, &mut self.patch);
-        self.extractor.compute(&self.patch, g.support, g.channels, &mut self.features);
+        self.sampler.sample(
+            frame,
+            centre,
+            [raw, raw],
+            [g.support, g.support],
+            g.channels,
+            &mut self.patch,
+        );
+        self.extractor
+            .compute(&self.patch, g.support, g.channels, &mut self.features);
         let t = g.n * g.n;
-        for (spec, feat) in self.sample.chunks_exact_mut(t).zip(self.features.chunks_exact(t)) {
+        for (spec, feat) in self
+            .sample
+            .chunks_exact_mut(t)
+            .zip(self.features.chunks_exact(t))
+        {
             for ((s, &f), &w) in spec.iter_mut().zip(feat).zip(&self.window) {
                 *s = Complex32::new(f * w, 0.0);
             }
@@ -325,7 +388,10 @@ impl Tracker {
 
     /// The current box.
     pub fn rect(&self) -> Rect {
-        let size = [self.geometry.base[0] * self.csf, self.geometry.base[1] * self.csf];
+        let size = [
+            self.geometry.base[0] * self.csf,
+            self.geometry.base[1] * self.csf,
+        ];
         Rect {
             x: self.pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
             y: self.pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
@@ -355,18 +421,34 @@ impl Tracker {
         let clock = Instant::now();
         detect::response_spectrum(&self.admm.q, &self.sample, &mut self.rf);
         detect::symmetric_inverse(&self.rf, n, &mut self.fft, &mut self.work, &mut self.resp);
-        let peak: Peak = detect::refine_peak(&self.rf, &self.resp, n, self.params.newton_iterations, &mut self.newton);
+        let peak: Peak = detect::refine_peak(
+            &self.rf,
+            &self.resp,
+            n,
+            self.params.newton_iterations,
+            &mut self.newton,
+        );
         let confidence = psr(&self.resp, n, peak.index);
         let step = CELL as f64 * prev_csf;
         let centre = round_pos(self.pos);
-        self.pos = [centre[0] as f64 + peak.disp[0] * step, centre[1] as f64 + peak.disp[1] * step];
+        self.pos = [
+            centre[0] as f64 + peak.disp[0] * step,
+            centre[1] as f64 + peak.disp[1] * step,
+        ];
         times.detection += clock.elapsed();
 
         // Step 4: scale at the new position with the previous scale factor.
         let clock = Instant::now();
-        self.scale.sample(frame, self.pos, self.geometry.base, prev_csf, self.geometry.channels);
+        self.scale.sample(
+            frame,
+            self.pos,
+            self.geometry.base,
+            prev_csf,
+            self.geometry.channels,
+        );
         let j = self.scale.detect();
-        self.csf = (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
+        self.csf =
+            (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
         times.scale += clock.elapsed();
 
         // Steps 5-6: bucketing of the shifted response, history alignment.
@@ -390,7 +472,14 @@ impl Tracker {
         }
         // Steps 8-9: ADMM with the interval term, then the history push.
         self.history.term(&mut self.g, &mut self.fft);
-        self.admm.train(&self.model, &self.yhat, &self.g, self.history.c(), &self.params, &mut self.fft);
+        self.admm.train(
+            &self.model,
+            &self.yhat,
+            &self.g,
+            self.history.c(),
+            &self.params,
+            &mut self.fft,
+        );
         self.history.push(&self.shifted, p);
         times.training += clock.elapsed();
 
@@ -398,7 +487,13 @@ impl Tracker {
         // the scale did not change).
         let clock = Instant::now();
         if self.csf != prev_csf {
-            self.scale.sample(frame, self.pos, self.geometry.base, self.csf, self.geometry.channels);
+            self.scale.sample(
+                frame,
+                self.pos,
+                self.geometry.base,
+                self.csf,
+                self.geometry.channels,
+            );
         }
         self.scale.learn(self.params.scale_learning_rate);
         times.scale += clock.elapsed();
@@ -438,5 +533,104 @@ fn psr(resp: &[f32], n: usize, at: (usize, usize)) -> f32 {
     let mean = s / k as f64;
     let std = (s2 / k as f64 - mean * mean).max(0.0).sqrt();
     let peak = resp[at.0 * n + at.1] as f64;
-    if std > 0.0 { ((peak - mean) / std) as f32 } else { 0.0 }
+    if std > 0.0 {
+        ((peak - mean) / std) as f32
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ibri_proto::PixelFormat;
+
+    fn params() -> Params {
+        crate::presets::load("ibri-reference", &[]).unwrap()
+    }
+
+    fn rect(x: f64, y: f64, w: f64, h: f64) -> Rect {
+        Rect {
+            x,
+            y,
+            width: w,
+            height: h,
+        }
+    }
+
+    #[test]
+    fn grayscale_input_uses_32_channels_and_needs_no_table() {
+        let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let t = Tracker::new(&params(), None, &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        assert_eq!(t.extractor.channels(), 32);
+        // An RGB frame whose red equals green is grayscale too (spec 4).
+        let rgb: Vec<u8> = img.iter().flat_map(|&v| [v, v, 255 - v]).collect();
+        let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
+        assert_eq!(
+            Tracker::new(&params(), None, &f, rect(40.0, 30.0, 12.0, 10.0))
+                .unwrap()
+                .extractor
+                .channels(),
+            32
+        );
+    }
+
+    #[test]
+    fn colour_input_needs_the_table() {
+        let rgb: Vec<u8> = (0..100 * 80 * 3).map(|i| (i * 13 % 253) as u8).collect();
+        let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
+        let e = Tracker::new(&params(), None, &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap_err();
+        assert_eq!(e, TrackerError::MissingColorNames);
+        let mut no_cn = params();
+        no_cn.feature_colornames = false;
+        assert_eq!(
+            Tracker::new(&no_cn, None, &f, rect(40.0, 30.0, 12.0, 10.0))
+                .unwrap()
+                .extractor
+                .channels(),
+            32
+        );
+    }
+
+    #[test]
+    fn bad_initial_boxes_are_rejected() {
+        let img = vec![100u8; 100 * 80];
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let p = params();
+        let err = |r: Rect| Tracker::new(&p, None, &f, r).unwrap_err();
+        assert!(matches!(
+            err(rect(f64::NAN, 1.0, 5.0, 5.0)),
+            TrackerError::NotFinite(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, f64::INFINITY, 5.0)),
+            TrackerError::NotFinite(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, 0.5, 5.0)),
+            TrackerError::TooSmall(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, 5.0, -3.0)),
+            TrackerError::TooSmall(_)
+        ));
+        assert!(matches!(
+            err(rect(100.0, 10.0, 5.0, 5.0)),
+            TrackerError::OutsideFrame { .. }
+        ));
+        assert!(matches!(
+            err(rect(-10.0, 10.0, 5.0, 5.0)),
+            TrackerError::OutsideFrame { .. }
+        ));
+        // Partly outside is fine, and so are tiny and very elongated boxes (spec 14).
+        for r in [
+            rect(-2.0, -2.0, 5.0, 5.0),
+            rect(10.0, 10.0, 1.0, 1.0),
+            rect(5.0, 40.0, 90.0, 1.0),
+        ] {
+            let mut t = Tracker::new(&p, None, &f, r).unwrap();
+            assert!(t.update(&f).rect.is_finite(), "{r:?}");
+        }
+    }
 }

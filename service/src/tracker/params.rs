@@ -109,7 +109,11 @@ pub struct Params {
 #[derive(Debug, Error, PartialEq)]
 pub enum ParamsError {
     #[error("parameter {name} = {value} is out of range ({expected})")]
-    OutOfRange { name: &'static str, value: f64, expected: &'static str },
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
     #[error("no feature is enabled")]
     NoFeatures,
 }
@@ -140,45 +144,149 @@ impl Params {
 
     /// Rejects values the algorithm cannot run with.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        fn check(name: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), ParamsError> {
+        fn check(
+            name: &'static str,
+            value: f64,
+            ok: bool,
+            expected: &'static str,
+        ) -> Result<(), ParamsError> {
             if ok && value.is_finite() {
                 Ok(())
             } else {
-                Err(ParamsError::OutOfRange { name, value, expected })
+                Err(ParamsError::OutOfRange {
+                    name,
+                    value,
+                    expected,
+                })
             }
         }
         if !(self.feature_gray || self.feature_hog || self.feature_colornames) {
             return Err(ParamsError::NoFeatures);
         }
         let unit = |v: f64| (0.0..=1.0).contains(&v);
-        check("search_area_scale", self.search_area_scale, self.search_area_scale >= 1.0, ">= 1")?;
-        check("min_image_sample_size", self.min_image_sample_size, self.min_image_sample_size >= 64.0, ">= 64")?;
+        check(
+            "search_area_scale",
+            self.search_area_scale,
+            self.search_area_scale >= 1.0,
+            ">= 1",
+        )?;
+        check(
+            "min_image_sample_size",
+            self.min_image_sample_size,
+            self.min_image_sample_size >= 64.0,
+            ">= 64",
+        )?;
         check(
             "max_image_sample_size",
             self.max_image_sample_size,
             self.max_image_sample_size >= self.min_image_sample_size,
             ">= min_image_sample_size",
         )?;
-        check("output_sigma_factor", self.output_sigma_factor, self.output_sigma_factor > 0.0, "> 0")?;
-        check("learning_rate", self.learning_rate, unit(self.learning_rate), "0..=1")?;
-        check("learning_rate_early", self.learning_rate_early, unit(self.learning_rate_early), "0..=1")?;
-        check("admm_iterations", self.admm_iterations as f64, self.admm_iterations >= 1, ">= 1")?;
+        check(
+            "output_sigma_factor",
+            self.output_sigma_factor,
+            self.output_sigma_factor > 0.0,
+            "> 0",
+        )?;
+        check(
+            "learning_rate",
+            self.learning_rate,
+            unit(self.learning_rate),
+            "0..=1",
+        )?;
+        check(
+            "learning_rate_early",
+            self.learning_rate_early,
+            unit(self.learning_rate_early),
+            "0..=1",
+        )?;
+        check(
+            "admm_iterations",
+            self.admm_iterations as f64,
+            self.admm_iterations >= 1,
+            ">= 1",
+        )?;
         check("admm_mu0", self.admm_mu0, self.admm_mu0 > 0.0, "> 0")?;
         check("admm_beta", self.admm_beta, self.admm_beta >= 1.0, ">= 1")?;
-        check("admm_mu_max", self.admm_mu_max, self.admm_mu_max >= self.admm_mu0, ">= admm_mu0")?;
-        check("admm_lambda", self.admm_lambda, self.admm_lambda >= 0.0, ">= 0")?;
-        check("history_length", self.history_length as f64, self.history_length <= 16, "0..=16")?;
-        check("history_gamma_base", self.history_gamma_base, self.history_gamma_base >= 0.0, ">= 0")?;
-        check("bucket_count", self.bucket_count as f64, self.bucket_count >= 1, ">= 1")?;
-        check("disruptor_threshold", self.disruptor_threshold, unit(self.disruptor_threshold), "0..=1")?;
-        check("disruptor_factor", self.disruptor_factor, self.disruptor_factor > 0.0, "> 0")?;
-        check("scale_count", self.scale_count as f64, (1..=255).contains(&self.scale_count), "1..=255")?;
+        check(
+            "admm_mu_max",
+            self.admm_mu_max,
+            self.admm_mu_max >= self.admm_mu0,
+            ">= admm_mu0",
+        )?;
+        check(
+            "admm_lambda",
+            self.admm_lambda,
+            self.admm_lambda >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "history_length",
+            self.history_length as f64,
+            self.history_length <= 16,
+            "0..=16",
+        )?;
+        check(
+            "history_gamma_base",
+            self.history_gamma_base,
+            self.history_gamma_base >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "bucket_count",
+            self.bucket_count as f64,
+            self.bucket_count >= 1,
+            ">= 1",
+        )?;
+        check(
+            "disruptor_threshold",
+            self.disruptor_threshold,
+            unit(self.disruptor_threshold),
+            "0..=1",
+        )?;
+        check(
+            "disruptor_factor",
+            self.disruptor_factor,
+            self.disruptor_factor > 0.0,
+            "> 0",
+        )?;
+        check(
+            "scale_count",
+            self.scale_count as f64,
+            (1..=255).contains(&self.scale_count),
+            "1..=255",
+        )?;
         check("scale_step", self.scale_step, self.scale_step > 1.0, "> 1")?;
-        check("scale_sigma_factor", self.scale_sigma_factor, self.scale_sigma_factor > 0.0, "> 0")?;
-        check("scale_learning_rate", self.scale_learning_rate, unit(self.scale_learning_rate), "0..=1")?;
-        check("scale_lambda", self.scale_lambda, self.scale_lambda > 0.0, "> 0")?;
-        check("scale_model_factor", self.scale_model_factor, self.scale_model_factor > 0.0, "> 0")?;
-        check("scale_model_max_area", self.scale_model_max_area, self.scale_model_max_area >= 64.0, ">= 64")?;
+        check(
+            "scale_sigma_factor",
+            self.scale_sigma_factor,
+            self.scale_sigma_factor > 0.0,
+            "> 0",
+        )?;
+        check(
+            "scale_learning_rate",
+            self.scale_learning_rate,
+            unit(self.scale_learning_rate),
+            "0..=1",
+        )?;
+        check(
+            "scale_lambda",
+            self.scale_lambda,
+            self.scale_lambda > 0.0,
+            "> 0",
+        )?;
+        check(
+            "scale_model_factor",
+            self.scale_model_factor,
+            self.scale_model_factor > 0.0,
+            "> 0",
+        )?;
+        check(
+            "scale_model_max_area",
+            self.scale_model_max_area,
+            self.scale_model_max_area >= 64.0,
+            ">= 64",
+        )?;
         Ok(())
     }
 }

@@ -156,7 +156,11 @@ impl Resizer {
         if let Some(i) = self.hrow_of.iter().position(|&x| x == Some(r)) {
             return i;
         }
-        let slot = if keep == 0 { 1 } else if keep == 1 { 0 } else {
+        let slot = if keep == 0 {
+            1
+        } else if keep == 1 {
+            0
+        } else {
             // Rows come in increasing order: replace the older one.
             match self.hrow_of {
                 [Some(a), Some(b)] if a > b => 1,
@@ -216,7 +220,13 @@ impl Resizer {
 
     /// AREA shrink with non-integer ratios: exact area averaging, rounded
     /// half to even (the specified rule; spec 5.3).
-    fn area_exact(&mut self, src: &impl RowSource, out_rows: usize, out_cols: usize, out: &mut [u8]) {
+    fn area_exact(
+        &mut self,
+        src: &impl RowSource,
+        out_rows: usize,
+        out_cols: usize,
+        out: &mut [u8],
+    ) {
         let (h, w, ch) = (src.rows(), src.cols(), src.channels());
         // In units where a source pixel is `l_out` long and a destination
         // pixel `l` long, overlaps are integers.
@@ -301,7 +311,12 @@ mod tests {
 
     fn resize(data: &[u8], rows: usize, cols: usize, out_rows: usize, out_cols: usize) -> Vec<u8> {
         let mut out = Vec::new();
-        let img = Image { data, rows, cols, channels: 1 };
+        let img = Image {
+            data,
+            rows,
+            cols,
+            channels: 1,
+        };
         Resizer::default().resize(&img, out_rows, out_cols, &mut out);
         out
     }
@@ -320,7 +335,9 @@ mod tests {
     #[test]
     fn area_shrink_matches_opencv_2_4_2() {
         let src: Vec<u8> = (0..36).map(|i| (7 * i) as u8).collect();
-        let want = [16, 26, 37, 47, 72, 82, 93, 103, 142, 152, 163, 173, 198, 208, 219, 229];
+        let want = [
+            16, 26, 37, 47, 72, 82, 93, 103, 142, 152, 163, 173, 198, 208, 219, 229,
+        ];
         assert_eq!(resize(&src, 6, 6, 4, 4), want);
     }
 
@@ -349,7 +366,8 @@ mod tests {
         let src: Vec<u8> = (0..16).map(|i| (i * 13) as u8).collect();
         assert_eq!(resize(&src, 4, 4, 4, 4), src);
         let half = resize(&src, 4, 4, 2, 2);
-        let mean = |a: u32, b: u32, c: u32, d: u32| ((a + b + c + d) as f32 / 4.0).round_ties_even() as u8;
+        let mean =
+            |a: u32, b: u32, c: u32, d: u32| ((a + b + c + d) as f32 / 4.0).round_ties_even() as u8;
         assert_eq!(half[0], mean(0, 13, 52, 65));
     }
 }

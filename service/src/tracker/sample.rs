@@ -23,7 +23,8 @@ impl RowSource for Patch<'_, '_> {
         self.channels
     }
     fn read_row(&self, r: usize, out: &mut [u8]) {
-        self.frame.gather_row(self.rows[r], self.cols, self.channels, out);
+        self.frame
+            .gather_row(self.rows[r], self.cols, self.channels, out);
     }
 }
 
@@ -40,7 +41,9 @@ pub(crate) struct Sampler {
 fn axis(out: &mut Vec<usize>, centre: i64, len: usize, size: usize) {
     out.clear();
     let first = centre.saturating_sub((len / 2) as i64);
-    out.extend((1..=len as i64).map(|k| first.saturating_add(k).clamp(1, size as i64) as usize - 1));
+    out.extend(
+        (1..=len as i64).map(|k| first.saturating_add(k).clamp(1, size as i64) as usize - 1),
+    );
 }
 
 impl Sampler {
@@ -59,7 +62,12 @@ impl Sampler {
     ) {
         axis(&mut self.rows, centre[0], patch[0], frame.height());
         axis(&mut self.cols, centre[1], patch[1], frame.width());
-        let src = Patch { frame, rows: &self.rows, cols: &self.cols, channels };
+        let src = Patch {
+            frame,
+            rows: &self.rows,
+            cols: &self.cols,
+            channels,
+        };
         self.resizer.resize(&src, out_size[0], out_size[1], out);
     }
 }

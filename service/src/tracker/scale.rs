@@ -22,9 +22,13 @@ fn hann(n: usize) -> Vec<f64> {
         return vec![1.0];
     }
     if n % 2 == 1 {
-        (0..n).map(|k| 0.5 * (1.0 - (tau * k as f64 / (n - 1) as f64).cos())).collect()
+        (0..n)
+            .map(|k| 0.5 * (1.0 - (tau * k as f64 / (n - 1) as f64).cos()))
+            .collect()
     } else {
-        (1..=n).map(|k| 0.5 * (1.0 - (tau * k as f64 / n as f64).cos())).collect()
+        (1..=n)
+            .map(|k| 0.5 * (1.0 - (tau * k as f64 / n as f64).cos()))
+            .collect()
     }
 }
 
@@ -57,7 +61,10 @@ pub(crate) struct ScaleFilter {
 
 impl std::fmt::Debug for ScaleFilter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ScaleFilter").field("model", &self.model).field("len", &self.len).finish()
+        f.debug_struct("ScaleFilter")
+            .field("model", &self.model)
+            .field("len", &self.len)
+            .finish()
     }
 }
 
@@ -65,22 +72,44 @@ impl ScaleFilter {
     /// `target` is the initial target size (rows, cols) in pixels, `base` the
     /// base target size, `support` the translation sample side, `image` the
     /// frame size (rows, cols).
-    pub(crate) fn new(p: &Params, target: [f64; 2], base: [f64; 2], support: usize, image: [usize; 2]) -> ScaleFilter {
+    pub(crate) fn new(
+        p: &Params,
+        target: [f64; 2],
+        base: [f64; 2],
+        support: usize,
+        image: [usize; 2],
+    ) -> ScaleFilter {
         let count = p.scale_count;
         let step = p.scale_step;
         let mid = count.div_ceil(2) as f64;
-        let factors = (0..count).map(|j| step.powf(mid - (j + 1) as f64)).collect();
+        let factors = (0..count)
+            .map(|j| step.powf(mid - (j + 1) as f64))
+            .collect();
         let sigma = (count as f64).sqrt() * p.scale_sigma_factor;
         let mut label: Vec<Complex64> = (0..count)
-            .map(|j| Complex64::new((-0.5 * ((j + 1) as f64 - mid).powi(2) / (sigma * sigma)).exp(), 0.0))
+            .map(|j| {
+                Complex64::new(
+                    (-0.5 * ((j + 1) as f64 - mid).powi(2) / (sigma * sigma)).exp(),
+                    0.0,
+                )
+            })
             .collect();
         let mut planner = FftPlanner::new();
         let forward = planner.plan_fft_forward(count);
         let inverse = planner.plan_fft_inverse(count);
-        let mut scratch = vec![Complex64::default(); forward.get_inplace_scratch_len().max(inverse.get_inplace_scratch_len())];
+        let mut scratch = vec![
+            Complex64::default();
+            forward
+                .get_inplace_scratch_len()
+                .max(inverse.get_inplace_scratch_len())
+        ];
         forward.process_with_scratch(&mut label, &mut scratch);
         let area = target[0] * target[1];
-        let model_factor = if area > p.scale_model_max_area { (p.scale_model_max_area / area).sqrt() } else { p.scale_model_factor };
+        let model_factor = if area > p.scale_model_max_area {
+            (p.scale_model_max_area / area).sqrt()
+        } else {
+            p.scale_model_factor
+        };
         let model = [
             ((target[0] * model_factor).floor() as usize).max(MIN_MODEL_SIDE),
             ((target[1] * model_factor).floor() as usize).max(MIN_MODEL_SIDE),
@@ -125,7 +154,14 @@ impl ScaleFilter {
 
     /// Samples the scale pyramid at `pos` (1-based, row/col) for scale
     /// factor `csf` into `self.xs` (spec 10.2).
-    pub(crate) fn sample(&mut self, frame: &Frame<'_>, pos: [f64; 2], base: [f64; 2], csf: f64, channels: usize) {
+    pub(crate) fn sample(
+        &mut self,
+        frame: &Frame<'_>,
+        pos: [f64; 2],
+        base: [f64; 2],
+        csf: f64,
+        channels: usize,
+    ) {
         let count = self.factors.len();
         let centre = [pos[0].floor() as i64, pos[1].floor() as i64];
         for j in 0..count {
@@ -141,8 +177,15 @@ impl ScaleFilter {
                 ((base[0] * csf * self.factors[j]).floor() as usize).max(1),
                 ((base[1] * csf * self.factors[j]).floor() as usize).max(1),
             ];
-            self.sampler.sample(frame, centre, size, self.model, channels, &mut self.patch);
-            self.fhog.compute(&self.patch, self.model[0], self.model[1], channels, &mut self.hog);
+            self.sampler
+                .sample(frame, centre, size, self.model, channels, &mut self.patch);
+            self.fhog.compute(
+                &self.patch,
+                self.model[0],
+                self.model[1],
+                channels,
+                &mut self.hog,
+            );
             for (l, &v) in self.hog.iter().enumerate() {
                 self.xs[l * count + j] = Complex64::new(v as f64 * w, 0.0);
             }
@@ -172,7 +215,11 @@ impl ScaleFilter {
     pub(crate) fn detect(&mut self) -> usize {
         let count = self.factors.len();
         self.response.fill(Complex64::default());
-        for (num, xs) in self.num.chunks_exact(count).zip(self.xs.chunks_exact(count)) {
+        for (num, xs) in self
+            .num
+            .chunks_exact(count)
+            .zip(self.xs.chunks_exact(count))
+        {
             for j in 0..count {
                 self.response[j] += num[j] * xs[j];
             }
@@ -180,7 +227,8 @@ impl ScaleFilter {
         for j in 0..count {
             self.response[j] /= self.den[j] + self.lambda;
         }
-        self.inverse.process_with_scratch(&mut self.response, &mut self.scratch);
+        self.inverse
+            .process_with_scratch(&mut self.response, &mut self.scratch);
         let mut best = 0;
         for j in 1..count {
             if self.response[j].re > self.response[best].re {
@@ -203,7 +251,9 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 let (u, v) = ((y as f64 - cy) / zoom, (x as f64 - cx) / zoom);
-                let t = (u * 0.31).sin() * (v * 0.23).cos() + (u * 0.11 + v * 0.17).sin() + ((u - v) * 0.41).cos() * 0.5;
+                let t = (u * 0.31).sin() * (v * 0.23).cos()
+                    + (u * 0.11 + v * 0.17).sin()
+                    + ((u - v) * 0.41).cos() * 0.5;
                 img[y * w + x] = (128.0 + 50.0 * t) as u8;
             }
         }
@@ -233,7 +283,11 @@ mod tests {
                 s.sample(&f, pos, target, csf, 1);
                 let j = s.detect();
                 if round == 0 {
-                    assert_eq!((j as i32 - 16).signum(), -steps.signum(), "zoom 1.03^{steps}: first step {j}");
+                    assert_eq!(
+                        (j as i32 - 16).signum(),
+                        -steps.signum(),
+                        "zoom 1.03^{steps}: first step {j}"
+                    );
                 }
                 if j == 16 {
                     break;
@@ -241,7 +295,10 @@ mod tests {
                 csf *= s.factor(j);
             }
             let found = csf.ln() / p.scale_step.ln();
-            assert!((found - steps as f64).abs() <= 1.0 + 1e-9, "zoom 1.03^{steps}: converged to 1.03^{found:.2}");
+            assert!(
+                (found - steps as f64).abs() <= 1.0 + 1e-9,
+                "zoom 1.03^{steps}: converged to 1.03^{found:.2}"
+            );
         }
     }
 

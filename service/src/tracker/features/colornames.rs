@@ -30,7 +30,9 @@ impl ColorNames {
         let rows = bytes
             .chunks_exact(4 * CN_CHANNELS)
             .map(|row| {
-                std::array::from_fn(|c| f32::from_le_bytes(row[4 * c..4 * c + 4].try_into().unwrap()))
+                std::array::from_fn(|c| {
+                    f32::from_le_bytes(row[4 * c..4 * c + 4].try_into().unwrap())
+                })
             })
             .collect();
         Ok(ColorNames { rows })
@@ -71,6 +73,9 @@ mod tests {
         bytes[4 * (10 * 31 + 2)..][..4].copy_from_slice(&0.5f32.to_le_bytes());
         let t = ColorNames::from_bytes(&bytes).unwrap();
         assert_eq!(t.lookup(255, 0, 0)[2], 0.5);
-        assert_eq!(ColorNames::from_bytes(&bytes[1..]).unwrap_err(), ColorNamesSizeError(CN_TABLE_BYTES - 1));
+        assert_eq!(
+            ColorNames::from_bytes(&bytes[1..]).unwrap_err(),
+            ColorNamesSizeError(CN_TABLE_BYTES - 1)
+        );
     }
 }

@@ -24,7 +24,11 @@ fn acos_table() -> &'static [f32] {
         (-10000i32..=10000)
             .map(|i| {
                 let a = ((i as f32 / 10000.0) as f64).acos() as f32;
-                if i >= 10000 { 0.0 } else { a.min(PI - 1e-6) }
+                if i >= 10000 {
+                    0.0
+                } else {
+                    a.min(PI - 1e-6)
+                }
             })
             .collect()
     })
@@ -135,7 +139,10 @@ impl Fhog {
             let mut f = (0.0 + 0.5f32) * 0.25 - 0.5;
             for i in 0..n {
                 let lo = if i < CELL / 2 { -1 } else { f as i32 };
-                out.push(CellTap { lo, d: f - lo as f32 });
+                out.push(CellTap {
+                    lo,
+                    d: f - lo as f32,
+                });
                 f += 0.25;
             }
         }
@@ -210,7 +217,9 @@ impl Fhog {
         self.norm.clear();
         self.norm.resize(hb1 * wb1, 0.0);
         let energy = |y: usize, x: usize| -> f32 {
-            self.r2[(y * wb + x) * ORIENTS..][..ORIENTS].iter().fold(0.0f32, |a, v| a + v * v)
+            self.r2[(y * wb + x) * ORIENTS..][..ORIENTS]
+                .iter()
+                .fold(0.0f32, |a, v| a + v * v)
         };
         for y in 0..hb.saturating_sub(1) {
             for x in 0..wb.saturating_sub(1) {
@@ -282,7 +291,9 @@ mod tests {
     /// Spec 17.3: a vertical step edge.
     #[test]
     fn step_edge() {
-        let img: Vec<u8> = (0..256).map(|i| if i % 16 >= 8 { 255 } else { 0 }).collect();
+        let img: Vec<u8> = (0..256)
+            .map(|i| if i % 16 >= 8 { 255 } else { 0 })
+            .collect();
         let f = fhog(&img, 16, 16, 1);
         for ch in 0..HOG_CHANNELS {
             for y in 0..4 {
@@ -294,7 +305,10 @@ mod tests {
                         _ => 0.0,
                     };
                     let got = at(&f, 4, 4, ch, y, x);
-                    assert!((got - want).abs() < 1e-5, "ch {ch} cell ({y},{x}): {got} != {want}");
+                    assert!(
+                        (got - want).abs() < 1e-5,
+                        "ch {ch} cell ({y},{x}): {got} != {want}"
+                    );
                 }
             }
         }
@@ -338,10 +352,15 @@ mod tests {
             .collect();
         let got = fhog(&img, h, w, 3);
         let want = naive_fhog(&img, h, w, 3);
-        let max = got.iter().zip(&want).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+        let max = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (*a as f64 - b).abs())
+            .fold(0.0, f64::max);
         assert!(max < 1e-4, "max difference {max}");
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn naive_fhog(img: &[u8], h: usize, w: usize, c: usize) -> Vec<f64> {
         let px = |r: usize, x: usize, ch: usize| img[(r * w + x) * c + ch] as f64;
         let (hb, wb) = (h / 4, w / 4);
@@ -350,8 +369,20 @@ mod tests {
             for x in 0..w.min(wb * 4) {
                 let mut best = (0.0, 0.0, -1.0);
                 for ch in 0..c {
-                    let gx = if x == 0 { px(r, 1, ch) - px(r, 0, ch) } else if x == w - 1 { px(r, x, ch) - px(r, x - 1, ch) } else { (px(r, x + 1, ch) - px(r, x - 1, ch)) / 2.0 };
-                    let gy = if r == 0 { px(1, x, ch) - px(0, x, ch) } else if r == h - 1 { px(r, x, ch) - px(r - 1, x, ch) } else { (px(r + 1, x, ch) - px(r - 1, x, ch)) / 2.0 };
+                    let gx = if x == 0 {
+                        px(r, 1, ch) - px(r, 0, ch)
+                    } else if x == w - 1 {
+                        px(r, x, ch) - px(r, x - 1, ch)
+                    } else {
+                        (px(r, x + 1, ch) - px(r, x - 1, ch)) / 2.0
+                    };
+                    let gy = if r == 0 {
+                        px(1, x, ch) - px(0, x, ch)
+                    } else if r == h - 1 {
+                        px(r, x, ch) - px(r - 1, x, ch)
+                    } else {
+                        (px(r + 1, x, ch) - px(r - 1, x, ch)) / 2.0
+                    };
                     if gx * gx + gy * gy > best.2 {
                         best = (gx, gy, gx * gx + gy * gy);
                     }
@@ -385,34 +416,53 @@ mod tests {
         for y in 0..hb {
             for x in 0..wb {
                 let mut k = 1.0;
-                if y == 0 || y == hb - 1 { k *= 8.0 / 7.0; }
-                if x == 0 || x == wb - 1 { k *= 8.0 / 7.0; }
+                if y == 0 || y == hb - 1 {
+                    k *= 8.0 / 7.0;
+                }
+                if x == 0 || x == wb - 1 {
+                    k *= 8.0 / 7.0;
+                }
                 r1[y * wb + x].iter_mut().for_each(|v| *v *= k);
             }
         }
-        let r2: Vec<[f64; 9]> = r1.iter().map(|h| std::array::from_fn(|o| h[o] + h[o + 9])).collect();
+        let r2: Vec<[f64; 9]> = r1
+            .iter()
+            .map(|h| std::array::from_fn(|o| h[o] + h[o + 9]))
+            .collect();
         let e: Vec<f64> = r2.iter().map(|h| h.iter().map(|v| v * v).sum()).collect();
         let block = |y: isize, x: isize| {
             let y = y.clamp(0, hb as isize - 2) as usize;
             let x = x.clamp(0, wb as isize - 2) as usize;
-            let s = e[y * wb + x] + e[(y + 1) * wb + x] + e[y * wb + x + 1] + e[(y + 1) * wb + x + 1];
+            let s =
+                e[y * wb + x] + e[(y + 1) * wb + x] + e[y * wb + x + 1] + e[(y + 1) * wb + x + 1];
             1.0 / (s + 9.765625e-8).sqrt()
         };
         let mut out = vec![0.0; 31 * hb * wb];
         for y in 0..hb {
             for x in 0..wb {
                 let (yi, xi) = (y as isize, x as isize);
-                let n = [block(yi, xi), block(yi - 1, xi), block(yi, xi - 1), block(yi - 1, xi - 1)];
+                let n = [
+                    block(yi, xi),
+                    block(yi - 1, xi),
+                    block(yi, xi - 1),
+                    block(yi - 1, xi - 1),
+                ];
                 let cell = y * wb + x;
                 let mut set = |ch: usize, v: f64| out[ch * hb * wb + cell] += v;
                 for o in 0..18 {
-                    for nj in n { set(o, 0.5 * (r1[cell][o] * nj).min(0.2)); }
+                    for nj in n {
+                        set(o, 0.5 * (r1[cell][o] * nj).min(0.2));
+                    }
                 }
                 for o in 0..9 {
-                    for nj in n { set(18 + o, 0.5 * (r2[cell][o] * nj).min(0.2)); }
+                    for nj in n {
+                        set(18 + o, 0.5 * (r2[cell][o] * nj).min(0.2));
+                    }
                 }
                 for (j, nj) in n.iter().enumerate() {
-                    for o in 0..18 { set(27 + j, 0.2357 * (r1[cell][o] * nj).min(0.2)); }
+                    for o in 0..18 {
+                        set(27 + j, 0.2357 * (r1[cell][o] * nj).min(0.2));
+                    }
                 }
             }
         }

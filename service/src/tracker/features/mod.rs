@@ -11,7 +11,9 @@ pub use fhog::{Fhog, HOG_CHANNELS};
 
 use colornames::CN_CHANNELS;
 
-/// MATLAB's `rgb2gray` weights.
+/// MATLAB's `rgb2gray` weights (the first row of the inverse NTSC matrix,
+/// at the precision MATLAB prints them).
+#[allow(clippy::excessive_precision)]
 const GRAY_WEIGHTS: [f32; 3] = [0.298936021293775, 0.587043074451121, 0.114020904255103];
 const CELL: usize = 4;
 
@@ -27,7 +29,9 @@ pub struct FeatureSet {
 impl FeatureSet {
     /// Channel count for an input with `colour` true or false.
     pub fn channels(&self) -> usize {
-        self.gray as usize + self.hog as usize * HOG_CHANNELS + self.colornames as usize * CN_CHANNELS
+        self.gray as usize
+            + self.hog as usize * HOG_CHANNELS
+            + self.colornames as usize * CN_CHANNELS
     }
 }
 
@@ -42,7 +46,11 @@ pub struct Extractor {
 impl Extractor {
     /// `set.colornames` requires `colornames`; the caller checks.
     pub fn new(set: FeatureSet, colornames: Option<Arc<ColorNames>>) -> Extractor {
-        Extractor { set, fhog: Fhog::default(), colornames }
+        Extractor {
+            set,
+            fhog: Fhog::default(),
+            colornames,
+        }
     }
 
     pub fn channels(&self) -> usize {
@@ -77,12 +85,22 @@ impl Extractor {
             next += HOG_CHANNELS * plane;
         }
         if self.set.colornames {
-            let table = self.colornames.as_ref().expect("Color Names table checked at start-up");
-            cell_average(patch, side, channels, &mut out[next..], CN_CHANNELS, |p, o| {
-                for (acc, v) in o.iter_mut().zip(table.lookup(p[0], p[1], p[2])) {
-                    *acc += v;
-                }
-            });
+            let table = self
+                .colornames
+                .as_ref()
+                .expect("Color Names table checked at start-up");
+            cell_average(
+                patch,
+                side,
+                channels,
+                &mut out[next..],
+                CN_CHANNELS,
+                |p, o| {
+                    for (acc, v) in o.iter_mut().zip(table.lookup(p[0], p[1], p[2])) {
+                        *acc += v;
+                    }
+                },
+            );
         }
     }
 }

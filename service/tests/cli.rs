@@ -1,0 +1,200 @@
+//! The `ibri` binary end to end: synth -> track -> eval, presets, and the
+//! errors a user sees for bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ibri(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ibri"));
+    cmd.args(args).env_remove("IBRI_COLORNAMES");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("run ibri")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn synth_track_eval_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("scenes/synthetic");
+    let o = ibri(
+        &[
+            "synth",
+            seq.to_str().unwrap(),
+            "--frames",
+            "40",
+            "--seed",
+            "3",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_dir(seq.join("img")).unwrap().count(), 40);
+
+    let out = dir.path().join("results");
+    let o = ibri(
+        &[
+            "track",
+            dir.path().join("scenes").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let line = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.starts_with("synthetic"))
+        .unwrap()
+        .to_string();
+    let cols: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(cols[1], "40");
+    let precision: f64 = cols[3].parse().unwrap();
+    assert!(precision > 0.9, "synthetic precision {precision}: {line}");
+    let results = std::fs::read_to_string(out.join("synthetic.txt")).unwrap();
+    assert_eq!(results.lines().count(), 40);
+
+    let json = dir.path().join("eval.json");
+    let o = ibri(
+        &[
+            "eval",
+            "--sequences",
+            dir.path().join("scenes").to_str().unwrap(),
+            "--results",
+            &format!("mine={}", out.display()),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let p = report["mine"]["overall"]["precision"].as_f64().unwrap();
+    assert!(
+        (p - precision).abs() < 1e-3,
+        "eval {p} vs track {precision}"
+    );
+}
+
+#[test]
+fn eval_plot_needs_a_font_and_draws_when_there_is_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("s/a");
+    assert!(
+        ibri(&["synth", seq.to_str().unwrap(), "--frames", "5"], &[])
+            .status
+            .success()
+    );
+    // The ground truth itself as a result folder.
+    let res = dir.path().join("r");
+    std::fs::create_dir_all(&res).unwrap();
+    std::fs::copy(seq.join("groundtruth.txt"), res.join("a.txt")).unwrap();
+    let png = dir.path().join("plot.png");
+    let root = dir.path().join("s");
+    let results = format!("truth={}", res.display());
+    let args = [
+        "eval",
+        "--sequences",
+        root.to_str().unwrap(),
+        "--results",
+        &results,
+        "--plot",
+        png.to_str().unwrap(),
+    ];
+    let o = ibri(&args, &[]);
+    let font = Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists();
+    if font {
+        assert!(o.status.success(), "{}", text(&o));
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        assert!(
+            text(&o).contains("1.000/0.952"),
+            "a perfect tracker: {}",
+            text(&o)
+        );
+    }
+    let o = ibri(&args, &[("IBRI_FONT", "/nonexistent.ttf")]);
+    if !font {
+        assert!(
+            !o.status.success() && text(&o).contains("IBRI_FONT"),
+            "{}",
+            text(&o)
+        );
+    }
+}
+
+#[test]
+fn missing_colour_names_table_names_both_ways_to_supply_it() {
+    let seq = ibri_service::dataset::data_root().join("sequences/S0601");
+    let out = tempfile::tempdir().unwrap();
+    let o = ibri(
+        &[
+            "track",
+            seq.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("--colornames") && t.contains("IBRI_COLORNAMES"),
+        "{t}"
+    );
+    let o = ibri(
+        &[
+            "track",
+            seq.to_str().unwrap(),
+            "--colornames",
+            "/nonexistent.bin",
+        ],
+        &[],
+    );
+    assert!(
+        !o.status.success() && text(&o).contains("/nonexistent.bin"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn bad_presets_and_overrides_are_explained() {
+    let o = ibri(&["presets"], &[]);
+    assert!(o.status.success());
+    let t = text(&o);
+    for name in [
+        "ibri-reference (default)",
+        "# preset: ibri\n",
+        "ibri-no-da",
+        "arcf",
+    ] {
+        assert!(t.contains(name), "{name} missing from: {t}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("a");
+    assert!(
+        ibri(&["synth", seq.to_str().unwrap(), "--frames", "3"], &[])
+            .status
+            .success()
+    );
+    let s = seq.to_str().unwrap();
+    let o = ibri(&["track", s, "--preset", "nope"], &[]);
+    assert!(!o.status.success() && text(&o).contains("unknown preset 'nope'"));
+    let o = ibri(&["track", s, "--set", "admm_lambdaa=1"], &[]);
+    assert!(!o.status.success() && text(&o).contains("unknown parameter"));
+    let o = ibri(
+        &["track", dir.path().join("missing").to_str().unwrap()],
+        &[],
+    );
+    assert!(!o.status.success() && text(&o).contains("missing"));
+}

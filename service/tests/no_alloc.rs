@@ -1,0 +1,105 @@
+//! The per-frame path allocates nothing: after a warm-up (buffers sized at
+//! initialisation, or grown once to the largest patch seen), `update` makes
+//! no heap allocation at all. A counting global allocator proves it.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ibri_proto::PixelFormat;
+use ibri_service::synth::{render, SynthConfig};
+use ibri_service::tracker::{Frame, Tracker};
+use ibri_service::{dataset, presets, resources};
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+fn allocations_in_steady_state(colour: bool) -> usize {
+    let scene = render(&SynthConfig {
+        frames: 60,
+        ..SynthConfig::default()
+    });
+    // Colour frames: the gray scene tinted, so the colour test passes.
+    let frames: Vec<Vec<u8>> = scene
+        .frames
+        .iter()
+        .map(|f| {
+            if colour {
+                f.data
+                    .iter()
+                    .flat_map(|&v| [v, v / 2 + 40, 255 - v])
+                    .collect()
+            } else {
+                f.data.clone()
+            }
+        })
+        .collect();
+    let format = if colour {
+        PixelFormat::Rgb8
+    } else {
+        PixelFormat::Gray8
+    };
+    let (w, h) = (scene.frames[0].width, scene.frames[0].height);
+    let params = presets::load("ibri-reference", &[]).unwrap();
+    let table = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
+    let table = colour.then(|| resources::colornames(Some(&table)).unwrap());
+    let view = |k: usize| Frame::packed(&frames[k], w, h, format).unwrap();
+    let mut tracker = Tracker::new(&params, table, &view(0), scene.truth[0].unwrap()).unwrap();
+    for k in 1..30 {
+        tracker.update(&view(k));
+    }
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    for k in 30..60 {
+        tracker.update(&view(k));
+    }
+    COUNTING.with(|c| c.set(false));
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn update_does_not_allocate_on_gray_frames() {
+    assert_eq!(allocations_in_steady_state(false), 0);
+}
+
+#[test]
+fn update_does_not_allocate_on_colour_frames() {
+    assert_eq!(allocations_in_steady_state(true), 0);
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    let v: Vec<u8> = std::hint::black_box(Vec::with_capacity(16));
+    COUNTING.with(|c| c.set(false));
+    drop(v);
+    assert_eq!(COUNT.with(Cell::get), 1);
+}
