@@ -322,16 +322,40 @@ impl Tracker {
         self.take_sample(frame, round_pos(self.pos), self.csf);
         self.model.copy_from_slice(&self.sample);
         self.g.fill(Complex32::default());
+        self.train();
+        // Step 4: the filter's response on its own training sample (the
+        // model is that sample in frame 1).
+        self.respond();
+        history::fftshift(&self.resp, &mut self.shifted, self.geometry.n);
+        let q = detect::first_max(&self.shifted, self.geometry.n);
+        self.history.start(&self.shifted, q);
+        // Step 5: scale model.
+        self.scale_sample(frame, self.csf);
+        self.scale.learn(1.0);
+    }
+
+    /// The scale pyramid at the current position for scale factor `csf`.
+    fn scale_sample(&mut self, frame: &Frame<'_>, csf: f64) {
+        let g = self.geometry;
+        self.scale.sample(frame, self.pos, g.base, csf, g.channels);
+    }
+
+    /// ADMM on the current model and history term into the filter.
+    fn train(&mut self) {
+        let c = self.history.c();
         self.admm.train(
             &self.model,
             &self.yhat,
             &self.g,
-            self.history.c(),
+            c,
             &self.params,
             &mut self.fft,
         );
-        // Step 4: the filter's response on its own training sample.
-        detect::response_spectrum(&self.admm.q, &self.model, &mut self.rf);
+    }
+
+    /// The filter's response to the current sample: `rf` and `resp`.
+    fn respond(&mut self) {
+        detect::response_spectrum(&self.admm.q, &self.sample, &mut self.rf);
         detect::symmetric_inverse(
             &self.rf,
             self.geometry.n,
@@ -339,18 +363,6 @@ impl Tracker {
             &mut self.work,
             &mut self.resp,
         );
-        history::fftshift(&self.resp, &mut self.shifted, self.geometry.n);
-        let q = detect::first_max(&self.shifted, self.geometry.n);
-        self.history.start(&self.shifted, q);
-        // Step 5: scale model.
-        self.scale.sample(
-            frame,
-            self.pos,
-            self.geometry.base,
-            self.csf,
-            self.geometry.channels,
-        );
-        self.scale.learn(1.0);
     }
 
     /// Features of the patch centred at `centre` for scale factor `csf`,
@@ -419,8 +431,7 @@ impl Tracker {
 
         // Step 3: response, peak, new position.
         let clock = Instant::now();
-        detect::response_spectrum(&self.admm.q, &self.sample, &mut self.rf);
-        detect::symmetric_inverse(&self.rf, n, &mut self.fft, &mut self.work, &mut self.resp);
+        self.respond();
         let peak: Peak = detect::refine_peak(
             &self.rf,
             &self.resp,
@@ -439,13 +450,7 @@ impl Tracker {
 
         // Step 4: scale at the new position with the previous scale factor.
         let clock = Instant::now();
-        self.scale.sample(
-            frame,
-            self.pos,
-            self.geometry.base,
-            prev_csf,
-            self.geometry.channels,
-        );
+        self.scale_sample(frame, prev_csf);
         let j = self.scale.detect();
         self.csf =
             (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
@@ -472,14 +477,7 @@ impl Tracker {
         }
         // Steps 8-9: ADMM with the interval term, then the history push.
         self.history.term(&mut self.g, &mut self.fft);
-        self.admm.train(
-            &self.model,
-            &self.yhat,
-            &self.g,
-            self.history.c(),
-            &self.params,
-            &mut self.fft,
-        );
+        self.train();
         self.history.push(&self.shifted, p);
         times.training += clock.elapsed();
 
@@ -487,13 +485,7 @@ impl Tracker {
         // the scale did not change).
         let clock = Instant::now();
         if self.csf != prev_csf {
-            self.scale.sample(
-                frame,
-                self.pos,
-                self.geometry.base,
-                self.csf,
-                self.geometry.channels,
-            );
+            self.scale_sample(frame, self.csf);
         }
         self.scale.learn(self.params.scale_learning_rate);
         times.scale += clock.elapsed();
