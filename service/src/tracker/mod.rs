@@ -31,6 +31,7 @@ use thiserror::Error;
 
 pub use features::ColorNames;
 pub use frame::{Frame, FrameError};
+pub use ibri_proto::Rect;
 pub use params::{HistoryShift, HistoryTerm, Params, ParamsError};
 
 use bucketing::Buckets;
@@ -47,41 +48,6 @@ const CELL: usize = 4;
 /// Half-width in cells of the window around the peak that the
 /// peak-to-sidelobe ratio leaves out.
 const PSR_EXCLUDE: i64 = 5;
-
-/// An axis-aligned box in image pixels: top-left corner and size, 0-based
-/// (the top-left pixel of the image spans [0, 1) x [0, 1)). A toolkit box
-/// `x,y,w,h` (1-based) is `Rect { x: x - 1, y: y - 1, width: w, height: h }`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rect {
-    pub x: f64,
-    pub y: f64,
-    pub width: f64,
-    pub height: f64,
-}
-
-impl Rect {
-    /// From a 1-based toolkit box (`groundtruth.txt`).
-    pub fn from_one_based(x: f64, y: f64, width: f64, height: f64) -> Rect {
-        Rect {
-            x: x - 1.0,
-            y: y - 1.0,
-            width,
-            height,
-        }
-    }
-
-    /// As a 1-based toolkit box `[x, y, w, h]`.
-    pub fn to_one_based(self) -> [f64; 4] {
-        [self.x + 1.0, self.y + 1.0, self.width, self.height]
-    }
-
-    pub fn is_finite(&self) -> bool {
-        self.x.is_finite()
-            && self.y.is_finite()
-            && self.width.is_finite()
-            && self.height.is_finite()
-    }
-}
 
 /// Time spent in each stage of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

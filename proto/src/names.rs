@@ -1,0 +1,161 @@
+//! Naming: every service of a daemon derives from its instance name
+//! (default `ibri`), so several daemons, and parallel tests, never collide.
+//!
+//! | service | name | pattern |
+//! | --- | --- | --- |
+//! | frames of camera `C` | `ibri/<instance>/cameras/<C>/frames` | publish-subscribe, `[u8]` + [`FrameHeader`](crate::FrameHeader) |
+//! | its wake-up | `ibri/<instance>/cameras/<C>/frames/event` | event, notified after each frame |
+//! | track updates | `ibri/<instance>/tracks` | publish-subscribe, [`TrackUpdate`](crate::TrackUpdate) |
+//! | their wake-up | `ibri/<instance>/tracks/event` | event |
+//! | control | `ibri/<instance>/control` | request-response, `[u8]` (bincode envelopes) |
+//! | control wake-ups | `ibri/<instance>/control/request-event`, `.../control/response-event` | event |
+//!
+//! iceoryx2's resource prefix is `ibri_<instance>_` too, so the node lists,
+//! dead-node cleanup and shared-memory files of one instance are its own.
+
+use iceoryx2::prelude::{FileName, SemanticString, ServiceName, ZeroCopySend};
+use thiserror::Error;
+
+/// The instance name used when none is given.
+pub const DEFAULT_INSTANCE: &str = "ibri";
+/// Longest instance name.
+pub const MAX_INSTANCE_LEN: usize = 32;
+/// Longest camera name (bytes).
+pub const MAX_CAMERA_LEN: usize = 47;
+
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+pub enum NameError {
+    #[error("{kind} name {name:?} must be 1 to {max} characters of A-Z a-z 0-9 _ -")]
+    Invalid { kind: &'static str, name: String, max: usize },
+}
+
+fn check(kind: &'static str, name: &str, max: usize) -> Result<(), NameError> {
+    let ok = !name.is_empty()
+        && name.len() <= max
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if ok { Ok(()) } else { Err(NameError::Invalid { kind, name: name.into(), max }) }
+}
+
+/// A daemon instance: the root of all its service names.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Instance(String);
+
+impl Instance {
+    pub fn new(name: &str) -> Result<Instance, NameError> {
+        check("instance", name, MAX_INSTANCE_LEN)?;
+        Ok(Instance(name.into()))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The iceoryx2 configuration of this instance (its resource prefix).
+    pub fn config(&self) -> iceoryx2::config::Config {
+        let mut cfg = iceoryx2::config::Config::default();
+        let prefix = format!("ibri_{}_", self.0);
+        cfg.global.prefix = FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
+        cfg
+    }
+
+    fn service(&self, tail: &str) -> ServiceName {
+        let name = format!("ibri/{}/{tail}", self.0);
+        ServiceName::new(&name).expect("validated names form valid service names")
+    }
+
+    pub fn frames(&self, camera: &CameraName) -> ServiceName {
+        self.service(&format!("cameras/{}/frames", camera.as_str()))
+    }
+
+    pub fn frames_event(&self, camera: &CameraName) -> ServiceName {
+        self.service(&format!("cameras/{}/frames/event", camera.as_str()))
+    }
+
+    pub fn tracks(&self) -> ServiceName {
+        self.service("tracks")
+    }
+
+    pub fn tracks_event(&self) -> ServiceName {
+        self.service("tracks/event")
+    }
+
+    pub fn control(&self) -> ServiceName {
+        self.service("control")
+    }
+
+    pub fn control_request_event(&self) -> ServiceName {
+        self.service("control/request-event")
+    }
+
+    pub fn control_response_event(&self) -> ServiceName {
+        self.service("control/response-event")
+    }
+}
+
+impl Default for Instance {
+    fn default() -> Self {
+        Instance(DEFAULT_INSTANCE.into())
+    }
+}
+
+/// A camera name, stored inline so that it fits fixed-size messages.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, ZeroCopySend)]
+#[repr(C)]
+#[type_name("ibri::CameraNameV1")]
+pub struct CameraName {
+    len: u8,
+    bytes: [u8; MAX_CAMERA_LEN],
+}
+
+impl CameraName {
+    pub fn new(name: &str) -> Result<CameraName, NameError> {
+        check("camera", name, MAX_CAMERA_LEN)?;
+        let mut bytes = [0u8; MAX_CAMERA_LEN];
+        bytes[..name.len()].copy_from_slice(name.as_bytes());
+        Ok(CameraName { len: name.len() as u8, bytes })
+    }
+
+    pub fn as_str(&self) -> &str {
+        let len = (self.len as usize).min(MAX_CAMERA_LEN);
+        // Only validated ASCII is ever stored; anything else reads as empty.
+        std::str::from_utf8(&self.bytes[..len]).unwrap_or("")
+    }
+}
+
+impl Default for CameraName {
+    fn default() -> Self {
+        CameraName { len: 0, bytes: [0; MAX_CAMERA_LEN] }
+    }
+}
+
+impl std::fmt::Debug for CameraName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
+}
+
+impl std::fmt::Display for CameraName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_validated_and_services_derive_from_the_instance() {
+        assert!(Instance::new("").is_err());
+        assert!(Instance::new("a/b").is_err());
+        assert!(Instance::new(&"x".repeat(33)).is_err());
+        let i = Instance::new("test-1").unwrap();
+        let cam = CameraName::new("front_0").unwrap();
+        assert_eq!(cam.as_str(), "front_0");
+        assert_eq!(i.frames(&cam).as_str(), "ibri/test-1/cameras/front_0/frames");
+        assert_eq!(i.tracks().as_str(), "ibri/test-1/tracks");
+        assert!(CameraName::new(&"c".repeat(48)).is_err());
+        assert!(CameraName::new("bad name").is_err());
+        assert_eq!(i.config().global.prefix.as_bytes(), b"ibri_test-1_");
+    }
+}

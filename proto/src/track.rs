@@ -1,0 +1,109 @@
+//! Track updates: one fixed-size message per target per processed frame,
+//! published by the daemon on the instance's track stream.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+use crate::names::CameraName;
+use crate::Rect;
+
+/// What a target's box means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u32)]
+pub enum TrackStatus {
+    /// Following the target.
+    Tracking = 1,
+    /// The response is weak or ambiguous; the box may be off.
+    Uncertain = 2,
+    /// The target is lost; the box is the last known (or predicted) one.
+    Lost = 3,
+    /// The target's camera stopped sending frames.
+    SourceLost = 4,
+    /// The target was stopped; this is its last update.
+    Stopped = 5,
+    /// Waiting for the first frame after start or re-initialisation.
+    Starting = 6,
+}
+
+impl TrackStatus {
+    pub const ALL: [TrackStatus; 6] = [
+        TrackStatus::Tracking,
+        TrackStatus::Uncertain,
+        TrackStatus::Lost,
+        TrackStatus::SourceLost,
+        TrackStatus::Stopped,
+        TrackStatus::Starting,
+    ];
+
+    pub fn from_code(code: u32) -> Option<TrackStatus> {
+        TrackStatus::ALL.into_iter().find(|s| *s as u32 == code)
+    }
+
+    /// The name used in logs, the CLI and the docs.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackStatus::Tracking => "tracking",
+            TrackStatus::Uncertain => "uncertain",
+            TrackStatus::Lost => "lost",
+            TrackStatus::SourceLost => "source-lost",
+            TrackStatus::Stopped => "stopped",
+            TrackStatus::Starting => "starting",
+        }
+    }
+}
+
+/// Where the time of one update went. Timestamps are CLOCK_MONOTONIC ns.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("ibri::TelemetryV1")]
+pub struct Telemetry {
+    /// The camera captured the frame.
+    pub capture_ns: u64,
+    /// The camera published it.
+    pub publish_ns: u64,
+    /// The daemon's worker took it from shared memory.
+    pub receive_ns: u64,
+    /// The tracker started on it.
+    pub processing_start_ns: u64,
+    /// The tracker finished.
+    pub processing_end_ns: u64,
+    /// This update was published.
+    pub box_publish_ns: u64,
+    /// Tracker stages, in ns.
+    pub features_ns: u64,
+    pub detection_ns: u64,
+    pub scale_ns: u64,
+    pub training_ns: u64,
+    /// Frames of this target's camera not processed for this target since
+    /// its previous update (newer frames arrived while it was busy).
+    pub skipped_frames: u64,
+}
+
+/// One target's state after one frame.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("ibri::TrackUpdateV1")]
+pub struct TrackUpdate {
+    pub target: u64,
+    pub camera: CameraName,
+    /// Sequence number of the frame this box is for.
+    pub frame_sequence: u64,
+    /// The box (see [`Rect`] for the convention).
+    pub rect: Rect,
+    /// [`TrackStatus`] code.
+    pub status: u32,
+    /// Peak-to-sidelobe ratio of the response.
+    pub confidence: f32,
+    /// Response peak value.
+    pub peak: f32,
+    pub reserved: u32,
+    /// Target size relative to its initial box.
+    pub scale: f64,
+    pub telemetry: Telemetry,
+}
+
+impl TrackUpdate {
+    pub fn status(&self) -> Option<TrackStatus> {
+        TrackStatus::from_code(self.status)
+    }
+}
