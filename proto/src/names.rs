@@ -9,6 +9,7 @@
 //! | their wake-up | `ibri/<instance>/tracks/event` | event |
 //! | control | `ibri/<instance>/control` | request-response, `[u8]` (bincode envelopes) |
 //! | control wake-ups | `ibri/<instance>/control/request-event`, `.../control/response-event` | event |
+//! | daemon-internal wake-ups | `ibri/<instance>/daemon/wake`, `ibri/<instance>/daemon/workers/<i>/wake` | event |
 //!
 //! iceoryx2's resource prefix is `ibri_<instance>_` too, so the node lists,
 //! dead-node cleanup and shared-memory files of one instance are its own.
@@ -89,6 +90,16 @@ impl Instance {
 
     pub fn control_response_event(&self) -> ServiceName {
         self.service("control/response-event")
+    }
+
+    /// Wakes the daemon's control thread (workers finishing a start).
+    pub fn daemon_wake(&self) -> ServiceName {
+        self.service("daemon/wake")
+    }
+
+    /// Wakes daemon worker `i` (a new command).
+    pub fn worker_wake(&self, i: usize) -> ServiceName {
+        self.service(&format!("daemon/workers/{i}/wake"))
     }
 }
 

@@ -8,3 +8,5 @@ pub mod presets;
 pub mod resources;
 pub mod synth;
 pub mod tracker;
+pub mod daemon;
+pub mod live;

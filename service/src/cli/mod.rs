@@ -1,10 +1,14 @@
 //! The `ibri` command line: argument parsing and dispatch. Each subcommand
 //! lives in its own module.
 
+mod camera;
+mod daemon;
 mod demo;
 mod eval;
+mod follow;
 mod presets;
 mod synth;
+mod top;
 mod track;
 
 use std::path::PathBuf;
@@ -37,8 +41,17 @@ enum Command {
     Synth(synth::SynthArgs),
     /// Print the built-in parameter presets (or one, fully resolved).
     Presets(presets::PresetsArgs),
-    /// Synthesise a scene, track it and print the scores: no data needed.
+    /// The whole service on a synthetic scene: daemon, camera and client
+    /// processes, boxes, latency and scores. No data needed.
     Demo(demo::DemoArgs),
+    /// Run the tracking daemon.
+    Daemon(daemon::DaemonArgs),
+    /// Publish a sequence folder as a camera stream.
+    Camera(camera::CameraArgs),
+    /// Start a target from a sequence's first box and print its updates.
+    Follow(follow::FollowArgs),
+    /// Live view of a running daemon's targets.
+    Top(top::TopArgs),
 }
 
 /// Tracker selection shared by the commands that run a tracker.
@@ -82,6 +95,10 @@ pub fn main() -> ExitCode {
         Command::Synth(a) => synth::run(a),
         Command::Presets(a) => presets::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Daemon(a) => daemon::run(a),
+        Command::Camera(a) => camera::run(a),
+        Command::Follow(a) => follow::run(a),
+        Command::Top(a) => top::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,47 @@
+//! `ibri camera`: publish a sequence folder as a camera stream.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+use ibri_proto::Instance;
+
+use crate::dataset::Sequence;
+use crate::live::camera::{replay, ReplayOptions};
+
+#[derive(Debug, Args)]
+pub(crate) struct CameraArgs {
+    /// Sequence folder (img/ and groundtruth.txt), e.g. `ibri synth` output.
+    sequence: PathBuf,
+    #[arg(long, default_value = ibri_proto::names::DEFAULT_INSTANCE)]
+    instance: String,
+    /// Camera name.
+    #[arg(long, default_value = "camera0")]
+    name: String,
+    /// Frames per second (0: as fast as frames decode).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Publish each frame only after this many targets processed the last.
+    #[arg(long, default_value_t = 0)]
+    lockstep_targets: usize,
+    /// Start at once instead of waiting for a reader.
+    #[arg(long)]
+    no_wait: bool,
+    /// Seconds to wait for readers, targets and updates.
+    #[arg(long, default_value_t = 30.0)]
+    timeout: f64,
+}
+
+pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
+    let instance = Instance::new(&a.instance)?;
+    let seq = Sequence::open(&a.sequence)?;
+    let opts = ReplayOptions {
+        fps: a.fps,
+        lockstep_targets: a.lockstep_targets,
+        wait_for_reader: !a.no_wait,
+        timeout: Duration::from_secs_f64(a.timeout),
+    };
+    let n = replay(&instance, &a.name, &seq, &opts)?;
+    eprintln!("camera {}: published {n} frames of {}", a.name, seq.name);
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! The daemon's configuration (TOML). Every field has a default, so an
+//! empty file (or none) is a working configuration.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// How log records are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LogFormat {
+    /// Human-readable lines.
+    #[default]
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DaemonConfig {
+    /// Instance name: the root of every service name (see `ibri_proto::names`).
+    pub instance: String,
+    /// Tracker worker threads; 0 means one per core.
+    pub workers: usize,
+    /// Most cameras served at once.
+    pub max_cameras: usize,
+    /// Most targets followed at once.
+    pub max_targets: usize,
+    /// Largest accepted frame in bytes (default: 3840x2160 RGBA).
+    pub max_frame_bytes: u64,
+    /// Preset of targets started without one.
+    pub default_preset: String,
+    /// Color Names table; else `$IBRI_COLORNAMES`; needed for colour cameras
+    /// with presets that use Color Names.
+    pub colornames: Option<PathBuf>,
+    /// How long a start or re-initialise waits for the camera's next frame (ms).
+    pub start_timeout_ms: u64,
+    /// How often dead processes' iceoryx2 resources are cleaned up (ms).
+    pub cleanup_interval_ms: u64,
+    /// Log format.
+    pub log_format: LogFormat,
+}
+
+impl Default for DaemonConfig {
+    fn default() -> Self {
+        DaemonConfig {
+            instance: ibri_proto::names::DEFAULT_INSTANCE.into(),
+            workers: 0,
+            max_cameras: 8,
+            max_targets: 32,
+            max_frame_bytes: 3840 * 2160 * 4,
+            default_preset: crate::presets::DEFAULT.into(),
+            colornames: None,
+            start_timeout_ms: 3000,
+            cleanup_interval_ms: 1000,
+            log_format: LogFormat::Text,
+        }
+    }
+}
+
+impl DaemonConfig {
+    pub fn load(path: &Path) -> anyhow::Result<DaemonConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    }
+
+    /// Worker threads after resolving 0 to the core count.
+    pub fn worker_count(&self) -> usize {
+        if self.workers > 0 {
+            self.workers
+        } else {
+            std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default_and_unknown_keys_are_refused() {
+        assert_eq!(toml::from_str::<DaemonConfig>("").unwrap(), DaemonConfig::default());
+        let c: DaemonConfig = toml::from_str("workers = 3\nlog_format = \"json\"").unwrap();
+        assert_eq!((c.workers, c.log_format), (3, LogFormat::Json));
+        assert!(toml::from_str::<DaemonConfig>("wokers = 3").is_err());
+    }
+}

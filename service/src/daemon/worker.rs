@@ -1,0 +1,416 @@
+//! A tracker worker: one thread that owns some targets, reads each of their
+//! cameras' newest frame in place from shared memory, runs their trackers and
+//! publishes one update per target per processed frame.
+//!
+//! iceoryx2 ports are bound to their thread, so each worker has its own
+//! node, subscribers, publisher and wait set; commands arrive on a bounded
+//! channel with an event to wake the worker.
+
+use std::sync::mpsc::{Receiver, Sender};
+use std::sync::Arc;
+use std::time::Duration;
+
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use ibri_proto::services::{self, Open};
+use ibri_proto::{clock, CameraName, ControlError, FrameHeader, Instance, Rect, Telemetry, TrackStatus, TrackUpdate};
+use tracing::{info, warn};
+
+use super::registry::Registry;
+use crate::tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
+
+/// How often an idle worker looks at its command queue anyway.
+const TICK: Duration = Duration::from_millis(100);
+
+/// Work for a worker.
+#[derive(Debug)]
+pub(crate) enum Command {
+    Start { target: u64, camera: CameraName, params: Box<Params>, rect: Rect },
+    Reinitialise { target: u64, rect: Rect },
+    Stop { target: u64 },
+    Shutdown,
+}
+
+/// A start or re-initialise that finished (or failed) on a frame.
+#[derive(Debug)]
+pub(crate) struct Completion {
+    pub target: u64,
+    pub result: Result<(), ControlError>,
+}
+
+/// Everything a worker thread needs, sent to it at spawn.
+pub(crate) struct WorkerSetup {
+    pub index: usize,
+    pub instance: Instance,
+    pub commands: Receiver<Command>,
+    pub completions: Sender<Completion>,
+    pub registry: Registry,
+    pub colornames: Option<Arc<ColorNames>>,
+    pub max_frame_bytes: u64,
+}
+
+struct CameraPorts {
+    name: CameraName,
+    subscriber: Subscriber<ipc::Service, [u8], FrameHeader>,
+    listener: Listener<ipc::Service>,
+}
+
+struct Target {
+    id: u64,
+    camera: CameraName,
+    params: Box<Params>,
+    tracker: Option<Tracker>,
+    /// A box to (re)start from on the next frame.
+    pending: Option<Rect>,
+    last_sequence: Option<u64>,
+    processed: u64,
+    skipped: u64,
+}
+
+/// The worker's ports besides its cameras.
+struct Ports {
+    updates: Publisher<ipc::Service, TrackUpdate, ()>,
+    updates_event: Notifier<ipc::Service>,
+    done_event: Notifier<ipc::Service>,
+    node: Node<ipc::Service>,
+}
+
+/// The worker's ports, and the listener that wakes it for commands.
+fn ports(setup: &WorkerSetup) -> anyhow::Result<(Ports, Listener<ipc::Service>)> {
+    let node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&setup.instance.config())
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("worker node: {e:?}"))?;
+    let tracks = services::tracks(&node, &setup.instance)?;
+    let updates = tracks.publisher_builder().create().map_err(|e| anyhow::anyhow!("track publisher: {e:?}"))?;
+    let updates_event = services::event(&node, &setup.instance.tracks_event())?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("track notifier: {e:?}"))?;
+    let done_event = services::event(&node, &setup.instance.daemon_wake())?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("daemon notifier: {e:?}"))?;
+    let wake = services::event(&node, &setup.instance.worker_wake(setup.index))?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("worker listener: {e:?}"))?;
+    Ok((Ports { updates, updates_event, done_event, node }, wake))
+}
+
+fn open_camera(node: &Node<ipc::Service>, instance: &Instance, name: &CameraName) -> anyhow::Result<CameraPorts> {
+    let service = services::frames(node, instance, name, Open::Existing)?;
+    let subscriber = service.subscriber_builder().create().map_err(|e| anyhow::anyhow!("frame subscriber: {e:?}"))?;
+    // Connect at once, so that the camera's next frame reaches us.
+    let _ = subscriber.receive();
+    let listener = services::event(node, &instance.frames_event(name))?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("frame listener: {e:?}"))?;
+    Ok(CameraPorts { name: *name, subscriber, listener })
+}
+
+/// The worker thread's body.
+pub(crate) fn run(setup: WorkerSetup) {
+    let (ports, wake) = match ports(&setup) {
+        Ok(p) => p,
+        Err(e) => {
+            warn!(worker = setup.index, error = %e, "worker cannot start");
+            return;
+        }
+    };
+    let mut w = Worker { setup, ports, targets: Vec::new(), shutdown: false };
+    let mut cameras: Vec<CameraPorts> = Vec::new();
+    while !w.shutdown {
+        if let Err(e) = w.serve(&wake, &cameras) {
+            warn!(worker = w.setup.index, error = %e, "worker wait failed");
+            std::thread::sleep(TICK);
+        }
+        // Open the cameras new targets need, close those no target uses.
+        cameras.retain(|c| w.targets.iter().any(|t| t.camera == c.name));
+        let wanted: Vec<CameraName> = w.targets.iter().map(|t| t.camera).collect();
+        for name in wanted {
+            if cameras.iter().any(|c| c.name == name) {
+                continue;
+            }
+            match open_camera(&w.ports.node, &w.setup.instance, &name) {
+                Ok(c) => cameras.push(c),
+                Err(e) => {
+                    warn!(camera = %name, error = %e, "cannot open camera");
+                    let failed: Vec<u64> = w.targets.iter().filter(|t| t.camera == name).map(|t| t.id).collect();
+                    for id in failed {
+                        w.complete(id, Err(ControlError::UnknownCamera { camera: name.to_string() }));
+                    }
+                    w.targets.retain(|t| t.camera != name);
+                }
+            }
+        }
+    }
+}
+
+struct Worker {
+    setup: WorkerSetup,
+    ports: Ports,
+    targets: Vec<Target>,
+    shutdown: bool,
+}
+
+impl Worker {
+    /// Waits for frames and commands until the set of cameras must change.
+    fn serve(&mut self, wake: &Listener<ipc::Service>, cameras: &[CameraPorts]) -> anyhow::Result<()> {
+        let ws = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow::anyhow!("wait set: {e:?}"))?;
+        let wake_guard = ws.attach_notification(wake).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let guards = cameras
+            .iter()
+            .map(|c| ws.attach_notification(&c.listener))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        loop {
+            ws.wait_and_process_once_with_timeout(
+                |id| {
+                    // Drain what woke us, or the wait set would spin.
+                    if id.has_event_from(&wake_guard) {
+                        let _ = wake.try_wait(|_| {});
+                    }
+                    for (c, g) in cameras.iter().zip(&guards) {
+                        if id.has_event_from(g) {
+                            let _ = c.listener.try_wait(|_| {});
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                TICK,
+            )
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let mut changed = self.commands();
+            for cam in cameras {
+                self.frames(cam);
+            }
+            changed |= self.targets.iter().any(|t| !cameras.iter().any(|c| c.name == t.camera));
+            if changed || self.shutdown {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Applies queued commands; true when the set of cameras may change.
+    fn commands(&mut self) -> bool {
+        let mut changed = false;
+        while let Ok(cmd) = self.setup.commands.try_recv() {
+            match cmd {
+                Command::Start { target, camera, params, rect } => {
+                    self.targets.push(Target {
+                        id: target,
+                        camera,
+                        params,
+                        tracker: None,
+                        pending: Some(rect),
+                        last_sequence: None,
+                        processed: 0,
+                        skipped: 0,
+                    });
+                    changed = true;
+                }
+                Command::Reinitialise { target, rect } => {
+                    if let Some(t) = self.targets.iter_mut().find(|t| t.id == target) {
+                        t.pending = Some(rect);
+                    }
+                }
+                Command::Stop { target } => {
+                    if let Some(i) = self.targets.iter().position(|t| t.id == target) {
+                        let t = self.targets.remove(i);
+                        let rect = t.tracker.as_ref().map(Tracker::rect).unwrap_or_default();
+                        let update = TrackUpdate {
+                            target: t.id,
+                            camera: t.camera,
+                            frame_sequence: t.last_sequence.unwrap_or(0),
+                            rect,
+                            status: TrackStatus::Stopped as u32,
+                            ..TrackUpdate::default()
+                        };
+                        self.publish(update);
+                        info!(target = t.id, camera = %t.camera, "target stopped");
+                        changed = true;
+                    }
+                }
+                Command::Shutdown => self.shutdown = true,
+            }
+        }
+        changed
+    }
+
+    fn complete(&self, target: u64, result: Result<(), ControlError>) {
+        let _ = self.setup.completions.send(Completion { target, result });
+        let _ = self.ports.done_event.notify();
+    }
+
+    fn publish(&self, mut update: TrackUpdate) {
+        update.telemetry.box_publish_ns = clock::monotonic_ns();
+        match self.ports.updates.send_copy(update) {
+            Ok(_) => {
+                let _ = self.ports.updates_event.notify();
+                self.setup.registry.lock().updates_published += 1;
+            }
+            Err(e) => warn!(target = update.target, error = ?e, "cannot publish update"),
+        }
+    }
+
+    /// Takes the camera's newest frame (older queued ones are skipped) and
+    /// runs every target of this worker that follows it.
+    fn frames(&mut self, cam: &CameraPorts) {
+        let mut newest = None;
+        let mut received = 0u64;
+        loop {
+            match cam.subscriber.receive() {
+                Ok(Some(s)) => {
+                    received += 1;
+                    newest = Some(s);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    warn!(camera = %cam.name, error = ?e, "receive failed");
+                    break;
+                }
+            }
+        }
+        let Some(sample) = newest else { return };
+        let receive_ns = clock::monotonic_ns();
+        let header = *sample.user_header();
+        let payload = sample.payload();
+        let layout = match header.validate(payload.len(), self.setup.max_frame_bytes) {
+            Ok(l) => l,
+            Err(e) => {
+                warn!(camera = %cam.name, sequence = header.sequence, error = %e, "frame rejected");
+                let mut reg = self.setup.registry.lock();
+                reg.frames_received += received;
+                reg.frames_rejected += 1;
+                if let Some(c) = reg.cameras.get_mut(cam.name.as_str()) {
+                    c.frames_received += received;
+                    c.frames_rejected += 1;
+                }
+                return;
+            }
+        };
+        {
+            let mut reg = self.setup.registry.lock();
+            reg.frames_received += received;
+            if let Some(c) = reg.cameras.get_mut(cam.name.as_str()) {
+                c.frames_received += received;
+            }
+        }
+        let frame = match Frame::new(payload, layout.width, layout.height, layout.stride, layout.format) {
+            Ok(f) => f,
+            Err(e) => {
+                warn!(camera = %cam.name, error = %e, "frame rejected");
+                return;
+            }
+        };
+        let base = Telemetry {
+            capture_ns: header.capture_ns,
+            publish_ns: header.publish_ns,
+            receive_ns,
+            ..Telemetry::default()
+        };
+        let mut failed = Vec::new();
+        for i in 0..self.targets.len() {
+            if self.targets[i].camera != cam.name {
+                continue;
+            }
+            if let Some(update) = self.track(i, &frame, header.sequence, base, &mut failed) {
+                self.publish(update);
+            }
+        }
+        self.targets.retain(|t| !failed.contains(&t.id));
+    }
+
+    /// One target on one frame: start, re-initialise or update.
+    fn track(&mut self, i: usize, frame: &Frame<'_>, sequence: u64, base: Telemetry, failed: &mut Vec<u64>) -> Option<TrackUpdate> {
+        let colornames = self.setup.colornames.clone();
+        let t = &mut self.targets[i];
+        let mut telemetry = base;
+        telemetry.processing_start_ns = clock::monotonic_ns();
+        let (rect, status, confidence, peak, scale) = if let Some(rect) = t.pending.take() {
+            let result = if !rect.overlaps_image(frame.width(), frame.height()) {
+                Err(ControlError::BoxOutsideFrame { rect, width: frame.width() as u32, height: frame.height() as u32 })
+            } else {
+                Tracker::new(&t.params, colornames, frame, rect).map_err(|e| ControlError::TrackerFailed {
+                    reason: match e {
+                        TrackerError::MissingColorNames => crate::resources::ResourceError::NoColorNames.to_string(),
+                        e => e.to_string(),
+                    },
+                })
+            };
+            let id = t.id;
+            match result {
+                Ok(tracker) => {
+                    t.tracker = Some(tracker);
+                    t.last_sequence = Some(sequence);
+                    t.processed += 1;
+                    info!(target = id, camera = %t.camera, ?rect, "target started");
+                    self.complete(id, Ok(()));
+                }
+                Err(e) => {
+                    // A failed start removes the target; a failed
+                    // re-initialise keeps the running tracker.
+                    if t.tracker.is_none() {
+                        failed.push(id);
+                    }
+                    self.complete(id, Err(e));
+                    return None;
+                }
+            }
+            (rect, TrackStatus::Tracking, 0.0, 0.0, 1.0)
+        } else {
+            let tracker = t.tracker.as_mut()?;
+            if let Some(last) = t.last_sequence {
+                if sequence <= last {
+                    return None;
+                }
+                telemetry.skipped_frames = sequence - last - 1;
+            }
+            let e = tracker.update(frame);
+            telemetry.features_ns = e.times.features.as_nanos() as u64;
+            telemetry.detection_ns = e.times.detection.as_nanos() as u64;
+            telemetry.scale_ns = e.times.scale.as_nanos() as u64;
+            telemetry.training_ns = e.times.training.as_nanos() as u64;
+            t.last_sequence = Some(sequence);
+            t.processed += 1;
+            t.skipped += telemetry.skipped_frames;
+            let sane = e.rect.is_finite() && e.rect.overlaps_image(frame.width(), frame.height());
+            let status = if sane { TrackStatus::Tracking } else { TrackStatus::Lost };
+            (e.rect, status, e.confidence, e.peak, e.scale)
+        };
+        telemetry.processing_end_ns = clock::monotonic_ns();
+        let t = &self.targets[i];
+        {
+            let mut reg = self.setup.registry.lock();
+            if let Some(info) = reg.targets.get_mut(&t.id) {
+                info.status = status;
+                info.rect = rect;
+                info.confidence = confidence;
+                info.frames_processed = t.processed;
+                info.frames_skipped = t.skipped;
+                info.last_frame_sequence = sequence;
+            }
+        }
+        Some(TrackUpdate {
+            target: t.id,
+            camera: t.camera,
+            frame_sequence: sequence,
+            rect,
+            status: status as u32,
+            confidence,
+            peak,
+            reserved: 0,
+            scale,
+            telemetry,
+        })
+    }
+}

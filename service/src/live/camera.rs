@@ -1,0 +1,94 @@
+//! A camera process: replays a sequence folder into a camera stream at a
+//! chosen frame rate, or in lock-step with the daemon (each frame published
+//! only once every target on the camera has processed the previous one, so
+//! no frame is skipped: the service then computes exactly what `ibri track`
+//! does).
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use ibri_client::{Camera, Client, Updates};
+use ibri_proto::{clock, Instance};
+
+use crate::dataset::images;
+use crate::dataset::Sequence;
+
+#[derive(Debug, Clone)]
+pub struct ReplayOptions {
+    /// Frames per second; 0 publishes as fast as frames decode.
+    pub fps: f64,
+    /// Lock-step with this many targets on the camera (0: off).
+    pub lockstep_targets: usize,
+    /// Wait for a reader before the first frame.
+    pub wait_for_reader: bool,
+    /// How long to wait for readers, targets and updates.
+    pub timeout: Duration,
+}
+
+impl Default for ReplayOptions {
+    fn default() -> Self {
+        ReplayOptions { fps: 30.0, lockstep_targets: 0, wait_for_reader: true, timeout: Duration::from_secs(30) }
+    }
+}
+
+fn wait_until(timeout: Duration, what: &str, mut ok: impl FnMut() -> anyhow::Result<bool>) -> anyhow::Result<()> {
+    let deadline = Instant::now() + timeout;
+    while !ok()? {
+        anyhow::ensure!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
+}
+
+/// Publishes every frame of `seq` as camera `name`; returns the number of
+/// frames published.
+pub fn replay(instance: &Instance, name: &str, seq: &Sequence, opts: &ReplayOptions) -> anyhow::Result<u64> {
+    let first = images::decode(&seq.frames[0])?;
+    let mut camera = Camera::open(instance, name, first.data.len())?;
+    let mut updates = if opts.lockstep_targets > 0 { Some(Updates::subscribe(instance, None)?) } else { None };
+    if opts.lockstep_targets > 0 {
+        // Every target registered, and every worker that follows one reading.
+        let mut client = Client::connect(instance)?;
+        let mut readers = 1;
+        wait_until(opts.timeout, "the targets to start", || {
+            let targets = client.list_targets().map(|t| t.iter().filter(|t| t.camera == name).count()).unwrap_or(0);
+            if targets >= opts.lockstep_targets {
+                readers = client.status().map(|s| s.workers).unwrap_or(1).min(opts.lockstep_targets);
+                return Ok(true);
+            }
+            Ok(false)
+        })?;
+        wait_until(opts.timeout, "the daemon to subscribe", || Ok(camera.subscribers() >= readers))?;
+    } else if opts.wait_for_reader {
+        wait_until(opts.timeout, "a reader", || Ok(camera.subscribers() >= 1))?;
+    }
+    camera.connect_readers()?;
+    let period = if opts.fps > 0.0 { Duration::from_secs_f64(1.0 / opts.fps) } else { Duration::ZERO };
+    let start = Instant::now();
+    let mut published = 0u64;
+    for (k, path) in seq.frames.iter().enumerate() {
+        let img = if k == 0 { first.clone() } else { images::decode(path)? };
+        let due = start + period * k as u32;
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        let stride = (img.width * img.format.bytes_per_pixel()) as u32;
+        let capture_ns = clock::monotonic_ns();
+        let sequence = camera
+            .publish_copy(&img.data, img.width as u32, img.height as u32, stride, img.format, capture_ns)
+            .with_context(|| format!("publishing frame {}", k + 1))?;
+        published += 1;
+        if let Some(u) = &mut updates {
+            let mut seen = 0;
+            wait_until(opts.timeout, "the targets to process the frame", || {
+                while let Some(up) = u.try_next()? {
+                    if up.camera.as_str() == name && up.frame_sequence == sequence {
+                        seen += 1;
+                    }
+                }
+                Ok(seen >= opts.lockstep_targets)
+            })?;
+        }
+    }
+    Ok(published)
+}

@@ -1,0 +1,68 @@
+//! Latency statistics of track updates, per stage and end to end.
+
+use hdrhistogram::Histogram;
+use ibri_proto::TrackUpdate;
+
+/// The stages a track update's telemetry splits into.
+pub const STAGES: [&str; 7] =
+    ["end-to-end", "transport", "queue", "features", "detection", "scale", "training"];
+
+/// One histogram (microseconds) per stage.
+#[derive(Debug)]
+pub struct Latency {
+    hist: Vec<Histogram<u64>>,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Latency { hist: (0..STAGES.len()).map(|_| Histogram::new(3).expect("valid precision")).collect() }
+    }
+}
+
+impl Latency {
+    /// Stage durations of one update, in ns, in [`STAGES`] order:
+    /// capture to box publish; publish to daemon receive; receive to
+    /// processing start; then the tracker's stages.
+    pub fn stages(u: &TrackUpdate) -> [u64; 7] {
+        let t = &u.telemetry;
+        [
+            t.box_publish_ns.saturating_sub(t.capture_ns),
+            t.receive_ns.saturating_sub(t.publish_ns),
+            t.processing_start_ns.saturating_sub(t.receive_ns),
+            t.features_ns,
+            t.detection_ns,
+            t.scale_ns,
+            t.training_ns,
+        ]
+    }
+
+    pub fn record(&mut self, u: &TrackUpdate) {
+        for (h, ns) in self.hist.iter_mut().zip(Self::stages(u)) {
+            // Auto-resizing: never saturates.
+            let _ = h.record(ns / 1000);
+        }
+    }
+
+    pub fn count(&self) -> u64 {
+        self.hist[0].len()
+    }
+
+    /// Quantile `q` of stage `i`, in microseconds.
+    pub fn quantile_us(&self, i: usize, q: f64) -> u64 {
+        self.hist[i].value_at_quantile(q)
+    }
+
+    /// `stage p50/p99` lines.
+    pub fn report(&self) -> String {
+        let mut s = String::new();
+        for (i, name) in STAGES.iter().enumerate() {
+            s.push_str(&format!(
+                "  {name:<11} p50 {:>7} us   p99 {:>7} us   max {:>7} us\n",
+                self.quantile_us(i, 0.5),
+                self.quantile_us(i, 0.99),
+                self.hist[i].max()
+            ));
+        }
+        s
+    }
+}
