@@ -2,13 +2,13 @@
 
 use std::mem::MaybeUninit;
 
+use ibri_proto::services::{self, FrameService, Open};
+use ibri_proto::{clock, CameraName, FrameHeader, Instance, PixelFormat, FRAME_PROTOCOL_VERSION};
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{ipc, AllocationStrategy, PortFactory};
 use iceoryx2::sample_mut_uninit::SampleMutUninit;
-use ibri_proto::services::{self, FrameService, Open};
-use ibri_proto::{clock, CameraName, FrameHeader, Instance, PixelFormat, FRAME_PROTOCOL_VERSION};
 
 use crate::ClientError;
 
@@ -24,7 +24,10 @@ pub struct Camera {
 
 impl std::fmt::Debug for Camera {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Camera").field("name", &self.name).field("sequence", &self.sequence).finish()
+        f.debug_struct("Camera")
+            .field("name", &self.name)
+            .field("sequence", &self.sequence)
+            .finish()
     }
 }
 
@@ -38,14 +41,20 @@ pub struct FrameLoan<'c> {
 
 impl std::fmt::Debug for FrameLoan<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FrameLoan").field("header", &self.header).finish()
+        f.debug_struct("FrameLoan")
+            .field("header", &self.header)
+            .finish()
     }
 }
 
 impl Camera {
     /// Opens (or creates) the stream of camera `name`. `initial_frame_bytes`
     /// sizes the first shared-memory segment; larger frames grow it.
-    pub fn open(instance: &Instance, name: &str, initial_frame_bytes: usize) -> Result<Camera, ClientError> {
+    pub fn open(
+        instance: &Instance,
+        name: &str,
+        initial_frame_bytes: usize,
+    ) -> Result<Camera, ClientError> {
         let name = CameraName::new(name)?;
         let node = crate::node(instance)?;
         let service = services::frames(&node, instance, &name, Open::OrCreate)?;
@@ -61,7 +70,14 @@ impl Camera {
             .notifier_builder()
             .create()
             .map_err(|e| ClientError::Transport(format!("frame notifier of {name}: {e:?}")))?;
-        Ok(Camera { name, sequence: 0, notifier, publisher, service, _node: node })
+        Ok(Camera {
+            name,
+            sequence: 0,
+            notifier,
+            publisher,
+            service,
+            _node: node,
+        })
     }
 
     pub fn name(&self) -> &CameraName {
@@ -77,7 +93,9 @@ impl Camera {
     /// frame reaches them.
     pub fn connect_readers(&self) -> Result<(), ClientError> {
         use iceoryx2::port::update_connections::UpdateConnections;
-        self.publisher.update_connections().map_err(|e| ClientError::Transport(format!("{e:?}")))
+        self.publisher
+            .update_connections()
+            .map_err(|e| ClientError::Transport(format!("{e:?}")))
     }
 
     /// Sequence number the next frame will carry.
@@ -86,16 +104,23 @@ impl Camera {
     }
 
     /// Loans a buffer for one frame of the given layout.
-    pub fn loan(&mut self, width: u32, height: u32, stride: u32, format: PixelFormat) -> Result<FrameLoan<'_>, ClientError> {
+    pub fn loan(
+        &mut self,
+        width: u32,
+        height: u32,
+        stride: u32,
+        format: PixelFormat,
+    ) -> Result<FrameLoan<'_>, ClientError> {
         let row = width as u64 * format.bytes_per_pixel() as u64;
         if width == 0 || height == 0 || (stride as u64) < row {
-            return Err(ClientError::Frame(format!("bad layout {width}x{height}, stride {stride}, {format:?}")));
+            return Err(ClientError::Frame(format!(
+                "bad layout {width}x{height}, stride {stride}, {format:?}"
+            )));
         }
         let bytes = FrameHeader::frame_bytes(width, height, stride, format) as usize;
-        let sample = self
-            .publisher
-            .loan_slice_uninit(bytes)
-            .map_err(|e| ClientError::Transport(format!("loaning {bytes} bytes on {}: {e:?}", self.name)))?;
+        let sample = self.publisher.loan_slice_uninit(bytes).map_err(|e| {
+            ClientError::Transport(format!("loaning {bytes} bytes on {}: {e:?}", self.name))
+        })?;
         let header = FrameHeader {
             protocol_version: FRAME_PROTOCOL_VERSION,
             pixel_format: format.code(),
@@ -104,7 +129,11 @@ impl Camera {
             stride,
             ..FrameHeader::default()
         };
-        Ok(FrameLoan { camera: self, sample, header })
+        Ok(FrameLoan {
+            camera: self,
+            sample,
+            header,
+        })
     }
 
     /// Publishes a frame held elsewhere, copying it once into shared memory.
@@ -120,7 +149,11 @@ impl Camera {
         let mut loan = self.loan(width, height, stride, format)?;
         let dst = loan.pixels_mut();
         if pixels.len() < dst.len() {
-            return Err(ClientError::Frame(format!("{} pixel bytes for a frame of {}", pixels.len(), dst.len())));
+            return Err(ClientError::Frame(format!(
+                "{} pixel bytes for a frame of {}",
+                pixels.len(),
+                dst.len()
+            )));
         }
         for (d, s) in dst.iter_mut().zip(pixels) {
             d.write(*s);
@@ -140,7 +173,11 @@ impl FrameLoan<'_> {
     /// keep whatever the segment held (zero-filled at creation, then earlier
     /// frames): stale, never undefined.
     pub fn publish(self, capture_ns: u64) -> Result<u64, ClientError> {
-        let FrameLoan { camera, sample, mut header } = self;
+        let FrameLoan {
+            camera,
+            sample,
+            mut header,
+        } = self;
         camera.sequence += 1;
         header.sequence = camera.sequence;
         header.capture_ns = capture_ns;
@@ -150,7 +187,9 @@ impl FrameLoan<'_> {
         let mut sample = unsafe { sample.assume_init() };
         header.publish_ns = clock::monotonic_ns();
         *sample.user_header_mut() = header;
-        sample.send().map_err(|e| ClientError::Transport(format!("sending on {}: {e:?}", camera.name)))?;
+        sample
+            .send()
+            .map_err(|e| ClientError::Transport(format!("sending on {}: {e:?}", camera.name)))?;
         camera
             .notifier
             .notify()

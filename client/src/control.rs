@@ -3,15 +3,15 @@
 
 use std::time::{Duration, Instant};
 
+use ibri_proto::codec;
+use ibri_proto::control::{DaemonStatus, StartRequest, TargetInfo};
+use ibri_proto::services;
+use ibri_proto::{Instance, Rect, Request, Response, TargetId};
 use iceoryx2::node::Node;
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::{ipc, AllocationStrategy};
-use ibri_proto::codec;
-use ibri_proto::control::{DaemonStatus, StartRequest, TargetInfo};
-use ibri_proto::services;
-use ibri_proto::{Instance, Rect, Request, Response, TargetId};
 
 use crate::ClientError;
 
@@ -30,7 +30,10 @@ pub struct Client {
 
 impl std::fmt::Debug for Client {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Client").field("instance", &self.instance).field("timeout", &self.timeout).finish()
+        f.debug_struct("Client")
+            .field("instance", &self.instance)
+            .field("timeout", &self.timeout)
+            .finish()
     }
 }
 
@@ -55,7 +58,14 @@ impl Client {
             .listener_builder()
             .create()
             .map_err(|e| ClientError::Transport(format!("control listener: {e:?}")))?;
-        Ok(Client { instance: instance.clone(), timeout: DEFAULT_TIMEOUT, client, wake_server, replies, _node: node })
+        Ok(Client {
+            instance: instance.clone(),
+            timeout: DEFAULT_TIMEOUT,
+            client,
+            wake_server,
+            replies,
+            _node: node,
+        })
     }
 
     /// Sets how long each call waits for its reply.
@@ -66,7 +76,13 @@ impl Client {
 
     /// Starts tracking `rect` on the next frame of `camera`; `preset` is a
     /// built-in preset name (the daemon's default when `None`).
-    pub fn start(&mut self, camera: &str, rect: Rect, preset: Option<&str>, name: Option<&str>) -> Result<TargetId, ClientError> {
+    pub fn start(
+        &mut self,
+        camera: &str,
+        rect: Rect,
+        preset: Option<&str>,
+        name: Option<&str>,
+    ) -> Result<TargetId, ClientError> {
         let req = Request::Start(StartRequest {
             camera: camera.into(),
             rect,
@@ -110,7 +126,11 @@ impl Client {
 
     /// Sends raw bytes as a request and returns the raw reply (for tests of
     /// the daemon's input checks).
-    pub fn call_raw(&mut self, bytes: &[u8], request: &'static str) -> Result<Vec<u8>, ClientError> {
+    pub fn call_raw(
+        &mut self,
+        bytes: &[u8],
+        request: &'static str,
+    ) -> Result<Vec<u8>, ClientError> {
         let deadline = Instant::now() + self.timeout;
         let mut loan = self
             .client
@@ -126,7 +146,9 @@ impl Client {
         // A daemon without a listener yet is the same as no daemon.
         let _ = self.wake_server.notify();
         loop {
-            let reply = pending.receive().map_err(|e| ClientError::Transport(format!("receiving a reply: {e:?}")))?;
+            let reply = pending
+                .receive()
+                .map_err(|e| ClientError::Transport(format!("receiving a reply: {e:?}")))?;
             if let Some(r) = reply {
                 return Ok(r.payload().to_vec());
             }
@@ -139,7 +161,9 @@ impl Client {
                 });
             }
             // Woken by any reply of the daemon; re-checked above.
-            let _ = self.replies.timed_wait(|_| {}, (deadline - now).min(Duration::from_millis(50)));
+            let _ = self
+                .replies
+                .timed_wait(|_| {}, (deadline - now).min(Duration::from_millis(50)));
         }
     }
 
@@ -153,5 +177,8 @@ impl Client {
 }
 
 fn unexpected(request: &'static str, reply: Response) -> ClientError {
-    ClientError::Unexpected { request, reply: format!("{reply:?}") }
+    ClientError::Unexpected {
+        request,
+        reply: format!("{reply:?}"),
+    }
 }

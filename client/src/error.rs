@@ -15,15 +15,24 @@ pub enum ClientError {
     #[error("transport: {0}")]
     Transport(String),
     /// No daemon answered: it is not running, or is restarting.
-    #[error("no answer from the daemon of instance '{instance}' to {request} within {waited_ms} ms")]
-    Timeout { instance: String, request: &'static str, waited_ms: u64 },
+    #[error(
+        "no answer from the daemon of instance '{instance}' to {request} within {waited_ms} ms"
+    )]
+    Timeout {
+        instance: String,
+        request: &'static str,
+        waited_ms: u64,
+    },
     /// The daemon refused the request.
     #[error("daemon refused: {0}")]
     Rejected(#[from] ControlError),
     #[error("reply undecodable: {0}")]
     Codec(#[from] CodecError),
     #[error("unexpected reply to {request}: {reply}")]
-    Unexpected { request: &'static str, reply: String },
+    Unexpected {
+        request: &'static str,
+        reply: String,
+    },
     #[error("frame: {0}")]
     Frame(String),
 }

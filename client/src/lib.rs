@@ -20,14 +20,19 @@ pub use error::ClientError;
 pub use ibri_proto as proto;
 pub use updates::Updates;
 
+use ibri_proto::Instance;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::{ipc, NodeBuilder};
-use ibri_proto::Instance;
 
 /// A node of the instance (its iceoryx2 configuration and prefix).
 pub(crate) fn node(instance: &Instance) -> Result<Node<ipc::Service>, ClientError> {
     NodeBuilder::new()
         .config(&instance.config())
         .create::<ipc::Service>()
-        .map_err(|e| ClientError::Transport(format!("creating a node of instance {}: {e:?}", instance.as_str())))
+        .map_err(|e| {
+            ClientError::Transport(format!(
+                "creating a node of instance {}: {e:?}",
+                instance.as_str()
+            ))
+        })
 }

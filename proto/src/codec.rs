@@ -37,7 +37,8 @@ fn encode<T: Serialize>(value: &T) -> Vec<u8> {
     let mut out = Vec::with_capacity(64);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&CONTROL_VERSION.to_le_bytes());
-    let body = bincode::serde::encode_to_vec(value, config()).expect("control messages always encode");
+    let body =
+        bincode::serde::encode_to_vec(value, config()).expect("control messages always encode");
     out.extend_from_slice(&body);
     out
 }
@@ -59,7 +60,10 @@ fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CodecError> {
     let (value, used) = bincode::serde::decode_from_slice(&bytes[HEADER..], config())
         .map_err(|e| CodecError::Malformed(e.to_string()))?;
     if used != bytes.len() - HEADER {
-        return Err(CodecError::Malformed(format!("{} trailing bytes", bytes.len() - HEADER - used)));
+        return Err(CodecError::Malformed(format!(
+            "{} trailing bytes",
+            bytes.len() - HEADER - used
+        )));
     }
     Ok(value)
 }
@@ -90,7 +94,12 @@ mod tests {
     fn round_trips_and_rejects_bad_envelopes() {
         let r = Request::Start(StartRequest {
             camera: "cam".into(),
-            rect: Rect { x: 1.5, y: 2.0, width: 10.0, height: 20.0 },
+            rect: Rect {
+                x: 1.5,
+                y: 2.0,
+                width: 10.0,
+                height: 20.0,
+            },
             preset: Some("ibri".into()),
             name: None,
         });
@@ -102,11 +111,20 @@ mod tests {
         assert_eq!(decode_request(b"XXXX\x01\x00"), Err(CodecError::BadMagic));
         let mut v2 = bytes.clone();
         v2[4] = 2;
-        assert_eq!(decode_request(&v2), Err(CodecError::UnsupportedVersion { got: 2 }));
-        assert!(matches!(decode_request(&bytes[..bytes.len() - 1]), Err(CodecError::Malformed(_))));
+        assert_eq!(
+            decode_request(&v2),
+            Err(CodecError::UnsupportedVersion { got: 2 })
+        );
+        assert!(matches!(
+            decode_request(&bytes[..bytes.len() - 1]),
+            Err(CodecError::Malformed(_))
+        ));
         let mut extra = bytes.clone();
         extra.push(0);
-        assert!(matches!(decode_request(&extra), Err(CodecError::Malformed(_))));
+        assert!(matches!(
+            decode_request(&extra),
+            Err(CodecError::Malformed(_))
+        ));
         // A hostile length prefix must not allocate gigabytes.
         let mut huge = b"IBRI\x01\x00\x00".to_vec();
         huge.extend_from_slice(&[0xfc, 0xff, 0xff, 0xff, 0x7f]);

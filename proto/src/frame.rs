@@ -68,27 +68,48 @@ impl FrameHeader {
     }
 
     /// Checks every field against the payload length and the size limit.
-    pub fn validate(&self, payload_len: usize, max_frame_bytes: u64) -> Result<FrameLayout, HeaderError> {
+    pub fn validate(
+        &self,
+        payload_len: usize,
+        max_frame_bytes: u64,
+    ) -> Result<FrameLayout, HeaderError> {
         if self.protocol_version != FRAME_PROTOCOL_VERSION {
-            return Err(HeaderError::Version { got: self.protocol_version });
+            return Err(HeaderError::Version {
+                got: self.protocol_version,
+            });
         }
-        let format = PixelFormat::from_code(self.pixel_format).ok_or(HeaderError::PixelFormat(self.pixel_format))?;
+        let format = PixelFormat::from_code(self.pixel_format)
+            .ok_or(HeaderError::PixelFormat(self.pixel_format))?;
         let (width, height) = (self.width, self.height);
         if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
             return Err(HeaderError::Size { width, height });
         }
         let row = width as u64 * format.bytes_per_pixel() as u64;
         if (self.stride as u64) < row {
-            return Err(HeaderError::Stride { stride: self.stride, row });
+            return Err(HeaderError::Stride {
+                stride: self.stride,
+                row,
+            });
         }
         let needed = Self::frame_bytes(width, height, self.stride, format);
         if needed > max_frame_bytes {
-            return Err(HeaderError::TooLarge { bytes: needed, limit: max_frame_bytes });
+            return Err(HeaderError::TooLarge {
+                bytes: needed,
+                limit: max_frame_bytes,
+            });
         }
         if needed > payload_len as u64 {
-            return Err(HeaderError::Payload { needed, len: payload_len });
+            return Err(HeaderError::Payload {
+                needed,
+                len: payload_len,
+            });
         }
-        Ok(FrameLayout { width: width as usize, height: height as usize, stride: self.stride as usize, format })
+        Ok(FrameLayout {
+            width: width as usize,
+            height: height as usize,
+            stride: self.stride as usize,
+            format,
+        })
     }
 }
 
@@ -110,17 +131,61 @@ mod tests {
     #[test]
     fn accepts_consistent_headers_and_names_each_fault() {
         assert!(header().validate(24, 1 << 20).is_ok());
-        assert_eq!(header().validate(23, 1 << 20), Err(HeaderError::Payload { needed: 24, len: 23 }));
-        assert_eq!(header().validate(24, 20), Err(HeaderError::TooLarge { bytes: 24, limit: 20 }));
-        let h = FrameHeader { protocol_version: 9, ..header() };
-        assert_eq!(h.validate(24, 1 << 20), Err(HeaderError::Version { got: 9 }));
-        let h = FrameHeader { pixel_format: 77, ..header() };
+        assert_eq!(
+            header().validate(23, 1 << 20),
+            Err(HeaderError::Payload {
+                needed: 24,
+                len: 23
+            })
+        );
+        assert_eq!(
+            header().validate(24, 20),
+            Err(HeaderError::TooLarge {
+                bytes: 24,
+                limit: 20
+            })
+        );
+        let h = FrameHeader {
+            protocol_version: 9,
+            ..header()
+        };
+        assert_eq!(
+            h.validate(24, 1 << 20),
+            Err(HeaderError::Version { got: 9 })
+        );
+        let h = FrameHeader {
+            pixel_format: 77,
+            ..header()
+        };
         assert_eq!(h.validate(24, 1 << 20), Err(HeaderError::PixelFormat(77)));
-        let h = FrameHeader { width: 0, ..header() };
-        assert!(matches!(h.validate(24, 1 << 20), Err(HeaderError::Size { .. })));
-        let h = FrameHeader { width: u32::MAX, height: u32::MAX, stride: u32::MAX, ..header() };
-        assert!(matches!(h.validate(24, u64::MAX), Err(HeaderError::Size { .. })));
-        let h = FrameHeader { stride: 11, ..header() };
-        assert_eq!(h.validate(24, 1 << 20), Err(HeaderError::Stride { stride: 11, row: 12 }));
+        let h = FrameHeader {
+            width: 0,
+            ..header()
+        };
+        assert!(matches!(
+            h.validate(24, 1 << 20),
+            Err(HeaderError::Size { .. })
+        ));
+        let h = FrameHeader {
+            width: u32::MAX,
+            height: u32::MAX,
+            stride: u32::MAX,
+            ..header()
+        };
+        assert!(matches!(
+            h.validate(24, u64::MAX),
+            Err(HeaderError::Size { .. })
+        ));
+        let h = FrameHeader {
+            stride: 11,
+            ..header()
+        };
+        assert_eq!(
+            h.validate(24, 1 << 20),
+            Err(HeaderError::Stride {
+                stride: 11,
+                row: 12
+            })
+        );
     }
 }

@@ -20,7 +20,12 @@ pub struct Rect {
 impl Rect {
     /// From a 1-based toolkit box.
     pub fn from_one_based(x: f64, y: f64, width: f64, height: f64) -> Rect {
-        Rect { x: x - 1.0, y: y - 1.0, width, height }
+        Rect {
+            x: x - 1.0,
+            y: y - 1.0,
+            width,
+            height,
+        }
     }
 
     /// As a 1-based toolkit box `[x, y, w, h]`.
@@ -29,11 +34,17 @@ impl Rect {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.width.is_finite() && self.height.is_finite()
+        self.x.is_finite()
+            && self.y.is_finite()
+            && self.width.is_finite()
+            && self.height.is_finite()
     }
 
     /// Whether the box overlaps the `width x height` image at all.
     pub fn overlaps_image(&self, width: usize, height: usize) -> bool {
-        self.x < width as f64 && self.y < height as f64 && self.x + self.width > 0.0 && self.y + self.height > 0.0
+        self.x < width as f64
+            && self.y < height as f64
+            && self.x + self.width > 0.0
+            && self.y + self.height > 0.0
     }
 }

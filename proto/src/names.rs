@@ -27,14 +27,28 @@ pub const MAX_CAMERA_LEN: usize = 47;
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
 pub enum NameError {
     #[error("{kind} name {name:?} must be 1 to {max} characters of A-Z a-z 0-9 _ -")]
-    Invalid { kind: &'static str, name: String, max: usize },
+    Invalid {
+        kind: &'static str,
+        name: String,
+        max: usize,
+    },
 }
 
 fn check(kind: &'static str, name: &str, max: usize) -> Result<(), NameError> {
     let ok = !name.is_empty()
         && name.len() <= max
-        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-    if ok { Ok(()) } else { Err(NameError::Invalid { kind, name: name.into(), max }) }
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if ok {
+        Ok(())
+    } else {
+        Err(NameError::Invalid {
+            kind,
+            name: name.into(),
+            max,
+        })
+    }
 }
 
 /// A daemon instance: the root of all its service names.
@@ -55,7 +69,8 @@ impl Instance {
     pub fn config(&self) -> iceoryx2::config::Config {
         let mut cfg = iceoryx2::config::Config::default();
         let prefix = format!("ibri_{}_", self.0);
-        cfg.global.prefix = FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
+        cfg.global.prefix =
+            FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
         cfg
     }
 
@@ -123,7 +138,10 @@ impl CameraName {
         check("camera", name, MAX_CAMERA_LEN)?;
         let mut bytes = [0u8; MAX_CAMERA_LEN];
         bytes[..name.len()].copy_from_slice(name.as_bytes());
-        Ok(CameraName { len: name.len() as u8, bytes })
+        Ok(CameraName {
+            len: name.len() as u8,
+            bytes,
+        })
     }
 
     pub fn as_str(&self) -> &str {
@@ -135,7 +153,10 @@ impl CameraName {
 
 impl Default for CameraName {
     fn default() -> Self {
-        CameraName { len: 0, bytes: [0; MAX_CAMERA_LEN] }
+        CameraName {
+            len: 0,
+            bytes: [0; MAX_CAMERA_LEN],
+        }
     }
 }
 
@@ -163,7 +184,10 @@ mod tests {
         let i = Instance::new("test-1").unwrap();
         let cam = CameraName::new("front_0").unwrap();
         assert_eq!(cam.as_str(), "front_0");
-        assert_eq!(i.frames(&cam).as_str(), "ibri/test-1/cameras/front_0/frames");
+        assert_eq!(
+            i.frames(&cam).as_str(),
+            "ibri/test-1/cameras/front_0/frames"
+        );
         assert_eq!(i.tracks().as_str(), "ibri/test-1/tracks");
         assert!(CameraName::new(&"c".repeat(48)).is_err());
         assert!(CameraName::new("bad name").is_err());

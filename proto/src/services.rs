@@ -48,7 +48,10 @@ pub struct ServiceError {
 
 impl ServiceError {
     pub fn new(service: &ServiceName, e: impl std::fmt::Debug) -> ServiceError {
-        ServiceError { service: service.as_str().to_string(), message: format!("{e:?}") }
+        ServiceError {
+            service: service.as_str().to_string(),
+            message: format!("{e:?}"),
+        }
     }
 }
 
@@ -59,7 +62,12 @@ pub enum Open {
     OrCreate,
 }
 
-pub fn frames(node: &Node<ipc::Service>, instance: &Instance, camera: &CameraName, how: Open) -> Result<FrameService, ServiceError> {
+pub fn frames(
+    node: &Node<ipc::Service>,
+    instance: &Instance,
+    camera: &CameraName,
+    how: Open,
+) -> Result<FrameService, ServiceError> {
     let name = instance.frames(camera);
     let b = node
         .service_builder(&name)
@@ -88,7 +96,10 @@ pub fn event(node: &Node<ipc::Service>, name: &ServiceName) -> Result<EventServi
         .map_err(|e| ServiceError::new(name, e))
 }
 
-pub fn tracks(node: &Node<ipc::Service>, instance: &Instance) -> Result<TrackService, ServiceError> {
+pub fn tracks(
+    node: &Node<ipc::Service>,
+    instance: &Instance,
+) -> Result<TrackService, ServiceError> {
     let name = instance.tracks();
     node.service_builder(&name)
         .publish_subscribe::<TrackUpdate>()
@@ -103,7 +114,10 @@ pub fn tracks(node: &Node<ipc::Service>, instance: &Instance) -> Result<TrackSer
         .map_err(|e| ServiceError::new(&name, e))
 }
 
-pub fn control(node: &Node<ipc::Service>, instance: &Instance) -> Result<ControlService, ServiceError> {
+pub fn control(
+    node: &Node<ipc::Service>,
+    instance: &Instance,
+) -> Result<ControlService, ServiceError> {
     let name = instance.control();
     node.service_builder(&name)
         .request_response::<[u8], [u8]>()

@@ -1,1 +1,168 @@
+//! Helpers for the multi-process tests: real `ibri` daemon and camera
+//! processes on real iceoryx2 shared memory, each test under its own
+//! instance name so that `cargo test` runs them in parallel.
 
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use ibri_client::Client;
+use ibri_proto::Instance;
+
+/// The `ibri` binary: `$IBRI_BIN`, else beside the test executable's
+/// `deps/` folder (where `cargo test --workspace` builds it).
+pub fn ibri_bin() -> PathBuf {
+    if let Some(p) = std::env::var_os("IBRI_BIN") {
+        return p.into();
+    }
+    let exe = std::env::current_exe().expect("test executable");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target folder");
+    let bin = dir.join("ibri");
+    assert!(
+        bin.exists(),
+        "{} not built: run the tests with `cargo test --workspace`",
+        bin.display()
+    );
+    bin
+}
+
+/// A unique instance for one test, whose shared-memory leftovers are
+/// removed when it is dropped.
+#[derive(Debug)]
+pub struct TestInstance {
+    pub instance: Instance,
+}
+
+impl TestInstance {
+    pub fn new(test: &str) -> TestInstance {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let mut name = format!(
+            "t{}-{}-{test}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        );
+        name.truncate(ibri_proto::names::MAX_INSTANCE_LEN);
+        TestInstance {
+            instance: Instance::new(&name).expect("valid test instance name"),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        self.instance.as_str()
+    }
+}
+
+impl Drop for TestInstance {
+    fn drop(&mut self) {
+        // iceoryx2 keeps one small management file per prefix for ever.
+        let prefix = format!("ibri_{}_", self.name());
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+}
+
+/// A child process, stopped with SIGTERM (then SIGKILL) when dropped.
+#[derive(Debug)]
+pub struct Process {
+    pub child: Child,
+}
+
+impl Process {
+    pub fn spawn(args: &[&str]) -> Process {
+        let child = Command::new(ibri_bin())
+            .args(args)
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("spawning ibri {args:?}: {e}"));
+        Process { child }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Sends a signal.
+    pub fn signal(&self, signal: rustix::process::Signal) {
+        if let Some(pid) = rustix::process::Pid::from_raw(self.child.id() as i32) {
+            let _ = rustix::process::kill_process(pid, signal);
+        }
+    }
+
+    /// Waits for the process to exit; its exit status.
+    pub fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return Some(s);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        self.signal(rustix::process::Signal::TERM);
+        if self.wait(Duration::from_secs(5)).is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// The Color Names table of the dev data.
+pub fn colornames() -> PathBuf {
+    std::env::var_os("IBRI_COLORNAMES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            ibri_service::dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin")
+        })
+}
+
+/// A dev sequence folder.
+pub fn sequence(name: &str) -> PathBuf {
+    ibri_service::dataset::data_root()
+        .join("sequences")
+        .join(name)
+}
+
+/// Starts a daemon of `t` and waits until it answers.
+pub fn daemon(t: &TestInstance, extra: &[&str]) -> Process {
+    let cn = colornames();
+    let mut args = vec![
+        "daemon",
+        "--instance",
+        t.name(),
+        "--colornames",
+        cn.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let p = Process::spawn(&args);
+    wait_for_daemon(&t.instance, Duration::from_secs(20));
+    p
+}
+
+/// Waits until a daemon of `instance` answers a status request.
+pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
+    let mut client = Client::connect(instance)
+        .expect("client")
+        .with_timeout(Duration::from_millis(200));
+    let deadline = Instant::now() + timeout;
+    while client.status().is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "daemon of {} did not answer within {timeout:?}",
+            instance.as_str()
+        );
+    }
+}

@@ -53,7 +53,12 @@ impl Drop for Process {
 
 fn spawn(args: &[&str]) -> anyhow::Result<Process> {
     let exe = std::env::current_exe().context("locating the ibri binary")?;
-    let child = Command::new(exe).args(args).stdin(Stdio::null()).stderr(Stdio::null()).spawn().context("spawning")?;
+    let child = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("spawning")?;
     Ok(Process(child))
 }
 
@@ -61,13 +66,20 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
     let dir = tempfile::tempdir()?;
     let seq_dir = dir.path().join("synthetic");
-    let cfg = SynthConfig { frames: a.frames, seed: a.seed, ..SynthConfig::default() };
+    let cfg = SynthConfig {
+        frames: a.frames,
+        seed: a.seed,
+        ..SynthConfig::default()
+    };
     synth::write(&seq_dir, &cfg)?;
     let seq = Sequence::open(&seq_dir)?;
-    // One name: a second demo waits for the first one's daemon to go.
+    // One name, so that repeated demos reuse one set of resources.
     let name = "demo".to_string();
     let instance = Instance::new(&name)?;
-    println!("synthetic scene: {} frames of {}x{}; instance {name}", cfg.frames, cfg.width, cfg.height);
+    println!(
+        "synthetic scene: {} frames of {}x{}; instance {name}",
+        cfg.frames, cfg.width, cfg.height
+    );
 
     let _daemon = spawn(&["daemon", "--instance", &name])?;
     let mut client = Client::connect(&instance)?.with_timeout(Duration::from_millis(200));
@@ -77,20 +89,37 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     }
     println!("daemon up; camera publishing at {} fps", a.fps);
     let fps = a.fps.to_string();
-    let _camera = spawn(&["camera", seq_dir.to_str().unwrap(), "--instance", &name, "--name", "synthetic", "--fps", &fps])?;
+    let _camera = spawn(&[
+        "camera",
+        seq_dir.to_str().unwrap(),
+        "--instance",
+        &name,
+        "--name",
+        "synthetic",
+        "--fps",
+        &fps,
+    ])?;
 
-    let f = follow(&instance, "synthetic", seq.initial_box(), a.preset.as_deref(), Duration::from_secs(2), seq.frames.len(), |u, lat| {
-        if u.frame_sequence % 15 == 1 {
-            let [x, y, w, h] = u.rect.to_one_based();
-            println!(
+    let f = follow(
+        &instance,
+        "synthetic",
+        seq.initial_box(),
+        a.preset.as_deref(),
+        Duration::from_secs(2),
+        seq.frames.len(),
+        |u, lat| {
+            if u.frame_sequence % 15 == 1 {
+                let [x, y, w, h] = u.rect.to_one_based();
+                println!(
                 "frame {:>4} {:<9} box {x:>6.1},{y:>6.1},{w:>5.1},{h:>5.1}  latency p50 {:>6} us p99 {:>6} us",
                 u.frame_sequence,
                 u.status().map_or("?", |s| s.name()),
                 lat.quantile_us(0, 0.5),
                 lat.quantile_us(0, 0.99)
             );
-        }
-    })?;
+            }
+        },
+    )?;
     // Score every frame: a skipped frame keeps the last box shown.
     let mut boxes: Vec<Option<Rect>> = vec![None; seq.frames.len()];
     for u in &f.updates {

@@ -29,17 +29,34 @@ pub(crate) fn run(a: FollowArgs) -> anyhow::Result<()> {
     let instance = Instance::new(&a.instance)?;
     let seq = Sequence::open(&a.sequence)?;
     let max = a.updates.unwrap_or(seq.frames.len());
-    let f = follow(&instance, &a.camera, seq.initial_box(), a.preset.as_deref(), Duration::from_secs(3), max, |u, _| {
-        let [x, y, w, h] = u.rect.to_one_based();
-        let e2e = u.telemetry.box_publish_ns.saturating_sub(u.telemetry.capture_ns) as f64 / 1e3;
-        println!(
+    let f = follow(
+        &instance,
+        &a.camera,
+        seq.initial_box(),
+        a.preset.as_deref(),
+        Duration::from_secs(3),
+        max,
+        |u, _| {
+            let [x, y, w, h] = u.rect.to_one_based();
+            let e2e = u
+                .telemetry
+                .box_publish_ns
+                .saturating_sub(u.telemetry.capture_ns) as f64
+                / 1e3;
+            println!(
             "frame {:>5} {:<11} box {x:.1},{y:.1},{w:.1},{h:.1} confidence {:.1} latency {e2e:.0} us skipped {}",
             u.frame_sequence,
             u.status().map_or("?", |s| s.name()),
             u.confidence,
             u.telemetry.skipped_frames
         );
-    })?;
-    println!("target {}: {} updates\n{}", f.target, f.updates.len(), f.latency.report());
+        },
+    )?;
+    println!(
+        "target {}: {} updates\n{}",
+        f.target,
+        f.updates.len(),
+        f.latency.report()
+    );
     Ok(())
 }

@@ -31,7 +31,9 @@ const WINDOW: usize = 300;
 fn quantile(v: &VecDeque<u64>, q: f64) -> u64 {
     let mut s: Vec<u64> = v.iter().copied().collect();
     s.sort_unstable();
-    s.get(((s.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0)
+    s.get(((s.len() as f64 - 1.0) * q).round() as usize)
+        .copied()
+        .unwrap_or(0)
 }
 
 pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
@@ -44,9 +46,16 @@ pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
     loop {
         let until = Instant::now() + interval;
         while Instant::now() < until {
-            if let Some(u) = updates.next_timeout(until.saturating_duration_since(Instant::now()))? {
+            if let Some(u) =
+                updates.next_timeout(until.saturating_duration_since(Instant::now()))?
+            {
                 let r = recent.entry(u.target).or_default();
-                r.latencies.push_back(u.telemetry.box_publish_ns.saturating_sub(u.telemetry.capture_ns) / 1000);
+                r.latencies.push_back(
+                    u.telemetry
+                        .box_publish_ns
+                        .saturating_sub(u.telemetry.capture_ns)
+                        / 1000,
+                );
                 r.arrivals.push_back(Instant::now());
                 if r.latencies.len() > WINDOW {
                     r.latencies.pop_front();
@@ -79,11 +88,17 @@ pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
                     let fps = r
                         .filter(|r| r.arrivals.len() > 1)
                         .map(|r| {
-                            let span = r.arrivals.back().unwrap().duration_since(*r.arrivals.front().unwrap());
+                            let span = r
+                                .arrivals
+                                .back()
+                                .unwrap()
+                                .duration_since(*r.arrivals.front().unwrap());
                             (r.arrivals.len() - 1) as f64 / span.as_secs_f64().max(1e-9)
                         })
                         .unwrap_or(0.0);
-                    let (p50, p99) = r.map(|r| (quantile(&r.latencies, 0.5), quantile(&r.latencies, 0.99))).unwrap_or((0, 0));
+                    let (p50, p99) = r
+                        .map(|r| (quantile(&r.latencies, 0.5), quantile(&r.latencies, 0.99)))
+                        .unwrap_or((0, 0));
                     out.push_str(&format!(
                         "{:>6} {:<14} {:<10} {:<11} {:>6.1} {:>7.1} {:>9} {:>9} {:>8}\n",
                         t.target,
@@ -98,7 +113,10 @@ pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
                     ));
                 }
             }
-            (Err(e), _) | (_, Err(e)) => out.push_str(&format!("daemon of instance '{}' not answering: {e}\n", a.instance)),
+            (Err(e), _) | (_, Err(e)) => out.push_str(&format!(
+                "daemon of instance '{}' not answering: {e}\n",
+                a.instance
+            )),
         }
         print!("{out}");
         shown += 1;

@@ -61,7 +61,8 @@ impl Default for DaemonConfig {
 
 impl DaemonConfig {
     pub fn load(path: &Path) -> anyhow::Result<DaemonConfig> {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
         toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
@@ -70,7 +71,9 @@ impl DaemonConfig {
         if self.workers > 0 {
             self.workers
         } else {
-            std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
         }
     }
 }
@@ -81,7 +84,10 @@ mod tests {
 
     #[test]
     fn empty_file_is_the_default_and_unknown_keys_are_refused() {
-        assert_eq!(toml::from_str::<DaemonConfig>("").unwrap(), DaemonConfig::default());
+        assert_eq!(
+            toml::from_str::<DaemonConfig>("").unwrap(),
+            DaemonConfig::default()
+        );
         let c: DaemonConfig = toml::from_str("workers = 3\nlog_format = \"json\"").unwrap();
         assert_eq!((c.workers, c.log_format), (3, LogFormat::Json));
         assert!(toml::from_str::<DaemonConfig>("wokers = 3").is_err());

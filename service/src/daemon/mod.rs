@@ -15,16 +15,18 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use iceoryx2::active_request::ActiveRequest;
-use iceoryx2::node::{Node, NodeState};
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::server::Server;
-use iceoryx2::prelude::{ipc, AllocationStrategy, CallbackProgression, NodeBuilder, WaitSetBuilder};
-use iceoryx2::waitset::WaitSetRunResult;
 use ibri_proto::codec;
 use ibri_proto::control::{CameraInfo, DaemonStatus, StartRequest, TargetInfo};
 use ibri_proto::services::{self, Open};
 use ibri_proto::{CameraName, ControlError, Instance, Rect, Request, Response, TrackStatus};
+use iceoryx2::active_request::ActiveRequest;
+use iceoryx2::node::{Node, NodeState};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::{
+    ipc, AllocationStrategy, CallbackProgression, NodeBuilder, WaitSetBuilder,
+};
+use iceoryx2::waitset::WaitSetRunResult;
 use tracing::{info, warn};
 
 pub use config::{DaemonConfig, LogFormat};
@@ -101,7 +103,12 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         .initial_max_slice_len(4096)
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
-        .map_err(|e| anyhow::anyhow!("control server (is another daemon of instance '{}' running?): {e:?}", instance.as_str()))?;
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "control server (is another daemon of instance '{}' running?): {e:?}",
+                instance.as_str()
+            )
+        })?;
     let request_events = services::event(&node, &instance.control_request_event())?
         .listener_builder()
         .create()
@@ -144,9 +151,19 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
             .notifier_builder()
             .create()
             .map_err(|e| anyhow::anyhow!("worker notifier: {e:?}"))?;
-        workers.push(WorkerHandle { commands: tx, wake, thread, targets: 0 });
+        workers.push(WorkerHandle {
+            commands: tx,
+            wake,
+            thread,
+            targets: 0,
+        });
     }
-    info!(instance = instance.as_str(), workers = workers.len(), pid = std::process::id(), "daemon ready");
+    info!(
+        instance = instance.as_str(),
+        workers = workers.len(),
+        pid = std::process::id(),
+        "daemon ready"
+    );
 
     let mut d = Daemon {
         config,
@@ -175,9 +192,15 @@ impl Daemon {
         completions_event: &iceoryx2::port::listener::Listener<ipc::Service>,
         done: &Receiver<Completion>,
     ) -> anyhow::Result<()> {
-        let ws = WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("wait set: {e:?}"))?;
-        let g1 = ws.attach_notification(request_events).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let g2 = ws.attach_notification(completions_event).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let ws = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow::anyhow!("wait set: {e:?}"))?;
+        let g1 = ws
+            .attach_notification(request_events)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let g2 = ws
+            .attach_notification(completions_event)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let cleanup_every = Duration::from_millis(self.config.cleanup_interval_ms.max(10));
         let mut last_cleanup = Instant::now();
         loop {
@@ -195,7 +218,10 @@ impl Daemon {
                     TICK,
                 )
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            if matches!(
+                r,
+                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+            ) {
                 info!("termination requested");
                 return Ok(());
             }
@@ -246,22 +272,41 @@ impl Daemon {
             Ok(r) => r,
             Err(e) => {
                 warn!(error = %e, "undecodable control request");
-                return self.respond(req, &Response::Error(ControlError::BadRequest { reason: e.to_string() }));
+                return self.respond(
+                    req,
+                    &Response::Error(ControlError::BadRequest {
+                        reason: e.to_string(),
+                    }),
+                );
             }
         };
         let reply = match request {
             Request::Start(s) => match self.start(s) {
                 Ok((target, camera)) => {
-                    let deadline = Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
-                    self.pending.push(Pending { target, request: req, deadline, camera, is_start: true });
+                    let deadline =
+                        Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
+                    self.pending.push(Pending {
+                        target,
+                        request: req,
+                        deadline,
+                        camera,
+                        is_start: true,
+                    });
                     return;
                 }
                 Err(e) => Response::Error(e),
             },
             Request::Reinitialise { target, rect } => match self.reinitialise(target, rect) {
                 Ok(camera) => {
-                    let deadline = Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
-                    self.pending.push(Pending { target, request: req, deadline, camera, is_start: false });
+                    let deadline =
+                        Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
+                    self.pending.push(Pending {
+                        target,
+                        request: req,
+                        deadline,
+                        camera,
+                        is_start: false,
+                    });
                     return;
                 }
                 Err(e) => Response::Error(e),
@@ -270,7 +315,9 @@ impl Daemon {
                 Ok(()) => Response::Stopped { target },
                 Err(e) => Response::Error(e),
             },
-            Request::ListTargets => Response::Targets(self.registry.lock().targets.values().cloned().collect()),
+            Request::ListTargets => {
+                Response::Targets(self.registry.lock().targets.values().cloned().collect())
+            }
             Request::Status => Response::Status(self.status()),
         };
         if let Response::Error(e) = &reply {
@@ -281,52 +328,86 @@ impl Daemon {
 
     fn check_rect(rect: &Rect) -> Result<(), ControlError> {
         if !rect.is_finite() {
-            return Err(ControlError::InvalidBox { reason: format!("{rect:?} is not finite") });
+            return Err(ControlError::InvalidBox {
+                reason: format!("{rect:?} is not finite"),
+            });
         }
         if rect.width < 1.0 || rect.height < 1.0 {
-            return Err(ControlError::InvalidBox { reason: format!("{rect:?} has a side shorter than 1 pixel") });
+            return Err(ControlError::InvalidBox {
+                reason: format!("{rect:?} has a side shorter than 1 pixel"),
+            });
         }
         Ok(())
     }
 
     fn send(&mut self, worker: usize, cmd: Command) -> Result<(), ControlError> {
         let w = &self.workers[worker];
-        w.commands.try_send(cmd).map_err(|_| ControlError::TrackerFailed { reason: "worker queue full".into() })?;
+        w.commands
+            .try_send(cmd)
+            .map_err(|_| ControlError::TrackerFailed {
+                reason: "worker queue full".into(),
+            })?;
         let _ = w.wake.notify();
         Ok(())
     }
 
     fn start(&mut self, s: StartRequest) -> Result<(u64, String), ControlError> {
-        let camera = CameraName::new(&s.camera).map_err(|e| ControlError::InvalidName { reason: e.to_string() })?;
+        let camera = CameraName::new(&s.camera).map_err(|e| ControlError::InvalidName {
+            reason: e.to_string(),
+        })?;
         Self::check_rect(&s.rect)?;
-        let preset = s.preset.clone().unwrap_or_else(|| self.config.default_preset.clone());
-        let params = crate::presets::load(&preset, &[])
-            .map_err(|e| ControlError::BadPreset { preset: preset.clone(), reason: e.to_string() })?;
+        let preset = s
+            .preset
+            .clone()
+            .unwrap_or_else(|| self.config.default_preset.clone());
+        let params = crate::presets::load(&preset, &[]).map_err(|e| ControlError::BadPreset {
+            preset: preset.clone(),
+            reason: e.to_string(),
+        })?;
         let (targets, in_use) = {
             let reg = self.registry.lock();
             (reg.targets.len(), reg.cameras.contains_key(camera.as_str()))
         };
         let cameras = self.registry.lock().cameras.len();
         if targets >= self.config.max_targets {
-            return Err(ControlError::TooManyTargets { limit: self.config.max_targets });
+            return Err(ControlError::TooManyTargets {
+                limit: self.config.max_targets,
+            });
         }
         if !in_use && cameras >= self.config.max_cameras {
-            return Err(ControlError::TooManyCameras { limit: self.config.max_cameras });
+            return Err(ControlError::TooManyCameras {
+                limit: self.config.max_cameras,
+            });
         }
         if services::frames(&self.node, &self.instance, &camera, Open::Existing).is_err() {
             return Err(ControlError::UnknownCamera { camera: s.camera });
         }
         let target = self.next_target;
         self.next_target += 1;
-        let worker = (0..self.workers.len()).min_by_key(|&i| self.workers[i].targets).unwrap_or(0);
-        self.send(worker, Command::Start { target, camera, params: Box::new(params), rect: s.rect })?;
+        let worker = (0..self.workers.len())
+            .min_by_key(|&i| self.workers[i].targets)
+            .unwrap_or(0);
+        self.send(
+            worker,
+            Command::Start {
+                target,
+                camera,
+                params: Box::new(params),
+                rect: s.rect,
+            },
+        )?;
         self.workers[worker].targets += 1;
         self.owner.insert(target, worker);
         let name = s.name.unwrap_or_else(|| format!("target-{target}"));
         let mut reg = self.registry.lock();
         reg.cameras
             .entry(camera.to_string())
-            .or_insert_with(|| CameraInfo { name: camera.to_string(), targets: 0, frames_received: 0, frames_rejected: 0 })
+            .or_insert_with(|| CameraInfo {
+                name: camera.to_string(),
+                targets: 0,
+                frames_received: 0,
+                frames_rejected: 0,
+            })
             .targets += 1;
         reg.targets.insert(
             target,
@@ -348,10 +429,19 @@ impl Daemon {
     }
 
     fn reinitialise(&mut self, target: u64, rect: Rect) -> Result<String, ControlError> {
-        let worker = *self.owner.get(&target).ok_or(ControlError::UnknownTarget { target })?;
+        let worker = *self
+            .owner
+            .get(&target)
+            .ok_or(ControlError::UnknownTarget { target })?;
         Self::check_rect(&rect)?;
         self.send(worker, Command::Reinitialise { target, rect })?;
-        let camera = self.registry.lock().targets.get(&target).map(|t| t.camera.clone()).unwrap_or_default();
+        let camera = self
+            .registry
+            .lock()
+            .targets
+            .get(&target)
+            .map(|t| t.camera.clone())
+            .unwrap_or_default();
         Ok(camera)
     }
 
@@ -371,7 +461,10 @@ impl Daemon {
     }
 
     fn stop(&mut self, target: u64) -> Result<(), ControlError> {
-        let worker = *self.owner.get(&target).ok_or(ControlError::UnknownTarget { target })?;
+        let worker = *self
+            .owner
+            .get(&target)
+            .ok_or(ControlError::UnknownTarget { target })?;
         self.send(worker, Command::Stop { target })?;
         self.forget(target);
         self.pending.retain(|p| p.target != target);
@@ -379,7 +472,9 @@ impl Daemon {
     }
 
     fn completed(&mut self, c: Completion) {
-        let Some(i) = self.pending.iter().position(|p| p.target == c.target) else { return };
+        let Some(i) = self.pending.iter().position(|p| p.target == c.target) else {
+            return;
+        };
         let p = self.pending.swap_remove(i);
         let reply = match (c.result, p.is_start) {
             (Ok(()), true) => Response::Started { target: c.target },
@@ -411,7 +506,10 @@ impl Daemon {
                 }
                 self.forget(p.target);
             }
-            let e = ControlError::NoFrames { camera: p.camera.clone(), waited_ms: self.config.start_timeout_ms };
+            let e = ControlError::NoFrames {
+                camera: p.camera.clone(),
+                waited_ms: self.config.start_timeout_ms,
+            };
             warn!(target = p.target, error = %e, "start timed out");
             self.respond(p.request, &Response::Error(e));
         }

@@ -10,14 +10,17 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Arc;
 use std::time::Duration;
 
+use ibri_proto::services::{self, Open};
+use ibri_proto::{
+    clock, CameraName, ControlError, FrameHeader, Instance, Rect, Telemetry, TrackStatus,
+    TrackUpdate,
+};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
-use ibri_proto::services::{self, Open};
-use ibri_proto::{clock, CameraName, ControlError, FrameHeader, Instance, Rect, Telemetry, TrackStatus, TrackUpdate};
 use tracing::{info, warn};
 
 use super::registry::Registry;
@@ -29,9 +32,19 @@ const TICK: Duration = Duration::from_millis(100);
 /// Work for a worker.
 #[derive(Debug)]
 pub(crate) enum Command {
-    Start { target: u64, camera: CameraName, params: Box<Params>, rect: Rect },
-    Reinitialise { target: u64, rect: Rect },
-    Stop { target: u64 },
+    Start {
+        target: u64,
+        camera: CameraName,
+        params: Box<Params>,
+        rect: Rect,
+    },
+    Reinitialise {
+        target: u64,
+        rect: Rect,
+    },
+    Stop {
+        target: u64,
+    },
     Shutdown,
 }
 
@@ -86,7 +99,10 @@ fn ports(setup: &WorkerSetup) -> anyhow::Result<(Ports, Listener<ipc::Service>)>
         .create::<ipc::Service>()
         .map_err(|e| anyhow::anyhow!("worker node: {e:?}"))?;
     let tracks = services::tracks(&node, &setup.instance)?;
-    let updates = tracks.publisher_builder().create().map_err(|e| anyhow::anyhow!("track publisher: {e:?}"))?;
+    let updates = tracks
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("track publisher: {e:?}"))?;
     let updates_event = services::event(&node, &setup.instance.tracks_event())?
         .notifier_builder()
         .create()
@@ -99,19 +115,38 @@ fn ports(setup: &WorkerSetup) -> anyhow::Result<(Ports, Listener<ipc::Service>)>
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("worker listener: {e:?}"))?;
-    Ok((Ports { updates, updates_event, done_event, node }, wake))
+    Ok((
+        Ports {
+            updates,
+            updates_event,
+            done_event,
+            node,
+        },
+        wake,
+    ))
 }
 
-fn open_camera(node: &Node<ipc::Service>, instance: &Instance, name: &CameraName) -> anyhow::Result<CameraPorts> {
+fn open_camera(
+    node: &Node<ipc::Service>,
+    instance: &Instance,
+    name: &CameraName,
+) -> anyhow::Result<CameraPorts> {
     let service = services::frames(node, instance, name, Open::Existing)?;
-    let subscriber = service.subscriber_builder().create().map_err(|e| anyhow::anyhow!("frame subscriber: {e:?}"))?;
+    let subscriber = service
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("frame subscriber: {e:?}"))?;
     // Connect at once, so that the camera's next frame reaches us.
     let _ = subscriber.receive();
     let listener = services::event(node, &instance.frames_event(name))?
         .listener_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("frame listener: {e:?}"))?;
-    Ok(CameraPorts { name: *name, subscriber, listener })
+    Ok(CameraPorts {
+        name: *name,
+        subscriber,
+        listener,
+    })
 }
 
 /// The worker thread's body.
@@ -123,7 +158,12 @@ pub(crate) fn run(setup: WorkerSetup) {
             return;
         }
     };
-    let mut w = Worker { setup, ports, targets: Vec::new(), shutdown: false };
+    let mut w = Worker {
+        setup,
+        ports,
+        targets: Vec::new(),
+        shutdown: false,
+    };
     let mut cameras: Vec<CameraPorts> = Vec::new();
     while !w.shutdown {
         if let Err(e) = w.serve(&wake, &cameras) {
@@ -141,9 +181,19 @@ pub(crate) fn run(setup: WorkerSetup) {
                 Ok(c) => cameras.push(c),
                 Err(e) => {
                     warn!(camera = %name, error = %e, "cannot open camera");
-                    let failed: Vec<u64> = w.targets.iter().filter(|t| t.camera == name).map(|t| t.id).collect();
+                    let failed: Vec<u64> = w
+                        .targets
+                        .iter()
+                        .filter(|t| t.camera == name)
+                        .map(|t| t.id)
+                        .collect();
                     for id in failed {
-                        w.complete(id, Err(ControlError::UnknownCamera { camera: name.to_string() }));
+                        w.complete(
+                            id,
+                            Err(ControlError::UnknownCamera {
+                                camera: name.to_string(),
+                            }),
+                        );
                     }
                     w.targets.retain(|t| t.camera != name);
                 }
@@ -161,12 +211,18 @@ struct Worker {
 
 impl Worker {
     /// Waits for frames and commands until the set of cameras must change.
-    fn serve(&mut self, wake: &Listener<ipc::Service>, cameras: &[CameraPorts]) -> anyhow::Result<()> {
+    fn serve(
+        &mut self,
+        wake: &Listener<ipc::Service>,
+        cameras: &[CameraPorts],
+    ) -> anyhow::Result<()> {
         let ws = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| anyhow::anyhow!("wait set: {e:?}"))?;
-        let wake_guard = ws.attach_notification(wake).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let wake_guard = ws
+            .attach_notification(wake)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let guards = cameras
             .iter()
             .map(|c| ws.attach_notification(&c.listener))
@@ -193,7 +249,10 @@ impl Worker {
             for cam in cameras {
                 self.frames(cam);
             }
-            changed |= self.targets.iter().any(|t| !cameras.iter().any(|c| c.name == t.camera));
+            changed |= self
+                .targets
+                .iter()
+                .any(|t| !cameras.iter().any(|c| c.name == t.camera));
             if changed || self.shutdown {
                 return Ok(());
             }
@@ -205,7 +264,12 @@ impl Worker {
         let mut changed = false;
         while let Ok(cmd) = self.setup.commands.try_recv() {
             match cmd {
-                Command::Start { target, camera, params, rect } => {
+                Command::Start {
+                    target,
+                    camera,
+                    params,
+                    rect,
+                } => {
                     self.targets.push(Target {
                         id: target,
                         camera,
@@ -305,7 +369,13 @@ impl Worker {
                 c.frames_received += received;
             }
         }
-        let frame = match Frame::new(payload, layout.width, layout.height, layout.stride, layout.format) {
+        let frame = match Frame::new(
+            payload,
+            layout.width,
+            layout.height,
+            layout.stride,
+            layout.format,
+        ) {
             Ok(f) => f,
             Err(e) => {
                 warn!(camera = %cam.name, error = %e, "frame rejected");
@@ -331,20 +401,35 @@ impl Worker {
     }
 
     /// One target on one frame: start, re-initialise or update.
-    fn track(&mut self, i: usize, frame: &Frame<'_>, sequence: u64, base: Telemetry, failed: &mut Vec<u64>) -> Option<TrackUpdate> {
+    fn track(
+        &mut self,
+        i: usize,
+        frame: &Frame<'_>,
+        sequence: u64,
+        base: Telemetry,
+        failed: &mut Vec<u64>,
+    ) -> Option<TrackUpdate> {
         let colornames = self.setup.colornames.clone();
         let t = &mut self.targets[i];
         let mut telemetry = base;
         telemetry.processing_start_ns = clock::monotonic_ns();
         let (rect, status, confidence, peak, scale) = if let Some(rect) = t.pending.take() {
             let result = if !rect.overlaps_image(frame.width(), frame.height()) {
-                Err(ControlError::BoxOutsideFrame { rect, width: frame.width() as u32, height: frame.height() as u32 })
+                Err(ControlError::BoxOutsideFrame {
+                    rect,
+                    width: frame.width() as u32,
+                    height: frame.height() as u32,
+                })
             } else {
-                Tracker::new(&t.params, colornames, frame, rect).map_err(|e| ControlError::TrackerFailed {
-                    reason: match e {
-                        TrackerError::MissingColorNames => crate::resources::ResourceError::NoColorNames.to_string(),
-                        e => e.to_string(),
-                    },
+                Tracker::new(&t.params, colornames, frame, rect).map_err(|e| {
+                    ControlError::TrackerFailed {
+                        reason: match e {
+                            TrackerError::MissingColorNames => {
+                                crate::resources::ResourceError::NoColorNames.to_string()
+                            }
+                            e => e.to_string(),
+                        },
+                    }
                 })
             };
             let id = t.id;
@@ -384,7 +469,11 @@ impl Worker {
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
             let sane = e.rect.is_finite() && e.rect.overlaps_image(frame.width(), frame.height());
-            let status = if sane { TrackStatus::Tracking } else { TrackStatus::Lost };
+            let status = if sane {
+                TrackStatus::Tracking
+            } else {
+                TrackStatus::Lost
+            };
             (e.rect, status, e.confidence, e.peak, e.scale)
         };
         telemetry.processing_end_ns = clock::monotonic_ns();

@@ -27,14 +27,26 @@ pub struct ReplayOptions {
 
 impl Default for ReplayOptions {
     fn default() -> Self {
-        ReplayOptions { fps: 30.0, lockstep_targets: 0, wait_for_reader: true, timeout: Duration::from_secs(30) }
+        ReplayOptions {
+            fps: 30.0,
+            lockstep_targets: 0,
+            wait_for_reader: true,
+            timeout: Duration::from_secs(30),
+        }
     }
 }
 
-fn wait_until(timeout: Duration, what: &str, mut ok: impl FnMut() -> anyhow::Result<bool>) -> anyhow::Result<()> {
+fn wait_until(
+    timeout: Duration,
+    what: &str,
+    mut ok: impl FnMut() -> anyhow::Result<bool>,
+) -> anyhow::Result<()> {
     let deadline = Instant::now() + timeout;
     while !ok()? {
-        anyhow::ensure!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "timed out after {timeout:?} waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(())
@@ -42,32 +54,58 @@ fn wait_until(timeout: Duration, what: &str, mut ok: impl FnMut() -> anyhow::Res
 
 /// Publishes every frame of `seq` as camera `name`; returns the number of
 /// frames published.
-pub fn replay(instance: &Instance, name: &str, seq: &Sequence, opts: &ReplayOptions) -> anyhow::Result<u64> {
+pub fn replay(
+    instance: &Instance,
+    name: &str,
+    seq: &Sequence,
+    opts: &ReplayOptions,
+) -> anyhow::Result<u64> {
     let first = images::decode(&seq.frames[0])?;
     let mut camera = Camera::open(instance, name, first.data.len())?;
-    let mut updates = if opts.lockstep_targets > 0 { Some(Updates::subscribe(instance, None)?) } else { None };
+    let mut updates = if opts.lockstep_targets > 0 {
+        Some(Updates::subscribe(instance, None)?)
+    } else {
+        None
+    };
     if opts.lockstep_targets > 0 {
         // Every target registered, and every worker that follows one reading.
         let mut client = Client::connect(instance)?;
         let mut readers = 1;
         wait_until(opts.timeout, "the targets to start", || {
-            let targets = client.list_targets().map(|t| t.iter().filter(|t| t.camera == name).count()).unwrap_or(0);
+            let targets = client
+                .list_targets()
+                .map(|t| t.iter().filter(|t| t.camera == name).count())
+                .unwrap_or(0);
             if targets >= opts.lockstep_targets {
-                readers = client.status().map(|s| s.workers).unwrap_or(1).min(opts.lockstep_targets);
+                readers = client
+                    .status()
+                    .map(|s| s.workers)
+                    .unwrap_or(1)
+                    .min(opts.lockstep_targets);
                 return Ok(true);
             }
             Ok(false)
         })?;
-        wait_until(opts.timeout, "the daemon to subscribe", || Ok(camera.subscribers() >= readers))?;
+        wait_until(opts.timeout, "the daemon to subscribe", || {
+            Ok(camera.subscribers() >= readers)
+        })?;
     } else if opts.wait_for_reader {
         wait_until(opts.timeout, "a reader", || Ok(camera.subscribers() >= 1))?;
     }
     camera.connect_readers()?;
-    let period = if opts.fps > 0.0 { Duration::from_secs_f64(1.0 / opts.fps) } else { Duration::ZERO };
+    let period = if opts.fps > 0.0 {
+        Duration::from_secs_f64(1.0 / opts.fps)
+    } else {
+        Duration::ZERO
+    };
     let start = Instant::now();
     let mut published = 0u64;
     for (k, path) in seq.frames.iter().enumerate() {
-        let img = if k == 0 { first.clone() } else { images::decode(path)? };
+        let img = if k == 0 {
+            first.clone()
+        } else {
+            images::decode(path)?
+        };
         let due = start + period * k as u32;
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
@@ -75,7 +113,14 @@ pub fn replay(instance: &Instance, name: &str, seq: &Sequence, opts: &ReplayOpti
         let stride = (img.width * img.format.bytes_per_pixel()) as u32;
         let capture_ns = clock::monotonic_ns();
         let sequence = camera
-            .publish_copy(&img.data, img.width as u32, img.height as u32, stride, img.format, capture_ns)
+            .publish_copy(
+                &img.data,
+                img.width as u32,
+                img.height as u32,
+                stride,
+                img.format,
+                capture_ns,
+            )
             .with_context(|| format!("publishing frame {}", k + 1))?;
         published += 1;
         if let Some(u) = &mut updates {

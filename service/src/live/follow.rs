@@ -31,7 +31,10 @@ pub fn follow(
     // Subscribe first, so the start frame's update is not missed.
     let mut updates = Updates::subscribe(instance, None)?;
     let target = client.start(camera, rect, preset, None)?;
-    let mut out = Followed { target, ..Followed::default() };
+    let mut out = Followed {
+        target,
+        ..Followed::default()
+    };
     let mut last = Instant::now();
     while out.updates.len() < max_updates && last.elapsed() < idle {
         if let Some(u) = updates.next_timeout(Duration::from_millis(100))? {

@@ -4,8 +4,15 @@ use hdrhistogram::Histogram;
 use ibri_proto::TrackUpdate;
 
 /// The stages a track update's telemetry splits into.
-pub const STAGES: [&str; 7] =
-    ["end-to-end", "transport", "queue", "features", "detection", "scale", "training"];
+pub const STAGES: [&str; 7] = [
+    "end-to-end",
+    "transport",
+    "queue",
+    "features",
+    "detection",
+    "scale",
+    "training",
+];
 
 /// One histogram (microseconds) per stage.
 #[derive(Debug)]
@@ -15,7 +22,11 @@ pub struct Latency {
 
 impl Default for Latency {
     fn default() -> Self {
-        Latency { hist: (0..STAGES.len()).map(|_| Histogram::new(3).expect("valid precision")).collect() }
+        Latency {
+            hist: (0..STAGES.len())
+                .map(|_| Histogram::new(3).expect("valid precision"))
+                .collect(),
+        }
     }
 }
 

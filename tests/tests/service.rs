@@ -1,0 +1,321 @@
+//! The service end to end, with a daemon process, camera processes
+//! replaying real sequences, and this test as the client.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use ibri_client::{Client, ClientError, Updates};
+use ibri_proto::{codec, ControlError, Instance, Rect, Request, TrackUpdate};
+use ibri_service::dataset::{self, Sequence};
+use ibri_service::eval::run::run_sequence;
+use ibri_service::{presets, resources};
+use ibri_tests::{daemon, sequence, Process, TestInstance};
+
+const PRESET: &str = "ibri-reference";
+
+/// Starts a target from a thread (the call returns once the camera's
+/// first frame initialised it).
+fn start_in_thread(
+    instance: &Instance,
+    camera: &str,
+    rect: Rect,
+) -> std::thread::JoinHandle<Result<u64, ClientError>> {
+    let (instance, camera) = (instance.clone(), camera.to_string());
+    std::thread::spawn(move || {
+        let mut c = Client::connect(&instance)?.with_timeout(Duration::from_secs(60));
+        c.start(&camera, rect, Some(PRESET), None)
+    })
+}
+
+/// Collects updates until every target has `frames` of them.
+fn collect(
+    updates: &mut Updates,
+    frames: &BTreeMap<u64, usize>,
+) -> BTreeMap<u64, Vec<TrackUpdate>> {
+    let mut got: BTreeMap<u64, Vec<TrackUpdate>> = BTreeMap::new();
+    let done = |got: &BTreeMap<u64, Vec<TrackUpdate>>| {
+        frames
+            .iter()
+            .all(|(t, n)| got.get(t).map_or(0, Vec::len) >= *n)
+    };
+    while !done(&got) {
+        let u = updates
+            .next_timeout(Duration::from_secs(60))
+            .unwrap()
+            .expect("updates stopped arriving");
+        if frames.contains_key(&u.target) {
+            got.entry(u.target).or_default().push(u);
+        }
+    }
+    got
+}
+
+/// The boxes `ibri track` writes for `seq` started from `rect`.
+fn single_run(seq: &Path, rect: Rect) -> Vec<Rect> {
+    let mut s = Sequence::open(seq).unwrap();
+    s.groundtruth[0] = Some(rect);
+    let table = resources::colornames(Some(&ibri_tests::colornames())).unwrap();
+    let params = presets::load(PRESET, &[]).unwrap();
+    run_sequence(&params, Some(Arc::clone(&table)), &s, |_| {})
+        .unwrap()
+        .boxes
+}
+
+fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &[Rect]) {
+    assert_eq!(service.len(), track.len(), "{what}: frames");
+    for (k, (u, r)) in service.iter().zip(track).enumerate() {
+        assert_eq!(u.frame_sequence, k as u64 + 1, "{what}: frame order");
+        assert_eq!(
+            u.telemetry.skipped_frames, 0,
+            "{what}: lock-step skips nothing"
+        );
+        assert_eq!(u.rect, *r, "{what}: frame {}", k + 1);
+    }
+}
+
+#[test]
+fn service_boxes_equal_ibri_track_frame_for_frame() {
+    let t = TestInstance::new("equal");
+    let _d = daemon(&t, &["--workers", "1"]);
+    let seq = sequence("S0601");
+    let s = Sequence::open(&seq).unwrap();
+    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let _cam = Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "uavdt",
+        "--fps",
+        "0",
+        "--lockstep-targets",
+        "1",
+    ]);
+    let target = start_in_thread(&t.instance, "uavdt", s.initial_box())
+        .join()
+        .unwrap()
+        .unwrap();
+
+    // `ibri track` itself, as a process, for the same sequence and preset.
+    let out = tempfile::tempdir().unwrap();
+    let cn = ibri_tests::colornames();
+    let o = std::process::Command::new(ibri_tests::ibri_bin())
+        .args([
+            "track",
+            seq.to_str().unwrap(),
+            "--preset",
+            PRESET,
+            "--colornames",
+            cn.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let track: Vec<Rect> = dataset::read_results(&out.path().join("S0601.txt"))
+        .unwrap()
+        .into_iter()
+        .map(Option::unwrap)
+        .collect();
+
+    let got = collect(&mut updates, &BTreeMap::from([(target, s.frames.len())]));
+    assert_same_boxes("S0601", &got[&target], &track);
+}
+
+#[test]
+fn targets_on_two_cameras_are_independent() {
+    let t = TestInstance::new("indep");
+    let _d = daemon(&t, &["--workers", "2"]);
+    let (a, b) = (sequence("S0601"), sequence("wakeboard7"));
+    let (sa, sb) = (Sequence::open(&a).unwrap(), Sequence::open(&b).unwrap());
+    let a1 = sa.initial_box();
+    // A second target on the same camera: another patch of the scene.
+    let a2 = Rect {
+        x: a1.x - 200.0,
+        y: a1.y + 150.0,
+        width: 40.0,
+        height: 30.0,
+    };
+    let b1 = sb.initial_box();
+    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let _ca = Process::spawn(&[
+        "camera",
+        a.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "cam-a",
+        "--fps",
+        "0",
+        "--lockstep-targets",
+        "2",
+    ]);
+    let _cb = Process::spawn(&[
+        "camera",
+        b.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "cam-b",
+        "--fps",
+        "0",
+        "--lockstep-targets",
+        "1",
+    ]);
+    let starts = [
+        start_in_thread(&t.instance, "cam-a", a1),
+        start_in_thread(&t.instance, "cam-a", a2),
+        start_in_thread(&t.instance, "cam-b", b1),
+    ];
+    let ids: Vec<u64> = starts
+        .into_iter()
+        .map(|h| h.join().unwrap().unwrap())
+        .collect();
+    let frames = BTreeMap::from([
+        (ids[0], sa.frames.len()),
+        (ids[1], sa.frames.len()),
+        (ids[2], sb.frames.len()),
+    ]);
+    let got = collect(&mut updates, &frames);
+    assert_same_boxes("cam-a target 1", &got[&ids[0]], &single_run(&a, a1));
+    assert_same_boxes("cam-a target 2", &got[&ids[1]], &single_run(&a, a2));
+    assert_same_boxes("cam-b target", &got[&ids[2]], &single_run(&b, b1));
+}
+
+#[test]
+fn control_errors_are_typed_and_leave_the_daemon_serving() {
+    let t = TestInstance::new("errors");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("scene");
+    let status = std::process::Command::new(ibri_tests::ibri_bin())
+        .args(["synth", seq.to_str().unwrap(), "--frames", "300"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let _cam = Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "synth",
+        "--fps",
+        "30",
+        "--no-wait",
+    ]);
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    // Wait for the camera's stream to exist.
+    let good = Rect {
+        x: 150.0,
+        y: 180.0,
+        width: 24.0,
+        height: 14.0,
+    };
+    let rejected = |r: Result<u64, ClientError>| match r {
+        Err(ClientError::Rejected(e)) => e,
+        other => panic!("expected a typed refusal, got {other:?}"),
+    };
+    for _ in 0..200 {
+        match c.start("synth", good, None, None) {
+            Err(ClientError::Rejected(ControlError::UnknownCamera { .. })) => {
+                std::thread::sleep(Duration::from_millis(20))
+            }
+            other => {
+                other.unwrap();
+                break;
+            }
+        }
+    }
+    assert!(matches!(
+        rejected(c.start("nope", good, None, None)),
+        ControlError::UnknownCamera { .. }
+    ));
+    let nan = Rect {
+        x: f64::NAN,
+        ..good
+    };
+    assert!(matches!(
+        rejected(c.start("synth", nan, None, None)),
+        ControlError::InvalidBox { .. }
+    ));
+    let inf = Rect {
+        width: f64::INFINITY,
+        ..good
+    };
+    assert!(matches!(
+        rejected(c.start("synth", inf, None, None)),
+        ControlError::InvalidBox { .. }
+    ));
+    let zero = Rect { width: 0.0, ..good };
+    assert!(matches!(
+        rejected(c.start("synth", zero, None, None)),
+        ControlError::InvalidBox { .. }
+    ));
+    let negative = Rect {
+        height: -5.0,
+        ..good
+    };
+    assert!(matches!(
+        rejected(c.start("synth", negative, None, None)),
+        ControlError::InvalidBox { .. }
+    ));
+    let outside = Rect { x: 5000.0, ..good };
+    assert!(matches!(
+        rejected(c.start("synth", outside, None, None)),
+        ControlError::BoxOutsideFrame {
+            width: 640,
+            height: 360,
+            ..
+        }
+    ));
+    assert!(matches!(
+        rejected(c.start("synth", good, Some("no-such-preset"), None)),
+        ControlError::BadPreset { .. }
+    ));
+    assert!(matches!(
+        rejected(c.start("bad name!", good, None, None)),
+        ControlError::InvalidName { .. }
+    ));
+    assert!(matches!(
+        c.stop(987654),
+        Err(ClientError::Rejected(ControlError::UnknownTarget {
+            target: 987654
+        }))
+    ));
+    assert!(matches!(
+        c.reinitialise(987654, good),
+        Err(ClientError::Rejected(ControlError::UnknownTarget { .. }))
+    ));
+    // Undecodable bytes and a future protocol version.
+    for bytes in [b"garbage!".to_vec(), {
+        let mut v = codec::encode_request(&Request::Status);
+        v[4] = 99;
+        v
+    }] {
+        let reply = codec::decode_response(&c.call_raw(&bytes, "raw").unwrap()).unwrap();
+        assert!(
+            matches!(
+                reply,
+                ibri_proto::Response::Error(ControlError::BadRequest { .. })
+            ),
+            "{reply:?}"
+        );
+    }
+    // Still serving: the first target runs, a new one starts, status counts the refusals.
+    let targets = c.list_targets().unwrap();
+    assert_eq!(targets.len(), 1);
+    let id = c.start("synth", good, None, Some("second")).unwrap();
+    c.reinitialise(id, good).unwrap();
+    let s = c.status().unwrap();
+    assert_eq!(s.targets, 2);
+    assert!(s.request_errors >= 12, "{s:?}");
+    c.stop(id).unwrap();
+    assert_eq!(c.list_targets().unwrap().len(), 1);
+}
