@@ -25,7 +25,18 @@ fn start_in_thread(
     let (instance, camera) = (instance.clone(), camera.to_string());
     std::thread::spawn(move || {
         let mut c = Client::connect(&instance)?.with_timeout(Duration::from_secs(60));
-        c.start(&camera, rect, Some(PRESET), None)
+        // The camera process may not have created its stream yet.
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        loop {
+            match c.start(&camera, rect, Some(PRESET), None) {
+                Err(ClientError::Rejected(ControlError::UnknownCamera { .. }))
+                    if std::time::Instant::now() < deadline =>
+                {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                r => return r,
+            }
+        }
     })
 }
 
