@@ -39,6 +39,8 @@ type Request_ = ActiveRequest<ipc::Service, [u8], (), [u8], ()>;
 const TICK: Duration = Duration::from_millis(50);
 /// Commands queued per worker.
 const COMMAND_QUEUE: usize = 256;
+/// Finished starts queued for the control thread.
+const COMPLETION_QUEUE: usize = 1024;
 
 struct WorkerHandle {
     commands: SyncSender<Command>,
@@ -130,7 +132,8 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         }
     };
     let registry = Registry::default();
-    let (done_tx, done_rx) = mpsc::channel::<Completion>();
+    // Bounded like every queue here: at most one completion per pending start.
+    let (done_tx, done_rx) = mpsc::sync_channel::<Completion>(COMPLETION_QUEUE);
     let mut workers = Vec::new();
     for index in 0..config.worker_count() {
         let (tx, rx) = mpsc::sync_channel(COMMAND_QUEUE);

@@ -6,7 +6,7 @@
 //! node, subscribers, publisher and wait set; commands arrive on a bounded
 //! channel with an event to wake the worker.
 
-use std::sync::mpsc::{Receiver, Sender};
+use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -60,7 +60,7 @@ pub(crate) struct WorkerSetup {
     pub index: usize,
     pub instance: Instance,
     pub commands: Receiver<Command>,
-    pub completions: Sender<Completion>,
+    pub completions: SyncSender<Completion>,
     pub registry: Registry,
     pub colornames: Option<Arc<ColorNames>>,
     pub max_frame_bytes: u64,
@@ -311,7 +311,9 @@ impl Worker {
     }
 
     fn complete(&self, target: u64, result: Result<(), ControlError>) {
-        let _ = self.setup.completions.send(Completion { target, result });
+        if self.setup.completions.try_send(Completion { target, result }).is_err() {
+            warn!(target, "completion queue full; the start will time out");
+        }
         let _ = self.ports.done_event.notify();
     }
 
