@@ -22,7 +22,9 @@ fn main() -> anyhow::Result<()> {
     let start = Instant::now();
     for (k, path) in seq.frames.iter().enumerate() {
         let img = images::decode(path)?;
-        if let Some(wait) = (start + Duration::from_secs_f64(k as f64 / fps)).checked_duration_since(Instant::now()) {
+        if let Some(wait) =
+            (start + Duration::from_secs_f64(k as f64 / fps)).checked_duration_since(Instant::now())
+        {
             std::thread::sleep(wait);
         }
         let capture_ns = clock::monotonic_ns();
@@ -33,7 +35,10 @@ fn main() -> anyhow::Result<()> {
             dst.write(*src);
         }
         let sequence = loan.publish(capture_ns)?;
-        println!("published frame {sequence} ({} readers)", camera.subscribers());
+        println!(
+            "published frame {sequence} ({} readers)",
+            camera.subscribers()
+        );
     }
     Ok(())
 }

@@ -330,3 +330,80 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
     c.stop(id).unwrap();
     assert_eq!(c.list_targets().unwrap().len(), 1);
 }
+
+#[test]
+fn demo_runs_the_whole_service_and_top_shows_targets() {
+    let o = std::process::Command::new(ibri_tests::ibri_bin())
+        .args(["demo", "--frames", "40", "--fps", "20"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary = text
+        .lines()
+        .find(|l| l.starts_with("summary:"))
+        .unwrap_or_else(|| panic!("no summary in {text}"));
+    assert!(summary.contains("40 updates for 40 frames"), "{summary}");
+    let precision: f64 = summary
+        .split("precision ")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(precision > 0.9, "{summary}");
+    assert!(text.contains("end-to-end  p50"), "{text}");
+
+    // `ibri top` against a daemon with one target.
+    let t = TestInstance::new("top");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("scene");
+    let ok = std::process::Command::new(ibri_tests::ibri_bin())
+        .args(["synth", seq.to_str().unwrap(), "--frames", "200"])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let _cam = Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "topcam",
+        "--fps",
+        "20",
+        "--no-wait",
+    ]);
+    let s = Sequence::open(&seq).unwrap();
+    start_in_thread(&t.instance, "topcam", s.initial_box())
+        .join()
+        .unwrap()
+        .unwrap();
+    let o = std::process::Command::new(ibri_tests::ibri_bin())
+        .args([
+            "top",
+            "--instance",
+            t.name(),
+            "--count",
+            "2",
+            "--interval",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    let row = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("topcam"))
+        .unwrap_or_else(|| panic!("no target row in {text}"));
+    assert!(row.contains("tracking"), "{row}");
+}

@@ -23,6 +23,12 @@ pub(crate) struct DemoArgs {
     frames: usize,
     #[arg(long, default_value_t = SynthConfig::default().seed)]
     seed: u64,
+    /// Frame width in pixels.
+    #[arg(long, default_value_t = SynthConfig::default().width)]
+    width: usize,
+    /// Frame height in pixels.
+    #[arg(long, default_value_t = SynthConfig::default().height)]
+    height: usize,
     /// Camera frame rate.
     #[arg(long, default_value_t = 30.0)]
     fps: f64,

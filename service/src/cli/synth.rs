@@ -14,6 +14,12 @@ pub(crate) struct SynthArgs {
     frames: usize,
     #[arg(long, default_value_t = SynthConfig::default().seed)]
     seed: u64,
+    /// Frame width in pixels.
+    #[arg(long, default_value_t = SynthConfig::default().width)]
+    width: usize,
+    /// Frame height in pixels.
+    #[arg(long, default_value_t = SynthConfig::default().height)]
+    height: usize,
     /// Target size in the last frame relative to the first.
     #[arg(long, default_value_t = 1.0)]
     growth: f64,
@@ -42,6 +48,8 @@ pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
     let cfg = SynthConfig {
         frames: a.frames,
         seed: a.seed,
+        width: a.width,
+        height: a.height,
         growth: a.growth,
         aspect_change: a.aspect_change,
         occlusion: a.occlusion,

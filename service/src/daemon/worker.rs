@@ -311,7 +311,12 @@ impl Worker {
     }
 
     fn complete(&self, target: u64, result: Result<(), ControlError>) {
-        if self.setup.completions.try_send(Completion { target, result }).is_err() {
+        if self
+            .setup
+            .completions
+            .try_send(Completion { target, result })
+            .is_err()
+        {
             warn!(target, "completion queue full; the start will time out");
         }
         let _ = self.ports.done_event.notify();
