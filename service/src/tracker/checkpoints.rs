@@ -119,7 +119,7 @@ fn derived_quantities_and_frame_one() {
     let feats = &j["features"];
     let plane = 38 * 38;
     let ch_sum = |a: usize, b: usize| {
-        t.features[a * plane..b * plane]
+        t.features.as_slice().unwrap()[a * plane..b * plane]
             .iter()
             .map(|&v| v as f64)
             .sum::<f64>()
@@ -148,7 +148,7 @@ fn derived_quantities_and_frame_one() {
     for (cell, (r, c)) in [("cell_19_19", (19, 19)), ("cell_0_0", (0, 0))] {
         for (ch, want) in feats[cell].as_object().unwrap() {
             let ch: usize = ch.parse().unwrap();
-            let got = t.features[ch * plane + r * 38 + c] as f64;
+            let got = t.features[[ch, r, c]] as f64;
             assert!(
                 (got - f(want)).abs() < 1e-4,
                 "{cell} channel {ch}: {got} vs {want}"
@@ -164,21 +164,21 @@ fn derived_quantities_and_frame_one() {
         1e-6,
         "cosine window sum",
     );
-    close(t.yhat[0].re as f64, f(&w["yf_00"]), 1e-6, "label DC");
+    close(t.yhat[[0, 0]].re as f64, f(&w["yf_00"]), 1e-6, "label DC");
     close(
-        t.yhat[19 * 38 + 19].re as f64,
+        t.yhat[[19, 19]].re as f64,
         f(&w["yf_19_19"]),
         1e-5,
         "label Nyquist",
     );
     for (ch, want) in j["xlf"]["dc"].as_object().unwrap() {
         let ch: usize = ch.parse().unwrap();
-        close(t.model[ch * plane].re as f64, f(&want[0]), 1e-4, "X DC");
+        close(t.model[[ch, 0, 0]].re as f64, f(&want[0]), 1e-4, "X DC");
     }
     let sxx: Vec<f64> = (0..plane)
         .map(|i| {
             (0..42)
-                .map(|d| t.model[d * plane + i].norm_sqr() as f64)
+                .map(|d| t.model[[d, i / 38, i % 38]].norm_sqr() as f64)
                 .sum()
         })
         .collect();
@@ -209,7 +209,7 @@ fn derived_quantities_and_frame_one() {
     );
     let r = &j["response_frame1"];
     close(
-        t.resp[0] as f64,
+        t.resp[[0, 0]] as f64,
         f(&r["max"]),
         1e-3,
         "frame-1 response peak",
@@ -227,13 +227,13 @@ fn derived_quantities_and_frame_one() {
         "response min",
     );
     close(
-        t.resp[38] as f64,
+        t.resp[[1, 0]] as f64,
         f(&r["neighbours"]["(1,0)"]),
         1e-3,
         "resp[1][0]",
     );
     close(
-        t.resp[1] as f64,
+        t.resp[[0, 1]] as f64,
         f(&r["neighbours"]["(0,1)"]),
         1e-3,
         "resp[0][1]",

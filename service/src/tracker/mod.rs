@@ -26,6 +26,7 @@ mod scale;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use ndarray::{Array2, Array3, Zip};
 use rustfft::num_complex::Complex32;
 use thiserror::Error;
 
@@ -131,20 +132,25 @@ pub struct Tracker {
     extractor: Extractor,
     fft: Fft2,
     patch: Vec<u8>,
-    features: Vec<f32>,
-    window: Vec<f32>,
-    yhat: Vec<Complex32>,
+    /// Feature maps of the latest sample, channels x n x n.
+    features: Array3<f32>,
+    /// Cosine window and label spectrum, n x n.
+    window: Array2<f32>,
+    yhat: Array2<Complex32>,
     /// Spectrum of the latest search or training sample, with the centre
     /// and scale factor it was taken at in the current frame.
-    sample: Vec<Complex32>,
+    sample: Array3<Complex32>,
     sample_at: Option<([i64; 2], f64)>,
-    model: Vec<Complex32>,
+    /// The appearance model's spectrum, channels x n x n.
+    model: Array3<Complex32>,
     admm: Admm,
-    g: Vec<Complex32>,
-    rf: Vec<Complex32>,
-    work: Vec<Complex32>,
-    resp: Vec<f32>,
-    shifted: Vec<f32>,
+    /// History term, response spectrum and scratch, n x n.
+    g: Array2<Complex32>,
+    rf: Array2<Complex32>,
+    work: Array2<Complex32>,
+    /// The response map and its fftshifted (then masked) copy, n x n.
+    resp: Array2<f32>,
+    shifted: Array2<f32>,
     newton: NewtonScratch,
     history: History,
     buckets: Option<Buckets>,
@@ -204,7 +210,6 @@ impl Tracker {
         let side = ((p.search_area_scale * base[0]) * (p.search_area_scale * base[1])).sqrt();
         let support = ((side / CELL as f64).round() as usize).max(1) * CELL;
         let n = support / CELL;
-        let t = n * n;
         let geometry = Geometry {
             base,
             support,
@@ -222,25 +227,23 @@ impl Tracker {
         let hann: Vec<f64> = (0..n)
             .map(|k| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * k as f64 / (n as f64 - 1.0)).cos()))
             .collect();
-        let window = (0..t).map(|i| (hann[i / n] * hann[i % n]) as f32).collect();
+        let window = Array2::from_shape_fn((n, n), |(r, c)| (hann[r] * hann[c]) as f32);
         let mut fft = Fft2::new(n);
-        let mut yhat: Vec<Complex32> = (0..t)
-            .map(|i| {
-                let (r, c) = (
-                    detect::signed_index(i / n, n) as f64,
-                    detect::signed_index(i % n, n) as f64,
-                );
-                // Sigma 0 (a target under one cell) would divide by zero: a
-                // delta label is its limit.
-                let v = if sigma > 0.0 {
-                    (-0.5 * (r * r + c * c) / (sigma * sigma)).exp()
-                } else {
-                    (r == 0.0 && c == 0.0) as u8 as f64
-                };
-                Complex32::new(v as f32, 0.0)
-            })
-            .collect();
-        fft.forward(&mut yhat);
+        let mut yhat = Array2::from_shape_fn((n, n), |(r, c)| {
+            let (r, c) = (
+                detect::signed_index(r, n) as f64,
+                detect::signed_index(c, n) as f64,
+            );
+            // Sigma 0 (a target under one cell) would divide by zero: a
+            // delta label is its limit.
+            let v = if sigma > 0.0 {
+                (-0.5 * (r * r + c * c) / (sigma * sigma)).exp()
+            } else {
+                (r == 0.0 && c == 0.0) as u8 as f64
+            };
+            Complex32::new(v as f32, 0.0)
+        });
+        fft.forward(flat_mut(&mut yhat));
 
         let extractor = Extractor::new(set, colornames);
         let d = extractor.channels();
@@ -261,18 +264,18 @@ impl Tracker {
             extractor,
             fft,
             patch: Vec::new(),
-            features: vec![0.0; d * t],
+            features: Array3::zeros((d, n, n)),
             window,
             yhat,
-            sample: vec![z; d * t],
+            sample: Array3::from_elem((d, n, n), z),
             sample_at: None,
-            model: vec![z; d * t],
+            model: Array3::from_elem((d, n, n), z),
             admm: Admm::new(n, d, crop),
-            g: vec![z; t],
-            rf: vec![z; t],
-            work: vec![z; t],
-            resp: vec![0.0; t],
-            shifted: vec![0.0; t],
+            g: Array2::from_elem((n, n), z),
+            rf: Array2::from_elem((n, n), z),
+            work: Array2::from_elem((n, n), z),
+            resp: Array2::zeros((n, n)),
+            shifted: Array2::zeros((n, n)),
             newton: NewtonScratch::default(),
             history,
             buckets,
@@ -286,15 +289,19 @@ impl Tracker {
     fn initialise(&mut self, frame: &Frame<'_>) {
         // Steps 2-3: training sample, model, filter with G = 0.
         self.take_sample(frame, round_pos(self.pos), self.csf);
-        self.model.copy_from_slice(&self.sample);
+        self.model.assign(&self.sample);
         self.g.fill(Complex32::default());
         self.train();
         // Step 4: the filter's response on its own training sample (the
         // model is that sample in frame 1).
         self.respond();
-        history::fftshift(&self.resp, &mut self.shifted, self.geometry.n);
-        let q = detect::first_max(&self.shifted, self.geometry.n);
-        self.history.start(&self.shifted, q);
+        history::fftshift(
+            flat(&self.resp),
+            flat_mut(&mut self.shifted),
+            self.geometry.n,
+        );
+        let q = detect::first_max(flat(&self.shifted), self.geometry.n);
+        self.history.start(flat(&self.shifted), q);
         // Step 5: scale model.
         self.scale_sample(frame, self.csf);
         self.scale.learn(1.0);
@@ -309,26 +316,19 @@ impl Tracker {
     /// ADMM on the current model and history term into the filter.
     fn train(&mut self) {
         let c = self.history.c();
-        self.admm.train(
-            &self.model,
-            &self.yhat,
-            &self.g,
-            c,
-            &self.params,
-            &mut self.fft,
-        );
+        let (x, y, g) = (flat(&self.model), flat(&self.yhat), flat(&self.g));
+        self.admm.train(x, y, g, c, &self.params, &mut self.fft);
     }
 
     /// The filter's response to the current sample: `rf` and `resp`.
     fn respond(&mut self) {
-        detect::response_spectrum(&self.admm.q, &self.sample, &mut self.rf);
-        detect::symmetric_inverse(
-            &self.rf,
-            self.geometry.n,
-            &mut self.fft,
-            &mut self.work,
-            &mut self.resp,
+        detect::response_spectrum(&self.admm.q, flat(&self.sample), flat_mut(&mut self.rf));
+        let (rf, work, resp) = (
+            flat(&self.rf),
+            flat_mut(&mut self.work),
+            flat_mut(&mut self.resp),
         );
+        detect::symmetric_inverse(rf, self.geometry.n, &mut self.fft, work, resp);
     }
 
     /// Features of the patch centred at `centre` for scale factor `csf`,
@@ -338,8 +338,11 @@ impl Tracker {
             return;
         }
         let g = self.geometry;
-        let raw = ((g.support as f64 * csf).round() as usize).max(1);
-        let raw = if raw < 1 { 2 } else { raw };
+        // Spec 5.1: a raw side that rounds to 0 becomes 2.
+        let raw = match (g.support as f64 * csf).round() as usize {
+            0 => 2,
+            side => side,
+        };
         self.sampler.sample(
             frame,
             centre,
@@ -348,18 +351,19 @@ impl Tracker {
             g.channels,
             &mut self.patch,
         );
-        self.extractor
-            .compute(&self.patch, g.support, g.channels, &mut self.features);
-        let t = g.n * g.n;
-        for (spec, feat) in self
-            .sample
-            .chunks_exact_mut(t)
-            .zip(self.features.chunks_exact(t))
-        {
-            for ((s, &f), &w) in spec.iter_mut().zip(feat).zip(&self.window) {
-                *s = Complex32::new(f * w, 0.0);
-            }
-            self.fft.forward(spec);
+        self.extractor.compute(
+            &self.patch,
+            g.support,
+            g.channels,
+            flat_mut(&mut self.features),
+        );
+        for (mut spec, feat) in self.sample.outer_iter_mut().zip(self.features.outer_iter()) {
+            Zip::from(&mut spec)
+                .and(&feat)
+                .and(&self.window)
+                .for_each(|s, &f, &w| *s = Complex32::new(f * w, 0.0));
+            self.fft
+                .forward(spec.as_slice_mut().expect("standard layout"));
         }
         self.sample_at = Some((centre, csf));
     }
@@ -399,8 +403,8 @@ impl Tracker {
         let clock = Instant::now();
         self.respond();
         let peak: Peak = detect::refine_peak(
-            &self.rf,
-            &self.resp,
+            flat(&self.rf),
+            flat(&self.resp),
             n,
             self.params.newton_iterations,
             &mut self.newton,
@@ -424,11 +428,11 @@ impl Tracker {
 
         // Steps 5-6: bucketing of the shifted response, history alignment.
         let clock = Instant::now();
-        history::fftshift(&self.resp, &mut self.shifted, n);
+        history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
         if let Some(b) = &mut self.buckets {
-            b.apply(&mut self.shifted);
+            b.apply(flat_mut(&mut self.shifted));
         }
-        let p = detect::first_max(&self.shifted, n);
+        let p = detect::first_max(flat(&self.shifted), n);
         self.history.align(p);
         times.detection += clock.elapsed();
 
@@ -438,13 +442,12 @@ impl Tracker {
         times.features += clock.elapsed();
         let clock = Instant::now();
         let eta = self.params.learning_rate_at(self.frame_index) as f32;
-        for (m, x) in self.model.iter_mut().zip(&self.sample) {
-            *m = *m * (1.0 - eta) + x * eta;
-        }
+        self.model
+            .zip_mut_with(&self.sample, |m, x| *m = *m * (1.0 - eta) + x * eta);
         // Steps 8-9: ADMM with the interval term, then the history push.
-        self.history.term(&mut self.g, &mut self.fft);
+        self.history.term(flat_mut(&mut self.g), &mut self.fft);
         self.train();
-        self.history.push(&self.shifted, p);
+        self.history.push(flat(&self.shifted), p);
         times.training += clock.elapsed();
 
         // Step 10: scale model update (the detection sample is reused when
@@ -466,8 +469,19 @@ impl Tracker {
     }
 }
 
+/// The elements of an array in standard (row-major) layout, as the
+/// slice-based inner loops take them.
+fn flat<A, D: ndarray::Dimension>(a: &ndarray::Array<A, D>) -> &[A] {
+    a.as_slice().expect("tracker arrays are in standard layout")
+}
+
+fn flat_mut<A, D: ndarray::Dimension>(a: &mut ndarray::Array<A, D>) -> &mut [A] {
+    a.as_slice_mut()
+        .expect("tracker arrays are in standard layout")
+}
+
 /// Peak-to-sidelobe ratio of `resp` around its integer peak `at`.
-fn psr(resp: &[f32], n: usize, at: (usize, usize)) -> f32 {
+fn psr(resp: &Array2<f32>, n: usize, at: (usize, usize)) -> f32 {
     let n_i = n as i64;
     let near = |i: usize, c: usize| {
         let d = (i as i64 - c as i64).rem_euclid(n_i);
@@ -479,7 +493,7 @@ fn psr(resp: &[f32], n: usize, at: (usize, usize)) -> f32 {
             if near(r, at.0) && near(c, at.1) {
                 continue;
             }
-            let v = resp[r * n + c] as f64;
+            let v = resp[[r, c]] as f64;
             s += v;
             s2 += v * v;
             k += 1;
@@ -490,7 +504,7 @@ fn psr(resp: &[f32], n: usize, at: (usize, usize)) -> f32 {
     }
     let mean = s / k as f64;
     let std = (s2 / k as f64 - mean * mean).max(0.0).sqrt();
-    let peak = resp[at.0 * n + at.1] as f64;
+    let peak = resp[[at.0, at.1]] as f64;
     if std > 0.0 {
         ((peak - mean) / std) as f32
     } else {
