@@ -407,3 +407,34 @@ fn demo_runs_the_whole_service_and_top_shows_targets() {
         .unwrap_or_else(|| panic!("no target row in {text}"));
     assert!(row.contains("tracking"), "{row}");
 }
+
+#[test]
+fn sigterm_stops_the_daemon_cleanly_and_releases_its_shared_memory() {
+    let t = TestInstance::new("sigterm");
+    let mut d = daemon(&t, &[]);
+    let prefix = format!("ibri_{}_", t.name());
+    let files = || -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&prefix))
+            .collect()
+    };
+    assert!(
+        files().len() > 1,
+        "a running daemon holds shared memory: {:?}",
+        files()
+    );
+    d.signal(rustix::process::Signal::TERM);
+    let status = d
+        .wait(Duration::from_secs(10))
+        .expect("daemon exits on SIGTERM");
+    assert!(status.success(), "{status:?}");
+    // Only iceoryx2's per-prefix management file (never removed by design) is left.
+    let left: Vec<String> = files()
+        .into_iter()
+        .filter(|n| !n.ends_with("global_mgmt"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
