@@ -82,6 +82,8 @@ pub struct TargetInfo {
     pub name: String,
     pub camera: String,
     pub preset: String,
+    /// The daemon worker that runs it.
+    pub worker: usize,
     pub status: TrackStatus,
     pub rect: Rect,
     pub confidence: f32,

@@ -102,8 +102,9 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
         "uavdt",
         "--fps",
         "0",
-        "--lockstep-targets",
+        "--wait-targets",
         "1",
+        "--lockstep",
     ]);
     let target = start_in_thread(&t.instance, "uavdt", s.initial_box())
         .join()
@@ -162,8 +163,9 @@ fn targets_on_two_cameras_are_independent() {
         "cam-a",
         "--fps",
         "0",
-        "--lockstep-targets",
+        "--wait-targets",
         "2",
+        "--lockstep",
     ]);
     let _cb = Process::spawn(&[
         "camera",
@@ -174,8 +176,9 @@ fn targets_on_two_cameras_are_independent() {
         "cam-b",
         "--fps",
         "0",
-        "--lockstep-targets",
+        "--wait-targets",
         "1",
+        "--lockstep",
     ]);
     let starts = [
         start_in_thread(&t.instance, "cam-a", a1),

@@ -21,9 +21,12 @@ pub(crate) struct CameraArgs {
     /// Frames per second (0: as fast as frames decode).
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
-    /// Publish each frame only after this many targets processed the last.
+    /// Before the first frame, wait for this many targets on this camera.
     #[arg(long, default_value_t = 0)]
-    lockstep_targets: usize,
+    wait_targets: usize,
+    /// Publish each frame only once those targets processed the previous one.
+    #[arg(long, requires = "wait_targets")]
+    lockstep: bool,
     /// Start at once instead of waiting for a reader.
     #[arg(long)]
     no_wait: bool,
@@ -37,8 +40,9 @@ pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
     let seq = Sequence::open(&a.sequence)?;
     let opts = ReplayOptions {
         fps: a.fps,
-        lockstep_targets: a.lockstep_targets,
-        wait_for_reader: !a.no_wait,
+        wait_targets: a.wait_targets,
+        lockstep: a.lockstep,
+        no_wait: a.no_wait,
         timeout: Duration::from_secs_f64(a.timeout),
     };
     let n = replay(&instance, &a.name, &seq, &opts)?;

@@ -419,6 +419,7 @@ impl Daemon {
                 name,
                 camera: camera.to_string(),
                 preset,
+                worker,
                 status: TrackStatus::Starting,
                 rect: s.rect,
                 confidence: 0.0,

@@ -17,10 +17,13 @@ use crate::dataset::Sequence;
 pub struct ReplayOptions {
     /// Frames per second; 0 publishes as fast as frames decode.
     pub fps: f64,
-    /// Lock-step with this many targets on the camera (0: off).
-    pub lockstep_targets: usize,
-    /// Wait for a reader before the first frame.
-    pub wait_for_reader: bool,
+    /// Before the first frame, wait until this many targets are registered
+    /// on the camera and their workers read it (0: wait for any reader).
+    pub wait_targets: usize,
+    /// After each frame, wait until those targets have processed it.
+    pub lockstep: bool,
+    /// Start at once, waiting for nothing.
+    pub no_wait: bool,
     /// How long to wait for readers, targets and updates.
     pub timeout: Duration,
 }
@@ -29,8 +32,9 @@ impl Default for ReplayOptions {
     fn default() -> Self {
         ReplayOptions {
             fps: 30.0,
-            lockstep_targets: 0,
-            wait_for_reader: true,
+            wait_targets: 0,
+            lockstep: false,
+            no_wait: false,
             timeout: Duration::from_secs(30),
         }
     }
@@ -62,34 +66,33 @@ pub fn replay(
 ) -> anyhow::Result<u64> {
     let first = images::decode(&seq.frames[0])?;
     let mut camera = Camera::open(instance, name, first.data.len())?;
-    let mut updates = if opts.lockstep_targets > 0 {
+    let lockstep = opts.lockstep && opts.wait_targets > 0;
+    let mut updates = if lockstep {
         Some(Updates::subscribe(instance, None)?)
     } else {
         None
     };
-    if opts.lockstep_targets > 0 {
-        // Every target registered, and every worker that follows one reading.
+    if opts.wait_targets > 0 {
+        // Every target registered, and every worker that runs one reading.
         let mut client = Client::connect(instance)?;
         let mut readers = 1;
         wait_until(opts.timeout, "the targets to start", || {
-            let targets = client
+            let targets: Vec<_> = client
                 .list_targets()
-                .map(|t| t.iter().filter(|t| t.camera == name).count())
-                .unwrap_or(0);
-            if targets >= opts.lockstep_targets {
-                readers = client
-                    .status()
-                    .map(|s| s.workers)
-                    .unwrap_or(1)
-                    .min(opts.lockstep_targets);
-                return Ok(true);
-            }
-            Ok(false)
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|t| t.camera == name)
+                .collect();
+            let mut workers: Vec<usize> = targets.iter().map(|t| t.worker).collect();
+            workers.sort_unstable();
+            workers.dedup();
+            readers = workers.len();
+            Ok(targets.len() >= opts.wait_targets)
         })?;
         wait_until(opts.timeout, "the daemon to subscribe", || {
             Ok(camera.subscribers() >= readers)
         })?;
-    } else if opts.wait_for_reader {
+    } else if !opts.no_wait {
         wait_until(opts.timeout, "a reader", || Ok(camera.subscribers() >= 1))?;
     }
     camera.connect_readers()?;
@@ -131,7 +134,7 @@ pub fn replay(
                         seen += 1;
                     }
                 }
-                Ok(seen >= opts.lockstep_targets)
+                Ok(seen >= opts.wait_targets)
             })?;
         }
     }
