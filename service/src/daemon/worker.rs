@@ -132,16 +132,18 @@ fn open_camera(
     name: &CameraName,
 ) -> anyhow::Result<CameraPorts> {
     let service = services::frames(node, instance, name, Open::Existing)?;
+    // The listener first: a camera that sees our subscriber may publish at
+    // once, and its wake-up must not be lost.
+    let listener = services::event(node, &instance.frames_event(name))?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("frame listener: {e:?}"))?;
     let subscriber = service
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("frame subscriber: {e:?}"))?;
     // Connect at once, so that the camera's next frame reaches us.
     let _ = subscriber.receive();
-    let listener = services::event(node, &instance.frames_event(name))?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("frame listener: {e:?}"))?;
     Ok(CameraPorts {
         name: *name,
         subscriber,
