@@ -122,7 +122,8 @@ pub fn control(
     node.service_builder(&name)
         .request_response::<[u8], [u8]>()
         .max_clients(CONTROL_MAX_CLIENTS)
-        .max_servers(2)
+        // One daemon per instance: a second one is refused.
+        .max_servers(1)
         .max_active_requests_per_client(4)
         .max_response_buffer_size(4)
         .enable_safe_overflow_for_requests(true)

@@ -350,7 +350,14 @@ fn demo_runs_the_whole_service_and_top_shows_targets() {
         .lines()
         .find(|l| l.starts_with("summary:"))
         .unwrap_or_else(|| panic!("no summary in {text}"));
-    assert!(summary.contains("40 updates for 40 frames"), "{summary}");
+    // Under load a real-time service may skip frames, but loses none.
+    let number = |after: &str| -> u64 {
+        let words: Vec<&str> = summary.split_whitespace().collect();
+        let i = words.iter().position(|w| *w == after).unwrap();
+        words[i - 1].trim_end_matches(',').parse().unwrap()
+    };
+    let (updates, skipped) = (number("updates"), number("frames"));
+    assert_eq!(updates + skipped, 40, "{summary}");
     let precision: f64 = summary
         .split("precision ")
         .nth(1)

@@ -57,6 +57,21 @@ impl Drop for Process {
     }
 }
 
+/// Removes the per-instance management file iceoryx2 never deletes, once
+/// every process of the instance has exited.
+fn remove_instance_files(instance: &str) {
+    let prefix = format!("ibri_{instance}_");
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        if e.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 fn spawn(args: &[&str]) -> anyhow::Result<Process> {
     let exe = std::env::current_exe().context("locating the ibri binary")?;
     let child = Command::new(exe)
@@ -79,15 +94,14 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     };
     synth::write(&seq_dir, &cfg)?;
     let seq = Sequence::open(&seq_dir)?;
-    // One name, so that repeated demos reuse one set of resources.
-    let name = "demo".to_string();
+    let name = format!("demo-{}", std::process::id());
     let instance = Instance::new(&name)?;
     println!(
         "synthetic scene: {} frames of {}x{}; instance {name}",
         cfg.frames, cfg.width, cfg.height
     );
 
-    let _daemon = spawn(&["daemon", "--instance", &name])?;
+    let daemon = spawn(&["daemon", "--instance", &name])?;
     let mut client = Client::connect(&instance)?.with_timeout(Duration::from_millis(200));
     let deadline = Instant::now() + Duration::from_secs(10);
     while client.status().is_err() {
@@ -95,7 +109,7 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     }
     println!("daemon up; camera publishing at {} fps", a.fps);
     let fps = a.fps.to_string();
-    let _camera = spawn(&[
+    let camera = spawn(&[
         "camera",
         seq_dir.to_str().unwrap(),
         "--instance",
@@ -151,5 +165,7 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
         score.auc
     );
     println!("latency per stage:\n{}", f.latency.report());
+    drop((camera, daemon, client));
+    remove_instance_files(&name);
     Ok(())
 }
