@@ -38,6 +38,8 @@ pub struct DaemonConfig {
     pub start_timeout_ms: u64,
     /// How often dead processes' iceoryx2 resources are cleaned up (ms).
     pub cleanup_interval_ms: u64,
+    /// A camera silent this long has its targets reported `source-lost` (ms).
+    pub source_lost_ms: u64,
     /// Log format.
     pub log_format: LogFormat,
 }
@@ -54,6 +56,7 @@ impl Default for DaemonConfig {
             colornames: None,
             start_timeout_ms: 3000,
             cleanup_interval_ms: 1000,
+            source_lost_ms: 500,
             log_format: LogFormat::Text,
         }
     }

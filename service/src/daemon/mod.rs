@@ -145,6 +145,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
             registry: registry.clone(),
             colornames: colornames.clone(),
             max_frame_bytes: config.max_frame_bytes,
+            source_lost_after: Duration::from_millis(config.source_lost_ms),
         };
         let thread = std::thread::Builder::new()
             .name(format!("ibri-worker-{index}"))

@@ -6,15 +6,17 @@
 //! node, subscribers, publisher and wait set; commands arrive on a bounded
 //! channel with an event to wake the worker.
 
+use std::cell::Cell;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use ibri_proto::services::{self, Open};
 use ibri_proto::{
     clock, CameraName, ControlError, FrameHeader, Instance, Rect, Telemetry, TrackStatus,
     TrackUpdate,
 };
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -64,12 +66,20 @@ pub(crate) struct WorkerSetup {
     pub registry: Registry,
     pub colornames: Option<Arc<ColorNames>>,
     pub max_frame_bytes: u64,
+    /// A camera silent this long has its targets reported `source-lost`.
+    pub source_lost_after: Duration,
 }
 
 struct CameraPorts {
     name: CameraName,
     subscriber: Subscriber<ipc::Service, [u8], FrameHeader>,
     listener: Listener<ipc::Service>,
+    /// When the last frame arrived, and whether the silence was reported.
+    last_frame: Cell<Instant>,
+    lost: Cell<bool>,
+    /// The camera process that sent the last frame (a restarted camera
+    /// counts its frames from 1 again).
+    origin: Cell<Option<UniquePublisherId>>,
 }
 
 struct Target {
@@ -148,6 +158,9 @@ fn open_camera(
         name: *name,
         subscriber,
         listener,
+        last_frame: Cell::new(Instant::now()),
+        lost: Cell::new(false),
+        origin: Cell::new(None),
     })
 }
 
@@ -250,6 +263,11 @@ impl Worker {
             let mut changed = self.commands();
             for cam in cameras {
                 self.frames(cam);
+                if !cam.lost.get() && cam.last_frame.get().elapsed() >= self.setup.source_lost_after
+                {
+                    cam.lost.set(true);
+                    self.source_lost(cam);
+                }
             }
             changed |= self
                 .targets
@@ -335,6 +353,26 @@ impl Worker {
         }
     }
 
+    /// Reports every running target of a silent camera as `source-lost`,
+    /// once; they resume from their last state when frames return.
+    fn source_lost(&self, cam: &CameraPorts) {
+        warn!(camera = %cam.name, silent_ms = cam.last_frame.get().elapsed().as_millis() as u64, "camera lost");
+        for t in self.targets.iter().filter(|t| t.camera == cam.name) {
+            let Some(tracker) = &t.tracker else { continue };
+            if let Some(info) = self.setup.registry.lock().targets.get_mut(&t.id) {
+                info.status = TrackStatus::SourceLost;
+            }
+            self.publish(TrackUpdate {
+                target: t.id,
+                camera: t.camera,
+                frame_sequence: t.last_sequence.unwrap_or(0),
+                rect: tracker.rect(),
+                status: TrackStatus::SourceLost as u32,
+                ..TrackUpdate::default()
+            });
+        }
+    }
+
     /// Takes the camera's newest frame (older queued ones are skipped) and
     /// runs every target of this worker that follows it.
     fn frames(&mut self, cam: &CameraPorts) {
@@ -355,6 +393,22 @@ impl Worker {
         }
         let Some(sample) = newest else { return };
         let receive_ns = clock::monotonic_ns();
+        cam.last_frame.set(Instant::now());
+        if cam.lost.replace(false) {
+            info!(camera = %cam.name, "camera back");
+        }
+        let origin = sample.origin();
+        if cam
+            .origin
+            .replace(Some(origin))
+            .is_some_and(|o| o != origin)
+        {
+            // A new camera process numbers its frames afresh.
+            info!(camera = %cam.name, "camera restarted");
+            for t in self.targets.iter_mut().filter(|t| t.camera == cam.name) {
+                t.last_sequence = None;
+            }
+        }
         let header = *sample.user_header();
         let payload = sample.payload();
         let layout = match header.validate(payload.len(), self.setup.max_frame_bytes) {

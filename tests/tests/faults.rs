@@ -1,0 +1,154 @@
+//! Faults with real processes: a camera killed mid-stream and restarted.
+
+use std::time::{Duration, Instant};
+
+use ibri_client::{Client, Updates};
+use ibri_proto::TrackStatus;
+use ibri_service::dataset::Sequence;
+use ibri_tests::{daemon, Process, TestInstance};
+use iceoryx2::node::{Node, NodeState};
+use iceoryx2::prelude::{ipc, CallbackProgression};
+use rustix::process::Signal;
+
+fn synth(dir: &std::path::Path, name: &str, seed: &str) -> std::path::PathBuf {
+    let seq = dir.join(name);
+    let ok = std::process::Command::new(ibri_tests::ibri_bin())
+        .args([
+            "synth",
+            seq.to_str().unwrap(),
+            "--frames",
+            "600",
+            "--seed",
+            seed,
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    seq
+}
+
+fn camera(t: &TestInstance, seq: &std::path::Path, name: &str) -> Process {
+    Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        name,
+        "--fps",
+        "30",
+        "--no-wait",
+    ])
+}
+
+fn dead_nodes(t: &TestInstance) -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(&t.instance.config(), |s| {
+        if matches!(s, NodeState::Dead(_)) {
+            dead += 1;
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+#[test]
+fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
+    let t = TestInstance::new("camkill");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let (sa, sb) = (synth(dir.path(), "a", "1"), synth(dir.path(), "b", "2"));
+    let mut cam_a = camera(&t, &sa, "cam-a");
+    let _cam_b = camera(&t, &sb, "cam-b");
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let start = |c: &mut Client, cam: &str, seq: &std::path::Path| {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            match c.start(cam, Sequence::open(seq).unwrap().initial_box(), None, None) {
+                Ok(id) => return id,
+                Err(e) if Instant::now() < deadline => {
+                    let _ = e;
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                Err(e) => panic!("start on {cam}: {e}"),
+            }
+        }
+    };
+    let (ta, tb) = (start(&mut c, "cam-a", &sa), start(&mut c, "cam-b", &sb));
+    let seen = |updates: &mut Updates,
+                    until: &dyn Fn(&ibri_proto::TrackUpdate) -> bool,
+                    timeout: Duration|
+     -> (bool, Vec<ibri_proto::TrackUpdate>) {
+        let deadline = Instant::now() + timeout;
+        let mut all = Vec::new();
+        while Instant::now() < deadline {
+            if let Some(u) = updates.next_timeout(Duration::from_millis(50)).unwrap() {
+                all.push(u);
+                if until(&u) {
+                    return (true, all);
+                }
+            }
+        }
+        (false, all)
+    };
+    // Both track.
+    let (ok, _) = seen(
+        &mut updates,
+        &|u| u.target == ta && u.frame_sequence >= 10,
+        Duration::from_secs(20),
+    );
+    assert!(ok, "camera A's target never tracked");
+
+    cam_a.signal(Signal::KILL);
+    let killed = Instant::now();
+    let (ok, during) = seen(
+        &mut updates,
+        &|u| u.target == ta && u.status() == Some(TrackStatus::SourceLost),
+        Duration::from_secs(5),
+    );
+    let waited = killed.elapsed();
+    assert!(ok, "no source-lost update within 5 s");
+    // Documented bound: source_lost_ms (500) + one worker tick (100) + scheduling.
+    assert!(
+        waited < Duration::from_millis(1500),
+        "source-lost after {waited:?}"
+    );
+    assert!(
+        during
+            .iter()
+            .any(|u| u.target == tb && u.status() == Some(TrackStatus::Tracking)),
+        "camera B's target stopped too"
+    );
+    let _ = cam_a.wait(Duration::from_secs(2));
+
+    // The daemon removes the dead camera's resources (cleanup every second).
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while dead_nodes(&t) > 0 {
+        assert!(Instant::now() < deadline, "dead camera node not cleaned up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(
+        c.list_targets()
+            .unwrap()
+            .iter()
+            .find(|i| i.target == ta)
+            .unwrap()
+            .status,
+        TrackStatus::SourceLost
+    );
+
+    // A camera of the same name comes back: the target resumes.
+    let _cam_a2 = camera(&t, &sa, "cam-a");
+    let (ok, _) = seen(
+        &mut updates,
+        &|u| u.target == ta && u.status() == Some(TrackStatus::Tracking),
+        Duration::from_secs(10),
+    );
+    assert!(ok, "target did not resume on the restarted camera");
+    // Re-initialising on the restarted camera works too.
+    c.reinitialise(ta, Sequence::open(&sa).unwrap().initial_box())
+        .unwrap();
+}
