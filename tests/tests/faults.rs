@@ -79,8 +79,8 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     };
     let (ta, tb) = (start(&mut c, "cam-a", &sa), start(&mut c, "cam-b", &sb));
     let seen = |updates: &mut Updates,
-                    until: &dyn Fn(&ibri_proto::TrackUpdate) -> bool,
-                    timeout: Duration|
+                until: &dyn Fn(&ibri_proto::TrackUpdate) -> bool,
+                timeout: Duration|
      -> (bool, Vec<ibri_proto::TrackUpdate>) {
         let deadline = Instant::now() + timeout;
         let mut all = Vec::new();
@@ -151,4 +151,130 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     // Re-initialising on the restarted camera works too.
     c.reinitialise(ta, Sequence::open(&sa).unwrap().initial_box())
         .unwrap();
+}
+
+/// New frames on a camera's stream, read with a plain subscriber.
+fn frames_flow(t: &TestInstance, camera: &str, within: Duration) -> bool {
+    let node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&t.instance.config())
+        .create::<ipc::Service>()
+        .unwrap();
+    let name = ibri_proto::CameraName::new(camera).unwrap();
+    let svc = ibri_proto::services::frames(
+        &node,
+        &t.instance,
+        &name,
+        ibri_proto::services::Open::Existing,
+    )
+    .unwrap();
+    let sub = svc.subscriber_builder().create().unwrap();
+    let _ = sub.receive();
+    let deadline = Instant::now() + within;
+    while Instant::now() < deadline {
+        if sub.receive().unwrap().is_some() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    false
+}
+
+#[test]
+fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
+    let t = TestInstance::new("dkill");
+    let mut d1 = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "a", "3");
+    let mut cam = camera(&t, &seq, "cam");
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_millis(500));
+    let rect = Sequence::open(&seq).unwrap().initial_box();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while c.start("cam", rect, None, None).is_err() {
+        assert!(Instant::now() < deadline, "start failed");
+    }
+
+    d1.signal(Signal::KILL);
+    let _ = d1.wait(Duration::from_secs(2));
+    // The outage is a typed error, and the camera goes on without blocking.
+    assert!(matches!(
+        c.status(),
+        Err(ibri_client::ClientError::Timeout { .. })
+    ));
+    assert!(
+        cam.child.try_wait().unwrap().is_none(),
+        "camera died with the daemon"
+    );
+    assert!(
+        frames_flow(&t, "cam", Duration::from_secs(2)),
+        "camera blocked while the daemon was dead"
+    );
+
+    // A new daemon starts over the dead one's resources, and the same
+    // client object reaches it.
+    let _d2 = daemon(&t, &[]);
+    let s = c
+        .status()
+        .expect("client reconnects to the restarted daemon");
+    assert_eq!(s.targets, 0);
+    c.start("cam", rect, None, None).unwrap();
+    assert!(cam.child.try_wait().unwrap().is_none());
+}
+
+#[test]
+fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
+    let t = TestInstance::new("ckill");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "a", "4");
+    let _cam = camera(&t, &seq, "cam");
+    // A stuck client: subscribed, never reading.
+    let _stuck = Updates::subscribe(&t.instance, None).unwrap();
+    // A client process that starts a target and is then killed.
+    let mut follower = Process::spawn(&[
+        "follow",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--camera",
+        "cam",
+    ]);
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(5));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while c
+        .list_targets()
+        .unwrap()
+        .iter()
+        .all(|i| i.status != TrackStatus::Tracking)
+    {
+        assert!(
+            Instant::now() < deadline,
+            "the follower's target never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    follower.signal(Signal::KILL);
+    let _ = follower.wait(Duration::from_secs(2));
+    let target = c.list_targets().unwrap()[0].target;
+    // Its target keeps running, and updates keep coming although one
+    // subscriber never reads (its queue overflows; nobody blocks).
+    let mut updates = Updates::subscribe(&t.instance, Some(target)).unwrap();
+    let mut got = 0;
+    let until = Instant::now() + Duration::from_secs(12);
+    while got < 300 && Instant::now() < until {
+        if updates
+            .next_timeout(Duration::from_millis(200))
+            .unwrap()
+            .is_some()
+        {
+            got += 1;
+        }
+    }
+    assert!(got >= 300, "only {got} updates after the client was killed");
+    let info = c.list_targets().unwrap();
+    assert_eq!(info.len(), 1);
+    assert!(info[0].frames_processed > 300);
 }
