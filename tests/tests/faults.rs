@@ -278,3 +278,83 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
     assert_eq!(info.len(), 1);
     assert!(info[0].frames_processed > 300);
 }
+
+fn rss_kib(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
+#[test]
+fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
+    let t = TestInstance::new("overload");
+    let d = daemon(&t, &["--workers", "1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "a", "5");
+    let frames = Sequence::open(&seq).unwrap().frames.len() as u64;
+    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    // As fast as the camera can decode and publish: faster than the tracker.
+    let mut cam = Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        "fast",
+        "--fps",
+        "0",
+        "--wait-targets",
+        "1",
+    ]);
+    let rss_start = rss_kib(d.pid());
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(20));
+    let rect = Sequence::open(&seq).unwrap().initial_box();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let target = loop {
+        match c.start("fast", rect, None, None) {
+            Ok(id) => break id,
+            Err(e) => assert!(Instant::now() < deadline, "start: {e}"),
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let (mut processed, mut skipped, mut last) = (0u64, 0u64, 0u64);
+    let mut rss_peak = rss_start;
+    let until = Instant::now() + Duration::from_secs(60);
+    while last < frames && Instant::now() < until {
+        if let Some(u) = updates.next_timeout(Duration::from_millis(200)).unwrap() {
+            if u.target == target && u.status() == Some(TrackStatus::Tracking) {
+                processed += 1;
+                skipped += u.telemetry.skipped_frames;
+                last = u.frame_sequence;
+                rss_peak = rss_peak.max(rss_kib(d.pid()));
+            }
+        }
+    }
+    let status = cam.wait(Duration::from_secs(30)).expect("camera finished");
+    assert!(
+        status.success(),
+        "the camera never blocked and finished: {status:?}"
+    );
+    assert_eq!(last, frames, "the newest frame is always processed");
+    assert_eq!(
+        processed + skipped,
+        frames,
+        "published = processed + skipped"
+    );
+    assert!(
+        skipped > 0,
+        "the camera was not faster than the tracker (nothing skipped)"
+    );
+    // Memory stays bounded: frames are read in place, queues are bounded.
+    assert!(
+        rss_peak < rss_start + 200 * 1024,
+        "daemon RSS grew from {rss_start} KiB to {rss_peak} KiB"
+    );
+    eprintln!("overload: {processed} processed, {skipped} skipped of {frames}; daemon RSS {rss_start} -> {rss_peak} KiB");
+}
