@@ -113,6 +113,12 @@ pub struct DaemonStatus {
     pub requests: u64,
     pub request_errors: u64,
     pub frames_received: u64,
+    /// Frames whose header did not describe their payload or broke a limit.
     pub frames_rejected: u64,
+    /// Frames whose sequence number went backwards or repeated (not tracked).
+    pub frames_out_of_order: u64,
+    /// Frames whose capture time lay in the future or over a minute in the
+    /// past (tracked; their latency telemetry is meaningless).
+    pub frames_bad_timestamp: u64,
     pub updates_published: u64,
 }

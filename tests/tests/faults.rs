@@ -358,3 +358,177 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
     );
     eprintln!("overload: {processed} processed, {skipped} skipped of {frames}; daemon RSS {rss_start} -> {rss_peak} KiB");
 }
+
+#[test]
+fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
+    use ibri_proto::{clock, FrameHeader, PixelFormat, FRAME_PROTOCOL_VERSION};
+    let t = TestInstance::new("badframes");
+    let _d = daemon(&t, &["--workers", "1"]);
+    // A hand-made camera that writes whatever header it likes.
+    let node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&t.instance.config())
+        .create::<ipc::Service>()
+        .unwrap();
+    let cam = ibri_proto::CameraName::new("raw").unwrap();
+    let svc = ibri_proto::services::frames(
+        &node,
+        &t.instance,
+        &cam,
+        ibri_proto::services::Open::OrCreate,
+    )
+    .unwrap();
+    let publisher = svc
+        .publisher_builder()
+        .initial_max_slice_len(640 * 360)
+        .allocation_strategy(iceoryx2::prelude::AllocationStrategy::PowerOfTwo)
+        .create()
+        .unwrap();
+    let notifier = ibri_proto::services::event(&node, &t.instance.frames_event(&cam))
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
+    let texture: Vec<u8> = (0..640 * 360).map(|i| ((i * 7919) % 251) as u8).collect();
+    let good = |sequence: u64| FrameHeader {
+        protocol_version: FRAME_PROTOCOL_VERSION,
+        pixel_format: PixelFormat::Gray8.code(),
+        width: 640,
+        height: 360,
+        stride: 640,
+        sequence,
+        capture_ns: clock::monotonic_ns(),
+        publish_ns: clock::monotonic_ns(),
+        ..FrameHeader::default()
+    };
+    let send = |h: FrameHeader, len: usize| {
+        let sample = publisher.loan_slice_uninit(len).unwrap();
+        let mut sample = sample.write_from_fn(|i| texture[i % texture.len()]);
+        *sample.user_header_mut() = h;
+        sample.send().unwrap();
+        notifier.notify().unwrap();
+    };
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    let inst = t.instance.clone();
+    let starter = std::thread::spawn(move || {
+        let mut c = Client::connect(&inst)
+            .unwrap()
+            .with_timeout(Duration::from_secs(10));
+        c.start(
+            "raw",
+            ibri_proto::Rect {
+                x: 300.0,
+                y: 150.0,
+                width: 30.0,
+                height: 20.0,
+            },
+            None,
+            None,
+        )
+    });
+    let mut seq = 0;
+    while !starter.is_finished() {
+        seq += 1;
+        send(good(seq), 640 * 360);
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    let target = starter.join().unwrap().unwrap();
+
+    let counter =
+        |c: &mut Client, f: fn(&ibri_proto::control::DaemonStatus) -> u64| f(&c.status().unwrap());
+    let wait_for = |c: &mut Client, f: fn(&ibri_proto::control::DaemonStatus) -> u64, want: u64| {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while counter(c, f) < want {
+            assert!(
+                Instant::now() < deadline,
+                "counter stuck at {} (want {want})",
+                counter(c, f)
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    let bad: Vec<(FrameHeader, usize)> = vec![
+        (
+            FrameHeader {
+                protocol_version: 9,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+        (
+            FrameHeader {
+                pixel_format: 77,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+        (
+            FrameHeader {
+                width: 0,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+        (
+            FrameHeader {
+                width: 100_000,
+                height: 100_000,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+        (
+            FrameHeader {
+                stride: 100,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+        (good(0), 1000),
+        (
+            FrameHeader {
+                pixel_format: PixelFormat::Rgba8.code(),
+                width: 4000,
+                height: 3000,
+                stride: 16000,
+                ..good(0)
+            },
+            640 * 360,
+        ),
+    ];
+    for (k, (mut h, len)) in bad.into_iter().enumerate() {
+        seq += 1;
+        h.sequence = seq;
+        send(h, len);
+        wait_for(&mut c, |s| s.frames_rejected, k as u64 + 1);
+    }
+    // Going backwards, repeating, and a capture time in the future.
+    send(good(1), 640 * 360);
+    wait_for(&mut c, |s| s.frames_out_of_order, 1);
+    send(good(1), 640 * 360);
+    wait_for(&mut c, |s| s.frames_out_of_order, 2);
+    seq += 1;
+    send(
+        FrameHeader {
+            capture_ns: clock::monotonic_ns() + 3_600_000_000_000,
+            ..good(seq)
+        },
+        640 * 360,
+    );
+    wait_for(&mut c, |s| s.frames_bad_timestamp, 1);
+
+    // Still serving: the target tracks the next good frame.
+    let mut updates = Updates::subscribe(&t.instance, Some(target)).unwrap();
+    seq += 1;
+    send(good(seq), 640 * 360);
+    let u = updates
+        .next_timeout(Duration::from_secs(5))
+        .unwrap()
+        .expect("an update for the good frame");
+    assert_eq!(
+        (u.frame_sequence, u.status()),
+        (seq, Some(TrackStatus::Tracking))
+    );
+    assert_eq!(c.status().unwrap().frames_rejected, 7);
+}

@@ -533,6 +533,8 @@ impl Daemon {
             request_errors: self.request_errors,
             frames_received: reg.frames_received,
             frames_rejected: reg.frames_rejected,
+            frames_out_of_order: reg.frames_out_of_order,
+            frames_bad_timestamp: reg.frames_bad_timestamp,
             updates_published: reg.updates_published,
         }
     }

@@ -13,6 +13,8 @@ pub(crate) struct State {
     pub cameras: BTreeMap<String, CameraInfo>,
     pub frames_received: u64,
     pub frames_rejected: u64,
+    pub frames_out_of_order: u64,
+    pub frames_bad_timestamp: u64,
     pub updates_published: u64,
 }
 

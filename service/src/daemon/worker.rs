@@ -28,6 +28,8 @@ use tracing::{info, warn};
 use super::registry::Registry;
 use crate::tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
 
+/// Capture times older than this are implausible (a minute, in ns).
+const STALE_CAPTURE_NS: u64 = 60_000_000_000;
 /// How often an idle worker looks at its command queue anyway.
 const TICK: Duration = Duration::from_millis(100);
 
@@ -80,6 +82,8 @@ struct CameraPorts {
     /// The camera process that sent the last frame (a restarted camera
     /// counts its frames from 1 again).
     origin: Cell<Option<UniquePublisherId>>,
+    /// Sequence number of the last frame taken.
+    last_sequence: Cell<Option<u64>>,
 }
 
 struct Target {
@@ -161,6 +165,7 @@ fn open_camera(
         last_frame: Cell::new(Instant::now()),
         lost: Cell::new(false),
         origin: Cell::new(None),
+        last_sequence: Cell::new(None),
     })
 }
 
@@ -405,6 +410,7 @@ impl Worker {
         {
             // A new camera process numbers its frames afresh.
             info!(camera = %cam.name, "camera restarted");
+            cam.last_sequence.set(None);
             for t in self.targets.iter_mut().filter(|t| t.camera == cam.name) {
                 t.last_sequence = None;
             }
@@ -425,13 +431,31 @@ impl Worker {
                 return;
             }
         };
+        // Sequence numbers must increase; capture times must be plausible.
+        let in_order = cam
+            .last_sequence
+            .get()
+            .is_none_or(|last| header.sequence > last);
+        let now_ns = clock::monotonic_ns();
+        let plausible =
+            header.capture_ns <= now_ns && now_ns - header.capture_ns <= STALE_CAPTURE_NS;
         {
             let mut reg = self.setup.registry.lock();
             reg.frames_received += received;
+            reg.frames_out_of_order += !in_order as u64;
+            reg.frames_bad_timestamp += !plausible as u64;
             if let Some(c) = reg.cameras.get_mut(cam.name.as_str()) {
                 c.frames_received += received;
             }
         }
+        if !plausible {
+            warn!(camera = %cam.name, sequence = header.sequence, capture_ns = header.capture_ns, "implausible capture time");
+        }
+        if !in_order {
+            warn!(camera = %cam.name, sequence = header.sequence, last = cam.last_sequence.get(), "frame out of order, ignored");
+            return;
+        }
+        cam.last_sequence.set(Some(header.sequence));
         let frame = match Frame::new(
             payload,
             layout.width,
