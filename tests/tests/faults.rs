@@ -532,3 +532,40 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
     );
     assert_eq!(c.status().unwrap().frames_rejected, 7);
 }
+
+#[test]
+fn configured_limits_are_enforced_with_typed_errors() {
+    let t = TestInstance::new("limits");
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("daemon.toml");
+    std::fs::write(&config, "max_targets = 2\nmax_cameras = 1\n").unwrap();
+    let _d = daemon(&t, &["--config", config.to_str().unwrap()]);
+    let (sa, sb) = (synth(dir.path(), "a", "6"), synth(dir.path(), "b", "7"));
+    let _ca = camera(&t, &sa, "cam-a");
+    let _cb = camera(&t, &sb, "cam-b");
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    let rect = Sequence::open(&sa).unwrap().initial_box();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while c.start("cam-a", rect, None, None).is_err() {
+        assert!(Instant::now() < deadline);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let refused = |r: Result<u64, ibri_client::ClientError>| match r {
+        Err(ibri_client::ClientError::Rejected(e)) => e,
+        other => panic!("expected a refusal, got {other:?}"),
+    };
+    // A second camera is over the limit of one.
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(
+        refused(c.start("cam-b", rect, None, None)),
+        ibri_proto::ControlError::TooManyCameras { limit: 1 }
+    );
+    c.start("cam-a", rect, None, None).unwrap();
+    assert_eq!(
+        refused(c.start("cam-a", rect, None, None)),
+        ibri_proto::ControlError::TooManyTargets { limit: 2 }
+    );
+    assert_eq!(c.status().unwrap().targets, 2);
+}
