@@ -166,3 +166,38 @@ pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
         );
     }
 }
+
+/// Writes an `ibri synth` scene of `frames` frames into `dir/name`.
+pub fn synth(dir: &std::path::Path, name: &str, frames: usize, seed: u64) -> PathBuf {
+    let seq = dir.join(name);
+    let ok = Command::new(ibri_bin())
+        .args([
+            "synth",
+            seq.to_str().unwrap(),
+            "--frames",
+            &frames.to_string(),
+            "--seed",
+            &seed.to_string(),
+        ])
+        .stdout(Stdio::null())
+        .status()
+        .expect("run ibri synth");
+    assert!(ok.success(), "ibri synth failed");
+    seq
+}
+
+/// A camera process replaying `seq` as `name` at `fps`, starting at once.
+pub fn camera(t: &TestInstance, seq: &std::path::Path, name: &str, fps: u32) -> Process {
+    let fps = fps.to_string();
+    Process::spawn(&[
+        "camera",
+        seq.to_str().unwrap(),
+        "--instance",
+        t.name(),
+        "--name",
+        name,
+        "--fps",
+        &fps,
+        "--no-wait",
+    ])
+}

@@ -5,41 +5,10 @@ use std::time::{Duration, Instant};
 use ibri_client::{Client, Updates};
 use ibri_proto::TrackStatus;
 use ibri_service::dataset::Sequence;
-use ibri_tests::{daemon, Process, TestInstance};
+use ibri_tests::{camera, daemon, synth, Process, TestInstance};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use rustix::process::Signal;
-
-fn synth(dir: &std::path::Path, name: &str, seed: &str) -> std::path::PathBuf {
-    let seq = dir.join(name);
-    let ok = std::process::Command::new(ibri_tests::ibri_bin())
-        .args([
-            "synth",
-            seq.to_str().unwrap(),
-            "--frames",
-            "600",
-            "--seed",
-            seed,
-        ])
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    seq
-}
-
-fn camera(t: &TestInstance, seq: &std::path::Path, name: &str) -> Process {
-    Process::spawn(&[
-        "camera",
-        seq.to_str().unwrap(),
-        "--instance",
-        t.name(),
-        "--name",
-        name,
-        "--fps",
-        "30",
-        "--no-wait",
-    ])
-}
 
 fn dead_nodes(t: &TestInstance) -> usize {
     let mut dead = 0;
@@ -57,9 +26,12 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let t = TestInstance::new("camkill");
     let _d = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let (sa, sb) = (synth(dir.path(), "a", "1"), synth(dir.path(), "b", "2"));
-    let mut cam_a = camera(&t, &sa, "cam-a");
-    let _cam_b = camera(&t, &sb, "cam-b");
+    let (sa, sb) = (
+        synth(dir.path(), "a", 600, 1),
+        synth(dir.path(), "b", 600, 2),
+    );
+    let mut cam_a = camera(&t, &sa, "cam-a", 30);
+    let _cam_b = camera(&t, &sb, "cam-b", 30);
     let mut c = Client::connect(&t.instance)
         .unwrap()
         .with_timeout(Duration::from_secs(10));
@@ -141,7 +113,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     );
 
     // A camera of the same name comes back: the target resumes.
-    let _cam_a2 = camera(&t, &sa, "cam-a");
+    let _cam_a2 = camera(&t, &sa, "cam-a", 30);
     let (ok, _) = seen(
         &mut updates,
         &|u| u.target == ta && u.status() == Some(TrackStatus::Tracking),
@@ -184,8 +156,8 @@ fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
     let t = TestInstance::new("dkill");
     let mut d1 = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let seq = synth(dir.path(), "a", "3");
-    let mut cam = camera(&t, &seq, "cam");
+    let seq = synth(dir.path(), "a", 600, 3);
+    let mut cam = camera(&t, &seq, "cam", 30);
     let mut c = Client::connect(&t.instance)
         .unwrap()
         .with_timeout(Duration::from_millis(500));
@@ -227,8 +199,8 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
     let t = TestInstance::new("ckill");
     let _d = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let seq = synth(dir.path(), "a", "4");
-    let _cam = camera(&t, &seq, "cam");
+    let seq = synth(dir.path(), "a", 600, 4);
+    let _cam = camera(&t, &seq, "cam", 30);
     // A stuck client: subscribed, never reading.
     let _stuck = Updates::subscribe(&t.instance, None).unwrap();
     // A client process that starts a target and is then killed.
@@ -294,7 +266,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
     let t = TestInstance::new("overload");
     let d = daemon(&t, &["--workers", "1"]);
     let dir = tempfile::tempdir().unwrap();
-    let seq = synth(dir.path(), "a", "5");
+    let seq = synth(dir.path(), "a", 600, 5);
     let frames = Sequence::open(&seq).unwrap().frames.len() as u64;
     let mut updates = Updates::subscribe(&t.instance, None).unwrap();
     // As fast as the camera can decode and publish: faster than the tracker.
@@ -540,9 +512,12 @@ fn configured_limits_are_enforced_with_typed_errors() {
     let config = dir.path().join("daemon.toml");
     std::fs::write(&config, "max_targets = 2\nmax_cameras = 1\n").unwrap();
     let _d = daemon(&t, &["--config", config.to_str().unwrap()]);
-    let (sa, sb) = (synth(dir.path(), "a", "6"), synth(dir.path(), "b", "7"));
-    let _ca = camera(&t, &sa, "cam-a");
-    let _cb = camera(&t, &sb, "cam-b");
+    let (sa, sb) = (
+        synth(dir.path(), "a", 600, 6),
+        synth(dir.path(), "b", 600, 7),
+    );
+    let _ca = camera(&t, &sa, "cam-a", 30);
+    let _cb = camera(&t, &sb, "cam-b", 30);
     let mut c = Client::connect(&t.instance)
         .unwrap()
         .with_timeout(Duration::from_secs(10));

@@ -205,23 +205,8 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
     let t = TestInstance::new("errors");
     let _d = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("scene");
-    let status = std::process::Command::new(ibri_tests::ibri_bin())
-        .args(["synth", seq.to_str().unwrap(), "--frames", "300"])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let _cam = Process::spawn(&[
-        "camera",
-        seq.to_str().unwrap(),
-        "--instance",
-        t.name(),
-        "--name",
-        "synth",
-        "--fps",
-        "30",
-        "--no-wait",
-    ]);
+    let seq = ibri_tests::synth(dir.path(), "scene", 300, 1);
+    let _cam = ibri_tests::camera(&t, &seq, "synth", 30);
     let mut c = Client::connect(&t.instance)
         .unwrap()
         .with_timeout(Duration::from_secs(10));
@@ -374,23 +359,8 @@ fn demo_runs_the_whole_service_and_top_shows_targets() {
     let t = TestInstance::new("top");
     let _d = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("scene");
-    let ok = std::process::Command::new(ibri_tests::ibri_bin())
-        .args(["synth", seq.to_str().unwrap(), "--frames", "200"])
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let _cam = Process::spawn(&[
-        "camera",
-        seq.to_str().unwrap(),
-        "--instance",
-        t.name(),
-        "--name",
-        "topcam",
-        "--fps",
-        "20",
-        "--no-wait",
-    ]);
+    let seq = ibri_tests::synth(dir.path(), "scene", 200, 1);
+    let _cam = ibri_tests::camera(&t, &seq, "topcam", 20);
     let s = Sequence::open(&seq).unwrap();
     start_in_thread(&t.instance, "topcam", s.initial_box())
         .join()

@@ -15,20 +15,12 @@ use ibri_proto::{Instance, Rect};
 use crate::dataset::Sequence;
 use crate::eval::Score;
 use crate::live::follow::follow;
-use crate::synth::{self, SynthConfig};
+use crate::synth;
 
 #[derive(Debug, Args)]
 pub(crate) struct DemoArgs {
-    #[arg(long, default_value_t = SynthConfig::default().frames)]
-    frames: usize,
-    #[arg(long, default_value_t = SynthConfig::default().seed)]
-    seed: u64,
-    /// Frame width in pixels.
-    #[arg(long, default_value_t = SynthConfig::default().width)]
-    width: usize,
-    /// Frame height in pixels.
-    #[arg(long, default_value_t = SynthConfig::default().height)]
-    height: usize,
+    #[command(flatten)]
+    scene: super::synth::SceneArgs,
     /// Camera frame rate.
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
@@ -84,14 +76,9 @@ fn spawn(args: &[&str]) -> anyhow::Result<Process> {
 }
 
 pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
+    let cfg = a.scene.config()?;
     let dir = tempfile::tempdir()?;
     let seq_dir = dir.path().join("synthetic");
-    let cfg = SynthConfig {
-        frames: a.frames,
-        seed: a.seed,
-        ..SynthConfig::default()
-    };
     synth::write(&seq_dir, &cfg)?;
     let seq = Sequence::open(&seq_dir)?;
     let name = format!("demo-{}", std::process::id());

@@ -6,10 +6,9 @@ use clap::Args;
 
 use crate::synth::{self, SynthConfig};
 
-#[derive(Debug, Args)]
-pub(crate) struct SynthArgs {
-    /// Output sequence folder (gets img/ and groundtruth.txt).
-    dir: PathBuf,
+/// The scene options `ibri synth` and `ibri demo` share.
+#[derive(Debug, Clone, Args)]
+pub(crate) struct SceneArgs {
     #[arg(long, default_value_t = SynthConfig::default().frames)]
     frames: usize,
     #[arg(long, default_value_t = SynthConfig::default().seed)]
@@ -20,6 +19,32 @@ pub(crate) struct SynthArgs {
     /// Frame height in pixels.
     #[arg(long, default_value_t = SynthConfig::default().height)]
     height: usize,
+}
+
+impl SceneArgs {
+    /// The scene, checked.
+    pub(crate) fn config(&self) -> anyhow::Result<SynthConfig> {
+        anyhow::ensure!(self.frames >= 2, "--frames must be at least 2");
+        anyhow::ensure!(
+            self.width >= 64 && self.height >= 64,
+            "--width and --height must be at least 64"
+        );
+        Ok(SynthConfig {
+            frames: self.frames,
+            seed: self.seed,
+            width: self.width,
+            height: self.height,
+            ..SynthConfig::default()
+        })
+    }
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct SynthArgs {
+    /// Output sequence folder (gets img/ and groundtruth.txt).
+    dir: PathBuf,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Target size in the last frame relative to the first.
     #[arg(long, default_value_t = 1.0)]
     growth: f64,
@@ -40,20 +65,15 @@ fn parse_occlusion(s: &str) -> Result<(usize, usize), String> {
 }
 
 pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.frames >= 2, "--frames must be at least 2");
     anyhow::ensure!(
         a.growth > 0.0 && a.aspect_change > 0.0,
         "--growth and --aspect-change must be positive"
     );
     let cfg = SynthConfig {
-        frames: a.frames,
-        seed: a.seed,
-        width: a.width,
-        height: a.height,
         growth: a.growth,
         aspect_change: a.aspect_change,
         occlusion: a.occlusion,
-        ..SynthConfig::default()
+        ..a.scene.config()?
     };
     synth::write(&a.dir, &cfg)?;
     println!("wrote {} frames to {}", cfg.frames, a.dir.display());

@@ -286,33 +286,11 @@ impl Daemon {
         };
         let reply = match request {
             Request::Start(s) => match self.start(s) {
-                Ok((target, camera)) => {
-                    let deadline =
-                        Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
-                    self.pending.push(Pending {
-                        target,
-                        request: req,
-                        deadline,
-                        camera,
-                        is_start: true,
-                    });
-                    return;
-                }
+                Ok((target, camera)) => return self.defer(target, req, camera, true),
                 Err(e) => Response::Error(e),
             },
             Request::Reinitialise { target, rect } => match self.reinitialise(target, rect) {
-                Ok(camera) => {
-                    let deadline =
-                        Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
-                    self.pending.push(Pending {
-                        target,
-                        request: req,
-                        deadline,
-                        camera,
-                        is_start: false,
-                    });
-                    return;
-                }
+                Ok(camera) => return self.defer(target, req, camera, false),
                 Err(e) => Response::Error(e),
             },
             Request::Stop { target } => match self.stop(target) {
@@ -328,6 +306,19 @@ impl Daemon {
             warn!(error = %e, "control request refused");
         }
         self.respond(req, &reply);
+    }
+
+    /// Answers later: when the worker has tried the camera's next frame, or
+    /// when the start timeout passes.
+    fn defer(&mut self, target: u64, request: Request_, camera: String, is_start: bool) {
+        let deadline = Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
+        self.pending.push(Pending {
+            target,
+            request,
+            deadline,
+            camera,
+            is_start,
+        });
     }
 
     fn check_rect(rect: &Rect) -> Result<(), ControlError> {
