@@ -83,15 +83,37 @@ impl Client {
         preset: Option<&str>,
         name: Option<&str>,
     ) -> Result<TargetId, ClientError> {
+        self.start_leased(camera, rect, preset, name, None)
+    }
+
+    /// Like [`Client::start`], with a lease: the daemon stops the target
+    /// unless [`Client::renew`] is called within `lease` each time.
+    pub fn start_leased(
+        &mut self,
+        camera: &str,
+        rect: Rect,
+        preset: Option<&str>,
+        name: Option<&str>,
+        lease: Option<Duration>,
+    ) -> Result<TargetId, ClientError> {
         let req = Request::Start(StartRequest {
             camera: camera.into(),
             rect,
             preset: preset.map(Into::into),
             name: name.map(Into::into),
+            lease_ms: lease.map(|d| d.as_millis() as u64),
         });
         match self.call(&req, "start")? {
             Response::Started { target } => Ok(target),
             other => Err(unexpected("start", other)),
+        }
+    }
+
+    /// Renews a leased target's lease.
+    pub fn renew(&mut self, target: TargetId) -> Result<(), ClientError> {
+        match self.call(&Request::Renew { target }, "renew")? {
+            Response::Renewed { .. } => Ok(()),
+            other => Err(unexpected("renew", other)),
         }
     }
 

@@ -102,6 +102,7 @@ mod tests {
             },
             preset: Some("ibri".into()),
             name: None,
+            lease_ms: Some(500),
         });
         let bytes = encode_request(&r);
         assert_eq!(decode_request(&bytes), Ok(r));

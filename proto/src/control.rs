@@ -19,6 +19,8 @@ pub enum Request {
     /// Restart a target's tracker from a new box on the next frame; the
     /// target keeps its id, name and subscriptions.
     Reinitialise { target: TargetId, rect: Rect },
+    /// Extends a leased target's lease by its length.
+    Renew { target: TargetId },
     /// Every target with its state.
     ListTargets,
     /// Cameras, targets, workers and counters.
@@ -33,6 +35,9 @@ pub struct StartRequest {
     pub preset: Option<String>,
     /// A name for logs and listings.
     pub name: Option<String>,
+    /// Stop the target unless renewed within this many milliseconds (a
+    /// client that dies takes its targets with it); none: until stopped.
+    pub lease_ms: Option<u64>,
 }
 
 /// The daemon's answer.
@@ -41,6 +46,7 @@ pub enum Response {
     Started { target: TargetId },
     Stopped { target: TargetId },
     Reinitialised { target: TargetId },
+    Renewed { target: TargetId },
     Targets(Vec<TargetInfo>),
     Status(DaemonStatus),
     Error(ControlError),

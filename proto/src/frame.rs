@@ -189,3 +189,33 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Validation never panics, and whatever it accepts fits the payload
+        /// and the limit.
+        #[test]
+        fn accepted_headers_describe_their_payload(
+            version in prop_oneof![Just(FRAME_PROTOCOL_VERSION), any::<u32>()],
+            format in 0u32..8,
+            width in prop_oneof![0u32..4096, any::<u32>()],
+            height in prop_oneof![0u32..4096, any::<u32>()],
+            stride in prop_oneof![0u32..20000, any::<u32>()],
+            len in 0usize..1 << 26,
+            limit in prop_oneof![Just(u64::MAX), 0u64..1 << 26],
+        ) {
+            let h = FrameHeader { protocol_version: version, pixel_format: format, width, height, stride, ..FrameHeader::default() };
+            if let Ok(l) = h.validate(len, limit) {
+                let row = l.width * l.format.bytes_per_pixel();
+                prop_assert!(l.stride >= row);
+                let needed = (l.height - 1) * l.stride + row;
+                prop_assert!(needed <= len);
+                prop_assert!(needed as u64 <= limit);
+            }
+        }
+    }
+}

@@ -48,3 +48,26 @@ impl Rect {
             && self.y + self.height > 0.0
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn one_based_round_trip_and_overlap_is_consistent(
+            x in -1e4f64..1e4, y in -1e4f64..1e4, w in 0.0f64..1e4, h in 0.0f64..1e4,
+            iw in 1usize..5000, ih in 1usize..5000,
+        ) {
+            let r = Rect { x, y, width: w, height: h };
+            let [a, b, c, d] = r.to_one_based();
+            let back = Rect::from_one_based(a, b, c, d);
+            prop_assert!((back.x - x).abs() < 1e-9 && (back.y - y).abs() < 1e-9);
+            // Overlapping the image means a positive-area intersection with it.
+            let ix = (x + w).min(iw as f64) - x.max(0.0);
+            let iy = (y + h).min(ih as f64) - y.max(0.0);
+            prop_assert_eq!(r.overlaps_image(iw, ih), ix > 0.0 && iy > 0.0);
+        }
+    }
+}

@@ -544,3 +544,50 @@ fn configured_limits_are_enforced_with_typed_errors() {
     );
     assert_eq!(c.status().unwrap().targets, 2);
 }
+
+#[test]
+fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
+    let t = TestInstance::new("lease");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "a", 600, 8);
+    let _cam = camera(&t, &seq, "cam", 30);
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    let rect = Sequence::open(&seq).unwrap().initial_box();
+    let lease = Duration::from_millis(500);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let target = loop {
+        match c.start_leased("cam", rect, None, None, Some(lease)) {
+            Ok(id) => break id,
+            Err(e) => assert!(Instant::now() < deadline, "start: {e}"),
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    for _ in 0..8 {
+        std::thread::sleep(Duration::from_millis(200));
+        c.renew(target).unwrap();
+    }
+    assert_eq!(
+        c.list_targets().unwrap().len(),
+        1,
+        "renewed target must live past its lease"
+    );
+    // The client goes silent (as if killed): the lease runs out.
+    let silent = Instant::now();
+    while !c.list_targets().unwrap().is_empty() {
+        assert!(
+            silent.elapsed() < Duration::from_secs(3),
+            "lease never expired"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(silent.elapsed() >= lease - Duration::from_millis(50));
+    assert!(matches!(
+        c.renew(target),
+        Err(ibri_client::ClientError::Rejected(
+            ibri_proto::ControlError::UnknownTarget { .. }
+        ))
+    ));
+}

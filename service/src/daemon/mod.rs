@@ -67,6 +67,8 @@ struct Daemon {
     owner: HashMap<u64, usize>,
     pending: Vec<Pending>,
     next_target: u64,
+    /// Leased targets: lease length and when it runs out.
+    leases: HashMap<u64, (Duration, Instant)>,
     started: Instant,
     requests: u64,
     request_errors: u64,
@@ -178,6 +180,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         owner: HashMap::new(),
         pending: Vec::new(),
         next_target: 1,
+        leases: HashMap::new(),
         started: Instant::now(),
         requests: 0,
         request_errors: 0,
@@ -293,6 +296,14 @@ impl Daemon {
                 Ok(camera) => return self.defer(target, req, camera, false),
                 Err(e) => Response::Error(e),
             },
+            Request::Renew { target } => match self.leases.get_mut(&target) {
+                Some((len, until)) => {
+                    *until = Instant::now() + *len;
+                    Response::Renewed { target }
+                }
+                None if self.owner.contains_key(&target) => Response::Renewed { target },
+                None => Response::Error(ControlError::UnknownTarget { target }),
+            },
             Request::Stop { target } => match self.stop(target) {
                 Ok(()) => Response::Stopped { target },
                 Err(e) => Response::Error(e),
@@ -393,6 +404,10 @@ impl Daemon {
         )?;
         self.workers[worker].targets += 1;
         self.owner.insert(target, worker);
+        if let Some(ms) = s.lease_ms {
+            let len = Duration::from_millis(ms);
+            self.leases.insert(target, (len, Instant::now() + len));
+        }
         let name = s.name.unwrap_or_else(|| format!("target-{target}"));
         let mut reg = self.registry.lock();
         reg.cameras
@@ -442,6 +457,7 @@ impl Daemon {
     }
 
     fn forget(&mut self, target: u64) {
+        self.leases.remove(&target);
         if let Some(w) = self.owner.remove(&target) {
             self.workers[w].targets = self.workers[w].targets.saturating_sub(1);
         }
@@ -486,9 +502,20 @@ impl Daemon {
         self.respond(p.request, &reply);
     }
 
-    /// Starts whose camera sent no frame in time fail with `NoFrames`.
+    /// Starts whose camera sent no frame in time fail with `NoFrames`;
+    /// leased targets not renewed in time stop.
     fn expire(&mut self) {
         let now = Instant::now();
+        let lapsed: Vec<u64> = self
+            .leases
+            .iter()
+            .filter(|(_, (_, until))| *until <= now)
+            .map(|(t, _)| *t)
+            .collect();
+        for target in lapsed {
+            info!(target, "lease expired; stopping");
+            let _ = self.stop(target);
+        }
         let mut i = 0;
         while i < self.pending.len() {
             if self.pending[i].deadline > now {

@@ -201,3 +201,35 @@ mod tests {
         assert_eq!(per_frame.precision, 0.25);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn rect() -> impl Strategy<Value = Rect> {
+        (
+            -500.0f64..500.0,
+            -500.0f64..500.0,
+            0.5f64..300.0,
+            0.5f64..300.0,
+        )
+            .prop_map(|(x, y, width, height)| Rect {
+                x,
+                y,
+                width,
+                height,
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn iou_is_symmetric_bounded_and_one_for_identical_boxes(a in rect(), b in rect()) {
+            let (ab, ba) = (iou(&a, &b), iou(&b, &a));
+            prop_assert!((ab - ba).abs() < 1e-12);
+            prop_assert!((0.0..=1.0 + 1e-12).contains(&ab));
+            prop_assert!((iou(&a, &a) - 1.0).abs() < 1e-12);
+            prop_assert!((centre_error(&a, &b) - centre_error(&b, &a)).abs() < 1e-12);
+        }
+    }
+}
