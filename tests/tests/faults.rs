@@ -494,10 +494,16 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
     let mut updates = Updates::subscribe(&t.instance, Some(target)).unwrap();
     seq += 1;
     send(good(seq), 640 * 360);
-    let u = updates
-        .next_timeout(Duration::from_secs(5))
-        .unwrap()
-        .expect("an update for the good frame");
+    // (Updates for earlier frames may still be on their way.)
+    let u = loop {
+        let u = updates
+            .next_timeout(Duration::from_secs(5))
+            .unwrap()
+            .expect("an update for the good frame");
+        if u.frame_sequence >= seq {
+            break u;
+        }
+    };
     assert_eq!(
         (u.frame_sequence, u.status()),
         (seq, Some(TrackStatus::Tracking))

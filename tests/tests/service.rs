@@ -56,7 +56,8 @@ fn collect(
             .next_timeout(Duration::from_secs(60))
             .unwrap()
             .expect("updates stopped arriving");
-        if frames.contains_key(&u.target) {
+        // Boxes of processed frames (not, say, a later source-lost notice).
+        if frames.contains_key(&u.target) && u.status() == Some(ibri_proto::TrackStatus::Tracking) {
             got.entry(u.target).or_default().push(u);
         }
     }

@@ -455,7 +455,7 @@ impl Worker {
             warn!(camera = %cam.name, sequence = header.sequence, last = cam.last_sequence.get(), "frame out of order, ignored");
             return;
         }
-        cam.last_sequence.set(Some(header.sequence));
+        let previous = cam.last_sequence.replace(Some(header.sequence));
         let frame = match Frame::new(
             payload,
             layout.width,
@@ -469,6 +469,11 @@ impl Worker {
                 return;
             }
         };
+        // Frames this worker never took from the camera (none before the first).
+        let missed = header
+            .sequence
+            .saturating_sub(previous.unwrap_or(0))
+            .saturating_sub(1);
         let base = Telemetry {
             capture_ns: header.capture_ns,
             publish_ns: header.publish_ns,
@@ -480,7 +485,8 @@ impl Worker {
             if self.targets[i].camera != cam.name {
                 continue;
             }
-            if let Some(update) = self.track(i, &frame, header.sequence, base, &mut failed) {
+            if let Some(update) = self.track(i, &frame, header.sequence, missed, base, &mut failed)
+            {
                 self.publish(update);
             }
         }
@@ -493,6 +499,7 @@ impl Worker {
         i: usize,
         frame: &Frame<'_>,
         sequence: u64,
+        missed: u64,
         base: Telemetry,
         failed: &mut Vec<u64>,
     ) -> Option<TrackUpdate> {
@@ -523,6 +530,14 @@ impl Worker {
             match result {
                 Ok(tracker) => {
                     t.tracker = Some(tracker);
+                    // A new tracker starts on the newest frame; for a new
+                    // target the frames before it that arrived are skipped.
+                    if t.last_sequence.is_none() {
+                        telemetry.skipped_frames = missed;
+                    } else if let Some(last) = t.last_sequence.filter(|&l| sequence > l) {
+                        telemetry.skipped_frames = sequence - last - 1;
+                    }
+                    t.skipped += telemetry.skipped_frames;
                     t.last_sequence = Some(sequence);
                     t.processed += 1;
                     info!(target = id, camera = %t.camera, ?rect, "target started");
