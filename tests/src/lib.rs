@@ -201,3 +201,21 @@ pub fn camera(t: &TestInstance, seq: &std::path::Path, name: &str, fps: u32) -> 
         "--no-wait",
     ])
 }
+
+/// Starts a target once the camera process has created its stream (the
+/// start is refused with `UnknownCamera` until then); panics after 20 s.
+pub fn start_target(
+    c: &mut Client,
+    camera: &str,
+    rect: ibri_proto::Rect,
+    lease: Option<Duration>,
+) -> ibri_proto::TargetId {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match c.start_leased(camera, rect, None, None, lease) {
+            Ok(id) => return id,
+            Err(e) => assert!(Instant::now() < deadline, "start on {camera}: {e}"),
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

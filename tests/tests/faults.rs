@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use ibri_client::{Client, Updates};
 use ibri_proto::TrackStatus;
 use ibri_service::dataset::Sequence;
-use ibri_tests::{camera, daemon, synth, Process, TestInstance};
+use ibri_tests::{camera, daemon, start_target, synth, Process, TestInstance};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use rustix::process::Signal;
@@ -36,20 +36,11 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
         .unwrap()
         .with_timeout(Duration::from_secs(10));
     let mut updates = Updates::subscribe(&t.instance, None).unwrap();
-    let start = |c: &mut Client, cam: &str, seq: &std::path::Path| {
-        let deadline = Instant::now() + Duration::from_secs(20);
-        loop {
-            match c.start(cam, Sequence::open(seq).unwrap().initial_box(), None, None) {
-                Ok(id) => return id,
-                Err(e) if Instant::now() < deadline => {
-                    let _ = e;
-                    std::thread::sleep(Duration::from_millis(20))
-                }
-                Err(e) => panic!("start on {cam}: {e}"),
-            }
-        }
-    };
-    let (ta, tb) = (start(&mut c, "cam-a", &sa), start(&mut c, "cam-b", &sb));
+    let first = |seq: &std::path::Path| Sequence::open(seq).unwrap().initial_box();
+    let (ta, tb) = (
+        start_target(&mut c, "cam-a", first(&sa), None),
+        start_target(&mut c, "cam-b", first(&sb), None),
+    );
     let seen = |updates: &mut Updates,
                 until: &dyn Fn(&ibri_proto::TrackUpdate) -> bool,
                 timeout: Duration|
@@ -162,10 +153,7 @@ fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
         .unwrap()
         .with_timeout(Duration::from_millis(500));
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while c.start("cam", rect, None, None).is_err() {
-        assert!(Instant::now() < deadline, "start failed");
-    }
+    start_target(&mut c, "cam", rect, None);
 
     d1.signal(Signal::KILL);
     let _ = d1.wait(Duration::from_secs(2));
@@ -287,14 +275,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
         .unwrap()
         .with_timeout(Duration::from_secs(20));
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let target = loop {
-        match c.start("fast", rect, None, None) {
-            Ok(id) => break id,
-            Err(e) => assert!(Instant::now() < deadline, "start: {e}"),
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let target = start_target(&mut c, "fast", rect, None);
     let (mut processed, mut skipped, mut last) = (0u64, 0u64, 0u64);
     let mut rss_peak = rss_start;
     let until = Instant::now() + Duration::from_secs(60);
@@ -528,11 +509,7 @@ fn configured_limits_are_enforced_with_typed_errors() {
         .unwrap()
         .with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&sa).unwrap().initial_box();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while c.start("cam-a", rect, None, None).is_err() {
-        assert!(Instant::now() < deadline);
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    start_target(&mut c, "cam-a", rect, None);
     let refused = |r: Result<u64, ibri_client::ClientError>| match r {
         Err(ibri_client::ClientError::Rejected(e)) => e,
         other => panic!("expected a refusal, got {other:?}"),
@@ -563,14 +540,7 @@ fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
         .with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     let lease = Duration::from_millis(500);
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let target = loop {
-        match c.start_leased("cam", rect, None, None, Some(lease)) {
-            Ok(id) => break id,
-            Err(e) => assert!(Instant::now() < deadline, "start: {e}"),
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let target = start_target(&mut c, "cam", rect, Some(lease));
     for _ in 0..8 {
         std::thread::sleep(Duration::from_millis(200));
         c.renew(target).unwrap();
