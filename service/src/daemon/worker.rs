@@ -570,12 +570,7 @@ impl Worker {
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
-            let sane = e.rect.is_finite() && e.rect.overlaps_image(frame.width(), frame.height());
-            let status = if sane {
-                TrackStatus::Tracking
-            } else {
-                TrackStatus::Lost
-            };
+            let status = status_of(&e.rect, e.peak, frame.width(), frame.height());
             (e.rect, status, e.confidence, e.peak, e.scale)
         };
         telemetry.processing_end_ns = clock::monotonic_ns();
@@ -603,5 +598,61 @@ impl Worker {
             scale,
             telemetry,
         })
+    }
+}
+
+/// A tracker whose numbers went bad (non-finite box or response) or whose
+/// box left the image entirely has lost its target.
+fn status_of(rect: &Rect, peak: f32, width: usize, height: usize) -> TrackStatus {
+    if rect.is_finite() && peak.is_finite() && rect.overlaps_image(width, height) {
+        TrackStatus::Tracking
+    } else {
+        TrackStatus::Lost
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_numbers_or_a_box_off_the_image_mean_lost() {
+        let r = Rect {
+            x: 10.0,
+            y: 10.0,
+            width: 20.0,
+            height: 20.0,
+        };
+        assert_eq!(status_of(&r, 0.5, 640, 480), TrackStatus::Tracking);
+        assert_eq!(
+            status_of(&Rect { x: f64::NAN, ..r }, 0.5, 640, 480),
+            TrackStatus::Lost
+        );
+        assert_eq!(
+            status_of(
+                &Rect {
+                    width: f64::INFINITY,
+                    ..r
+                },
+                0.5,
+                640,
+                480
+            ),
+            TrackStatus::Lost
+        );
+        assert_eq!(status_of(&r, f32::NAN, 640, 480), TrackStatus::Lost);
+        assert_eq!(
+            status_of(&Rect { x: 700.0, ..r }, 0.5, 640, 480),
+            TrackStatus::Lost
+        );
+        assert_eq!(
+            status_of(&Rect { x: -25.0, ..r }, 0.5, 640, 480),
+            TrackStatus::Lost
+        );
+        // Partly outside is still tracking.
+        assert_eq!(
+            status_of(&Rect { x: -15.0, ..r }, 0.5, 640, 480),
+            TrackStatus::Tracking
+        );
     }
 }
