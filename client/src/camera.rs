@@ -98,11 +98,6 @@ impl Camera {
             .map_err(|e| ClientError::Transport(format!("{e:?}")))
     }
 
-    /// Sequence number the next frame will carry.
-    pub fn next_sequence(&self) -> u64 {
-        self.sequence + 1
-    }
-
     /// Loans a buffer for one frame of the given layout.
     pub fn loan(
         &mut self,

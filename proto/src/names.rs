@@ -74,6 +74,22 @@ impl Instance {
         cfg
     }
 
+    /// Removes the files iceoryx2 keeps in `/dev/shm` for this instance's
+    /// prefix (one management file is never deleted by iceoryx2 itself).
+    /// Call only when no process of the instance runs any more.
+    pub fn remove_leftovers(&self) {
+        let prefix = format!("ibri_{}_", self.0);
+        for e in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+
     fn service(&self, tail: &str) -> ServiceName {
         let name = format!("ibri/{}/{tail}", self.0);
         ServiceName::new(&name).expect("validated names form valid service names")

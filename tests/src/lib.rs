@@ -58,15 +58,7 @@ impl TestInstance {
 
 impl Drop for TestInstance {
     fn drop(&mut self) {
-        // iceoryx2 keeps one small management file per prefix for ever.
-        let prefix = format!("ibri_{}_", self.name());
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
+        self.instance.remove_leftovers();
     }
 }
 

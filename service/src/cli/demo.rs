@@ -49,21 +49,6 @@ impl Drop for Process {
     }
 }
 
-/// Removes the per-instance management file iceoryx2 never deletes, once
-/// every process of the instance has exited.
-fn remove_instance_files(instance: &str) {
-    let prefix = format!("ibri_{instance}_");
-    for e in std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-    {
-        if e.file_name().to_string_lossy().starts_with(&prefix) {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-}
-
 fn spawn(args: &[&str]) -> anyhow::Result<Process> {
     let exe = std::env::current_exe().context("locating the ibri binary")?;
     let child = Command::new(exe)
@@ -153,6 +138,6 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     );
     println!("latency per stage:\n{}", f.latency.report());
     drop((camera, daemon, client));
-    remove_instance_files(&name);
+    instance.remove_leftovers();
     Ok(())
 }

@@ -503,7 +503,6 @@ impl Worker {
         base: Telemetry,
         failed: &mut Vec<u64>,
     ) -> Option<TrackUpdate> {
-        let colornames = self.setup.colornames.clone();
         let t = &mut self.targets[i];
         let mut telemetry = base;
         telemetry.processing_start_ns = clock::monotonic_ns();
@@ -515,7 +514,7 @@ impl Worker {
                     height: frame.height() as u32,
                 })
             } else {
-                Tracker::new(&t.params, colornames, frame, rect).map_err(|e| {
+                Tracker::new(&t.params, self.setup.colornames.clone(), frame, rect).map_err(|e| {
                     ControlError::TrackerFailed {
                         reason: match e {
                             TrackerError::MissingColorNames => {

@@ -63,12 +63,6 @@ pub struct StageTimes {
     pub training: Duration,
 }
 
-impl StageTimes {
-    pub fn total(&self) -> Duration {
-        self.features + self.detection + self.scale + self.training
-    }
-}
-
 /// What the tracker reports for a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
