@@ -30,8 +30,10 @@ pub(crate) fn node(instance: &Instance) -> Result<Node<ipc::Service>, ClientErro
         .config(&instance.config())
         .create::<ipc::Service>()
         .map_err(|e| {
+            // iceoryx2 reports another user's resources only as an internal error.
             ClientError::Transport(format!(
-                "creating a node of instance {}: {e:?}",
+                "creating a node of instance {}: {e:?} (iceoryx2's files are owner-only: \
+                 run as the daemon's user)",
                 instance.as_str()
             ))
         })

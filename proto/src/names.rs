@@ -65,10 +65,15 @@ impl Instance {
         &self.0
     }
 
+    /// The start of every file name iceoryx2 creates for this instance.
+    pub fn file_prefix(&self) -> String {
+        format!("ibri_{}_", self.0)
+    }
+
     /// The iceoryx2 configuration of this instance (its resource prefix).
     pub fn config(&self) -> iceoryx2::config::Config {
         let mut cfg = iceoryx2::config::Config::default();
-        let prefix = format!("ibri_{}_", self.0);
+        let prefix = self.file_prefix();
         cfg.global.prefix =
             FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
         cfg
@@ -78,7 +83,7 @@ impl Instance {
     /// prefix (one management file is never deleted by iceoryx2 itself).
     /// Call only when no process of the instance runs any more.
     pub fn remove_leftovers(&self) {
-        let prefix = format!("ibri_{}_", self.0);
+        let prefix = self.file_prefix();
         for e in std::fs::read_dir("/dev/shm")
             .into_iter()
             .flatten()

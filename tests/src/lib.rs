@@ -62,6 +62,17 @@ impl Drop for TestInstance {
     }
 }
 
+/// The instance's files in `/dev/shm`.
+pub fn shm_files(t: &TestInstance) -> Vec<PathBuf> {
+    let prefix = t.instance.file_prefix();
+    std::fs::read_dir("/dev/shm")
+        .expect("/dev/shm")
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .collect()
+}
+
 /// A child process, stopped with SIGTERM (then SIGKILL) when dropped.
 #[derive(Debug)]
 pub struct Process {

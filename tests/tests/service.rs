@@ -11,7 +11,7 @@ use ibri_proto::{codec, ControlError, Instance, Rect, Request, TrackUpdate};
 use ibri_service::dataset::{self, Sequence};
 use ibri_service::eval::run::run_sequence;
 use ibri_service::{presets, resources};
-use ibri_tests::{daemon, sequence, Process, TestInstance};
+use ibri_tests::{daemon, sequence, shm_files, Process, TestInstance};
 
 const PRESET: &str = "ibri-reference";
 
@@ -393,15 +393,7 @@ fn demo_runs_the_whole_service_and_top_shows_targets() {
 fn sigterm_stops_the_daemon_cleanly_and_releases_its_shared_memory() {
     let t = TestInstance::new("sigterm");
     let mut d = daemon(&t, &[]);
-    let prefix = format!("ibri_{}_", t.name());
-    let files = || -> Vec<String> {
-        std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with(&prefix))
-            .collect()
-    };
+    let files = || shm_files(&t);
     assert!(
         files().len() > 1,
         "a running daemon holds shared memory: {:?}",
@@ -413,9 +405,9 @@ fn sigterm_stops_the_daemon_cleanly_and_releases_its_shared_memory() {
         .expect("daemon exits on SIGTERM");
     assert!(status.success(), "{status:?}");
     // Only iceoryx2's per-prefix management file (never removed by design) is left.
-    let left: Vec<String> = files()
+    let left: Vec<_> = files()
         .into_iter()
-        .filter(|n| !n.ends_with("global_mgmt"))
+        .filter(|p| !p.to_string_lossy().ends_with("global_mgmt"))
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -42,6 +42,9 @@ pub struct DaemonConfig {
     pub source_lost_ms: u64,
     /// Log format.
     pub log_format: LogFormat,
+    /// The only user (name or uid) allowed to run the daemon. iceoryx2 makes
+    /// every resource owner-only, so this pins the services to that user.
+    pub user: Option<String>,
 }
 
 impl Default for DaemonConfig {
@@ -58,6 +61,7 @@ impl Default for DaemonConfig {
             cleanup_interval_ms: 1000,
             source_lost_ms: 500,
             log_format: LogFormat::Text,
+            user: None,
         }
     }
 }
@@ -67,6 +71,28 @@ impl DaemonConfig {
         let text = std::fs::read_to_string(path)
             .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
         toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    }
+
+    /// Refuses to go on unless the process runs as the configured `user`.
+    pub fn check_user(&self) -> anyhow::Result<()> {
+        let Some(wanted) = &self.user else {
+            return Ok(());
+        };
+        let uid = match wanted.parse::<u32>() {
+            Ok(uid) => uid,
+            Err(_) => uzers::get_user_by_name(wanted)
+                .ok_or_else(|| {
+                    anyhow::anyhow!("user '{wanted}' (from the configuration) does not exist")
+                })?
+                .uid(),
+        };
+        let running = rustix::process::geteuid().as_raw();
+        if running != uid {
+            anyhow::bail!(
+                "the configuration allows only user '{wanted}' (uid {uid}) to run the daemon; this process runs as uid {running}"
+            );
+        }
+        Ok(())
     }
 
     /// Worker threads after resolving 0 to the core count.
@@ -94,5 +120,20 @@ mod tests {
         let c: DaemonConfig = toml::from_str("workers = 3\nlog_format = \"json\"").unwrap();
         assert_eq!((c.workers, c.log_format), (3, LogFormat::Json));
         assert!(toml::from_str::<DaemonConfig>("wokers = 3").is_err());
+    }
+
+    #[test]
+    fn the_user_setting_admits_only_that_user() {
+        let me = rustix::process::geteuid().as_raw();
+        let config = |user: &str| DaemonConfig {
+            user: Some(user.into()),
+            ..DaemonConfig::default()
+        };
+        assert!(DaemonConfig::default().check_user().is_ok());
+        assert!(config(&me.to_string()).check_user().is_ok());
+        let other = config(&(me + 1).to_string()).check_user().unwrap_err();
+        assert!(other.to_string().contains("allows only user"), "{other}");
+        let missing = config("no-such-user-ibri").check_user().unwrap_err();
+        assert!(missing.to_string().contains("does not exist"), "{missing}");
     }
 }

@@ -95,6 +95,7 @@ fn cleanup_dead_nodes(instance: &Instance) {
 
 /// Runs the daemon until SIGINT or SIGTERM.
 pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
+    config.check_user()?;
     let instance = Instance::new(&config.instance)?;
     cleanup_dead_nodes(&instance);
     let node = NodeBuilder::new()
