@@ -1,6 +1,7 @@
 //! The `ibri` command line: argument parsing and dispatch. Each subcommand
 //! lives in its own module.
 
+mod bench;
 mod camera;
 mod daemon;
 mod demo;
@@ -17,8 +18,9 @@ use std::sync::Arc;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::eval::run::RunError;
 use crate::resources::{self, ResourceError};
-use crate::tracker::{ColorNames, Params};
+use crate::tracker::{ColorNames, Params, TrackerError};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -35,6 +37,9 @@ struct Cli {
 enum Command {
     /// Track image sequences and score them against their ground truth.
     Track(track::TrackArgs),
+    /// Time the tracker on one core: per-stage milliseconds and frames per
+    /// second per sequence, and their median.
+    Bench(bench::BenchArgs),
     /// Score result files with One-Pass Evaluation (precision and success AUC).
     Eval(eval::EvalArgs),
     /// Write a deterministic synthetic aerial sequence.
@@ -86,11 +91,27 @@ impl TrackerArgs {
     }
 }
 
+/// A run's error; when the cause is the missing Color Names table, why it
+/// is missing.
+fn run_error(e: RunError, missing: &Option<ResourceError>) -> anyhow::Error {
+    match (e, missing) {
+        (
+            RunError::Tracker {
+                sequence,
+                source: TrackerError::MissingColorNames,
+            },
+            Some(why),
+        ) => anyhow::anyhow!("{sequence}: {why}"),
+        (e, _) => e.into(),
+    }
+}
+
 /// Runs the command line; errors are printed with their causes.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Track(a) => track::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Presets(a) => presets::run(a),

@@ -9,9 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::TrackerArgs;
 use crate::dataset::{self, Sequence};
-use crate::eval::run::{run_sequence, RunError};
+use crate::eval::run::run_sequence;
 use crate::eval::Score;
-use crate::tracker::TrackerError;
 
 #[derive(Debug, Args)]
 pub(crate) struct TrackArgs {
@@ -66,18 +65,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         bar.set_message(seq.name.clone());
         let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
         bar.finish_and_clear();
-        let run = match (result, &missing) {
-            (
-                Err(RunError::Tracker {
-                    source: TrackerError::MissingColorNames,
-                    ..
-                }),
-                Some(why),
-            ) => {
-                anyhow::bail!("{}: {why}", seq.name)
-            }
-            (r, _) => r?,
-        };
+        let run = result.map_err(|e| super::run_error(e, &missing))?;
         let path = out.join(format!("{}.txt", seq.name));
         std::fs::write(&path, dataset::format_results(&run.boxes))
             .with_context(|| format!("writing {}", path.display()))?;

@@ -5,6 +5,7 @@
 //! frames with IoU > threshold. Frames without ground truth (NaN or zero
 //! size) are left out.
 
+pub mod bench;
 pub mod plot;
 pub mod run;
 

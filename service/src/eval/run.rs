@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use thiserror::Error;
 
-use crate::dataset::images::{self, ImageError};
+use crate::dataset::images::{self, Image, ImageError};
 use crate::dataset::Sequence;
 use crate::tracker::{ColorNames, Params, Rect, StageTimes, Tracker, TrackerError};
 
@@ -55,6 +55,33 @@ pub fn run_sequence(
     params: &Params,
     colornames: Option<Arc<ColorNames>>,
     seq: &Sequence,
+    progress: impl FnMut(usize),
+) -> Result<Run, RunError> {
+    let frames = seq.frames.iter().map(|p| images::decode(p));
+    run_frames(params, colornames, seq, frames, progress)
+}
+
+/// Tracks `seq` over already decoded `frames` (all of them, the first included).
+pub fn run_decoded(
+    params: &Params,
+    colornames: Option<Arc<ColorNames>>,
+    seq: &Sequence,
+    frames: &[Image],
+) -> Result<Run, RunError> {
+    let frames = frames.iter().map(Ok);
+    run_frames(params, colornames, seq, frames, |_| {})
+}
+
+/// Decodes every frame of `seq`.
+pub fn decode_all(seq: &Sequence) -> Result<Vec<Image>, ImageError> {
+    seq.frames.iter().map(|p| images::decode(p)).collect()
+}
+
+fn run_frames<I: std::borrow::Borrow<Image>>(
+    params: &Params,
+    colornames: Option<Arc<ColorNames>>,
+    seq: &Sequence,
+    mut frames: impl Iterator<Item = Result<I, ImageError>>,
     mut progress: impl FnMut(usize),
 ) -> Result<Run, RunError> {
     let frame_err = |frame: usize, message: String| RunError::Frame {
@@ -62,8 +89,12 @@ pub fn run_sequence(
         frame,
         message,
     };
-    let first = images::decode(&seq.frames[0])?;
-    let view = first.frame().map_err(|e| frame_err(1, e.to_string()))?;
+    let no_frames = || frame_err(1, "the sequence has no frames".into());
+    let first = frames.next().ok_or_else(no_frames)??;
+    let view = first
+        .borrow()
+        .frame()
+        .map_err(|e| frame_err(1, e.to_string()))?;
     let mut tracker =
         Tracker::new(params, colornames, &view, seq.initial_box()).map_err(|source| {
             RunError::Tracker {
@@ -75,18 +106,18 @@ pub fn run_sequence(
     let mut update_time = Duration::ZERO;
     let mut stages = StageTimes::default();
     progress(1);
-    for (k, path) in seq.frames.iter().enumerate().skip(1) {
-        let img = images::decode(path)?;
-        let view = img.frame().map_err(|e| frame_err(k + 1, e.to_string()))?;
+    for (k, img) in frames.enumerate() {
+        let img = img?;
+        let view = img
+            .borrow()
+            .frame()
+            .map_err(|e| frame_err(k + 2, e.to_string()))?;
         let clock = Instant::now();
         let e = tracker.update(&view);
         update_time += clock.elapsed();
-        stages.features += e.times.features;
-        stages.detection += e.times.detection;
-        stages.scale += e.times.scale;
-        stages.training += e.times.training;
+        stages += e.times;
         boxes.push(e.rect);
-        progress(k + 1);
+        progress(k + 2);
     }
     Ok(Run {
         boxes,

@@ -3,6 +3,8 @@
 
 use rustfft::num_complex::Complex32;
 
+use super::crop_dft::CropDft;
+#[cfg(test)]
 use super::fft::Fft2;
 use super::params::Params;
 
@@ -34,7 +36,6 @@ impl Crop {
 pub(crate) struct Admm {
     n: usize,
     channels: usize,
-    crop: Crop,
     /// The learned filter (the last Q of the iterations), `channels x n x n`.
     pub(crate) q: Vec<Complex32>,
     h: Vec<Complex32>,
@@ -44,6 +45,7 @@ pub(crate) struct Admm {
     shx: Vec<Complex32>,
     common: Vec<Complex32>,
     spatial: Vec<Complex32>,
+    projection: CropDft,
 }
 
 impl Admm {
@@ -53,7 +55,6 @@ impl Admm {
         Admm {
             n,
             channels,
-            crop,
             q: vec![z; channels * t],
             h: vec![z; channels * t],
             l: vec![z; channels * t],
@@ -62,12 +63,13 @@ impl Admm {
             shx: vec![z; t],
             common: vec![z; t],
             spatial: vec![z; t],
+            projection: CropDft::new(n, crop),
         }
     }
 
     #[cfg(test)]
     pub(crate) fn crop(&self) -> Crop {
-        self.crop
+        self.projection.crop()
     }
 
     /// Trains the filter on the model spectrum `x` with label spectrum
@@ -80,7 +82,6 @@ impl Admm {
         g: &[Complex32],
         c: f64,
         p: &Params,
-        fft: &mut Fft2,
     ) {
         let t = self.n * self.n;
         let tf = t as f64;
@@ -144,24 +145,12 @@ impl Admm {
                 for i in 0..t {
                     self.spatial[i] = qd[i] * muf + ld[i];
                 }
-                fft.inverse(&mut self.spatial);
-                crop_into(&self.spatial, hd, self.n, self.crop, w_scale);
-                fft.forward(hd);
+                self.projection.project(&self.spatial, w_scale, hd);
                 for i in 0..t {
                     ld[i] += (qd[i] - hd[i]) * muf;
                 }
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
-        }
-    }
-}
-
-/// `dst = scale * src` inside the crop window, 0 outside.
-fn crop_into(src: &[Complex32], dst: &mut [Complex32], n: usize, crop: Crop, scale: f32) {
-    dst.fill(Complex32::default());
-    for r in crop.r0..crop.r0 + crop.rows {
-        for c in crop.c0..crop.c0 + crop.cols {
-            dst[r * n + c] = src[r * n + c] * scale;
         }
     }
 }
@@ -207,7 +196,7 @@ mod tests {
                 ..base.clone()
             };
             let mut admm = Admm::new(n, d, crop);
-            admm.train(&x, &y, &g, 1.726187307, &p, fft);
+            admm.train(&x, &y, &g, 1.726187307, &p);
             let mut total = 0.0;
             for qd in admm.q.chunks_exact(t) {
                 let mut s = qd.to_vec();

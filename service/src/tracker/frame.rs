@@ -111,6 +111,19 @@ impl<'a> Frame<'a> {
         })
     }
 
+    /// Whether rows can be read with [`Self::copy_run`] in `channels`.
+    pub(crate) fn copies_as_is(&self, channels: usize) -> bool {
+        (channels == 3 && self.format == PixelFormat::Rgb8)
+            || (channels == 1 && self.format == PixelFormat::Gray8)
+    }
+
+    /// Copies pixels `first..first + out.len() / channels` of image row
+    /// `row` as they are; only for formats where [`Self::copies_as_is`].
+    pub(crate) fn copy_run(&self, row: usize, first: usize, out: &mut [u8]) {
+        let bpp = self.format.bytes_per_pixel();
+        out.copy_from_slice(&self.data[row * self.stride + first * bpp..][..out.len()]);
+    }
+
     /// Copies pixels `cols` of image row `row` (0-based) into `out` as RGB
     /// triples (`channels == 3`) or as the red channel alone (`channels ==
     /// 1`, the spec's grayscale handling). `out.len() == cols.len() *
@@ -171,6 +184,15 @@ mod tests {
         f.gather_row(0, &[0, 1], 1, &mut red);
         assert_eq!(red, [10, 40]);
         assert!(f.is_colour());
+        // A run of columns copied as is equals the gathered columns.
+        let rgb: Vec<u8> = (0..30).collect();
+        let f = Frame::packed(&rgb, 10, 1, PixelFormat::Rgb8).unwrap();
+        assert!(f.copies_as_is(3) && !f.copies_as_is(1));
+        let (mut run, mut gathered) = ([0u8; 9], [0u8; 9]);
+        f.copy_run(0, 4, &mut run);
+        f.gather_row(0, &[4, 5, 6], 3, &mut gathered);
+        assert_eq!(run, gathered);
+        assert_eq!(run, [12, 13, 14, 15, 16, 17, 18, 19, 20]);
         let gray = [7u8, 7, 7, 9, 9, 9];
         assert!(!Frame::packed(&gray, 2, 1, PixelFormat::Rgb8)
             .unwrap()

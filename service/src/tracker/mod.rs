@@ -15,6 +15,7 @@ pub mod params;
 mod bucketing;
 #[cfg(test)]
 mod checkpoints;
+mod crop_dft;
 mod detect;
 mod fft;
 mod filter;
@@ -55,12 +56,24 @@ const PSR_EXCLUDE: i64 = 5;
 pub struct StageTimes {
     /// Sampling, resizing and feature extraction (search and training).
     pub features: Duration,
+    /// The DFTs of the search and training features.
+    pub fft: Duration,
     /// Response, peak refinement, bucketing and history alignment.
     pub detection: Duration,
     /// Scale sampling, detection and model update.
     pub scale: Duration,
     /// Model update and ADMM.
     pub training: Duration,
+}
+
+impl std::ops::AddAssign for StageTimes {
+    fn add_assign(&mut self, o: StageTimes) {
+        self.features += o.features;
+        self.fft += o.fft;
+        self.detection += o.detection;
+        self.scale += o.scale;
+        self.training += o.training;
+    }
 }
 
 /// What the tracker reports for a frame.
@@ -282,7 +295,12 @@ impl Tracker {
 
     fn initialise(&mut self, frame: &Frame<'_>) {
         // Steps 2-3: training sample, model, filter with G = 0.
-        self.take_sample(frame, round_pos(self.pos), self.csf);
+        self.take_sample(
+            frame,
+            round_pos(self.pos),
+            self.csf,
+            &mut StageTimes::default(),
+        );
         self.model.assign(&self.sample);
         self.g.fill(Complex32::default());
         self.train();
@@ -311,7 +329,7 @@ impl Tracker {
     fn train(&mut self) {
         let c = self.history.c();
         let (x, y, g) = (flat(&self.model), flat(&self.yhat), flat(&self.g));
-        self.admm.train(x, y, g, c, &self.params, &mut self.fft);
+        self.admm.train(x, y, g, c, &self.params);
     }
 
     /// The filter's response to the current sample: `rf` and `resp`.
@@ -327,10 +345,17 @@ impl Tracker {
 
     /// Features of the patch centred at `centre` for scale factor `csf`,
     /// windowed and transformed, into `self.sample`.
-    fn take_sample(&mut self, frame: &Frame<'_>, centre: [i64; 2], csf: f64) {
+    fn take_sample(
+        &mut self,
+        frame: &Frame<'_>,
+        centre: [i64; 2],
+        csf: f64,
+        times: &mut StageTimes,
+    ) {
         if self.sample_at == Some((centre, csf)) {
             return;
         }
+        let clock = Instant::now();
         let g = self.geometry;
         // Spec 5.1: a raw side that rounds to 0 becomes 2.
         let raw = match (g.support as f64 * csf).round() as usize {
@@ -351,6 +376,8 @@ impl Tracker {
             g.channels,
             flat_mut(&mut self.features),
         );
+        times.features += clock.elapsed();
+        let clock = Instant::now();
         for (mut spec, feat) in self.sample.outer_iter_mut().zip(self.features.outer_iter()) {
             Zip::from(&mut spec)
                 .and(&feat)
@@ -360,6 +387,7 @@ impl Tracker {
                 .forward(spec.as_slice_mut().expect("standard layout"));
         }
         self.sample_at = Some((centre, csf));
+        times.fft += clock.elapsed();
     }
 
     /// The current box.
@@ -387,11 +415,9 @@ impl Tracker {
         let mut times = StageTimes::default();
 
         // Step 2: search sample at the previous position and scale.
-        let clock = Instant::now();
         self.sample_at = None;
         let prev_csf = self.csf;
-        self.take_sample(frame, round_pos(self.pos), prev_csf);
-        times.features += clock.elapsed();
+        self.take_sample(frame, round_pos(self.pos), prev_csf, &mut times);
 
         // Step 3: response, peak, new position.
         let clock = Instant::now();
@@ -431,9 +457,7 @@ impl Tracker {
         times.detection += clock.elapsed();
 
         // Step 7: training sample and model update.
-        let clock = Instant::now();
-        self.take_sample(frame, round_pos(self.pos), self.csf);
-        times.features += clock.elapsed();
+        self.take_sample(frame, round_pos(self.pos), self.csf, &mut times);
         let clock = Instant::now();
         let eta = self.params.learning_rate_at(self.frame_index) as f32;
         self.model

@@ -36,10 +36,8 @@ pub(crate) struct Resizer {
     /// Two horizontally resized source rows, with the source row each holds.
     hrows: [Vec<i32>; 2],
     hrow_of: [Option<usize>; 2],
-    /// Area shrink: per destination column, its span of (source column,
-    /// overlap) pairs.
-    area_x: Vec<(usize, u64)>,
-    area_x_span: Vec<(usize, usize)>,
+    /// Area shrink: the column terms, in destination order.
+    area_x: Vec<AreaTap>,
     area_y: Vec<(usize, u64)>,
     hsum: Vec<u64>,
     acc: Vec<u64>,
@@ -219,7 +217,9 @@ impl Resizer {
     }
 
     /// AREA shrink with non-integer ratios: exact area averaging, rounded
-    /// half to even (the specified rule; spec 5.3).
+    /// half to even (the specified rule; spec 5.3). Separable: each source
+    /// row is summed horizontally once (a row shared by two destination
+    /// rows is kept), then weighted into the destination rows it overlaps.
     fn area_exact(
         &mut self,
         src: &impl RowSource,
@@ -240,32 +240,41 @@ impl Resizer {
             }
         }
         self.area_x.clear();
-        self.area_x_span.clear();
         for dx in 0..out_cols {
-            let start = self.area_x.len();
             let taps = &mut self.area_x;
-            overlaps(w, out_cols, dx, |s, o| taps.push((s, o)));
-            self.area_x_span.push((start, self.area_x.len()));
+            overlaps(w, out_cols, dx, |s, o| {
+                taps.push(AreaTap {
+                    src: s,
+                    dst: dx,
+                    weight: o,
+                })
+            });
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
         self.acc.resize(width, 0);
         self.hsum.resize(width, 0);
+        let mut hsum_of = None;
         for dy in 0..out_rows {
             self.acc.fill(0);
             let mut rows = std::mem::take(&mut self.area_y);
             rows.clear();
             overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
             for &(r, oy) in &rows {
-                src.read_row(r, &mut self.src_row);
-                for (dx, &(a, b)) in self.area_x_span.iter().enumerate() {
-                    for c in 0..ch {
-                        let s: u64 = self.area_x[a..b]
-                            .iter()
-                            .map(|&(x, ox)| ox * self.src_row[x * ch + c] as u64)
-                            .sum();
-                        self.acc[dx * ch + c] += oy * s;
+                if hsum_of != Some(r) {
+                    src.read_row(r, &mut self.src_row);
+                    self.hsum.fill(0);
+                    // Literal channel counts let the inlined loop unroll.
+                    let (taps, row, hsum) = (&self.area_x, &self.src_row, &mut self.hsum);
+                    match ch {
+                        1 => sum_row(taps, row, hsum, 1),
+                        3 => sum_row(taps, row, hsum, 3),
+                        ch => sum_row(taps, row, hsum, ch),
                     }
+                    hsum_of = Some(r);
+                }
+                for (a, &s) in self.acc.iter_mut().zip(&self.hsum) {
+                    *a += oy * s;
                 }
             }
             for (o, &s) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
@@ -274,6 +283,26 @@ impl Resizer {
                 *o = (q + up as u64).min(255) as u8;
             }
             self.area_y = rows;
+        }
+    }
+}
+
+/// One (source column, destination column, overlap) term of an area shrink.
+#[derive(Debug, Clone, Copy)]
+struct AreaTap {
+    src: usize,
+    dst: usize,
+    weight: u64,
+}
+
+/// `hsum[dst] += weight * row[src]` over the taps, per channel.
+#[inline(always)]
+fn sum_row(taps: &[AreaTap], row: &[u8], hsum: &mut [u64], ch: usize) {
+    for t in taps {
+        let p = &row[t.src * ch..][..ch];
+        let s = &mut hsum[t.dst * ch..][..ch];
+        for (s, &p) in s.iter_mut().zip(p) {
+            *s += t.weight * p as u64;
         }
     }
 }

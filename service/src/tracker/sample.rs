@@ -10,6 +10,9 @@ struct Patch<'a, 'f> {
     rows: &'a [usize],
     cols: &'a [usize],
     channels: usize,
+    /// The first column when the columns are one run (the patch lies
+    /// inside the image) and the frame's pixels can be copied as they are.
+    run: Option<usize>,
 }
 
 impl RowSource for Patch<'_, '_> {
@@ -23,8 +26,12 @@ impl RowSource for Patch<'_, '_> {
         self.channels
     }
     fn read_row(&self, r: usize, out: &mut [u8]) {
-        self.frame
-            .gather_row(self.rows[r], self.cols, self.channels, out);
+        match self.run {
+            Some(first) => self.frame.copy_run(self.rows[r], first, out),
+            None => self
+                .frame
+                .gather_row(self.rows[r], self.cols, self.channels, out),
+        }
     }
 }
 
@@ -62,11 +69,13 @@ impl Sampler {
     ) {
         axis(&mut self.rows, centre[0], patch[0], frame.height());
         axis(&mut self.cols, centre[1], patch[1], frame.width());
+        let is_run = self.cols.windows(2).all(|w| w[1] == w[0] + 1);
         let src = Patch {
             frame,
             rows: &self.rows,
             cols: &self.cols,
             channels,
+            run: (self.cols.first().copied()).filter(|_| is_run && frame.copies_as_is(channels)),
         };
         self.resizer.resize(&src, out_size[0], out_size[1], out);
     }

@@ -1,0 +1,89 @@
+//! `ibri bench`: the tracker's speed on one core, per stage and sequence.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+
+use super::TrackerArgs;
+use crate::dataset;
+use crate::eval::bench::{self, BenchReport};
+
+#[derive(Debug, Args)]
+pub(crate) struct BenchArgs {
+    /// Sequence folders, or folders of sequence folders [default: the dev
+    /// sequences under $IBRI_DATA/sequences].
+    sequences: Vec<PathBuf>,
+    #[command(flatten)]
+    tracker: TrackerArgs,
+    /// Print one JSON object (`sequences`: name -> fps and per-stage
+    /// milliseconds, `median_fps`) instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// The core to run on [default: the last one this process may use].
+    #[arg(long)]
+    core: Option<usize>,
+}
+
+pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
+    let roots = if a.sequences.is_empty() {
+        vec![dataset::data_root().join("sequences")]
+    } else {
+        a.sequences.clone()
+    };
+    let mut seqs = Vec::new();
+    for r in &roots {
+        seqs.extend(dataset::discover(r)?);
+    }
+    let params = a.tracker.params()?;
+    let (table, missing) = a.tracker.colornames(&params);
+    let core = bench::pin_to_core(a.core).context("pinning to one core")?;
+    if !a.json {
+        println!(
+            "preset {}, one core (cpu {core}), frames decoded first; ms per frame:",
+            a.tracker.preset
+        );
+        println!(
+            "{:<14} {:>6} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8}",
+            "sequence", "frames", "fps", "features", "fft", "detection", "scale", "training"
+        );
+    }
+    let mut sequences = BTreeMap::new();
+    for seq in &seqs {
+        let speed = bench::bench_sequence(&params, table.clone(), seq)
+            .map_err(|e| super::run_error(e, &missing))?;
+        if !a.json {
+            let s = &speed.stages_ms;
+            println!(
+                "{:<14} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>8.3} {:>8.3}",
+                seq.name,
+                speed.updates,
+                speed.fps,
+                s.features,
+                s.fft,
+                s.detection,
+                s.scale,
+                s.training
+            );
+        }
+        sequences.insert(seq.name.clone(), speed);
+    }
+    let fps: Vec<f64> = sequences.values().map(|s| s.fps).collect();
+    let report = BenchReport {
+        preset: a.tracker.preset.clone(),
+        core,
+        median_fps: bench::median(&fps),
+        sequences,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "median {:.1} fps over {} sequences",
+            report.median_fps,
+            fps.len()
+        );
+    }
+    Ok(())
+}

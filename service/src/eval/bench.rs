@@ -1,0 +1,109 @@
+//! Tracker speed on one core: frames decoded beforehand, only the update
+//! calls timed, per stage and per sequence (what `ibri bench` prints).
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use super::run::{decode_all, run_decoded, RunError};
+use crate::dataset::Sequence;
+use crate::tracker::{ColorNames, Params, StageTimes};
+
+/// Mean milliseconds per update of each stage.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct StageMillis {
+    pub features: f64,
+    pub fft: f64,
+    pub detection: f64,
+    pub scale: f64,
+    pub training: f64,
+}
+
+impl StageMillis {
+    fn per_update(t: &StageTimes, updates: usize) -> StageMillis {
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3 / updates.max(1) as f64;
+        StageMillis {
+            features: ms(t.features),
+            fft: ms(t.fft),
+            detection: ms(t.detection),
+            scale: ms(t.scale),
+            training: ms(t.training),
+        }
+    }
+}
+
+/// One sequence's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct SequenceSpeed {
+    /// Update calls timed (frames after the first).
+    pub updates: usize,
+    pub fps: f64,
+    pub stages_ms: StageMillis,
+}
+
+/// Every sequence's figures and their median.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub preset: String,
+    /// The core the run was pinned to.
+    pub core: usize,
+    pub sequences: BTreeMap<String, SequenceSpeed>,
+    pub median_fps: f64,
+}
+
+/// Pins the calling thread to `core`, by default the last core it may run
+/// on; the core's number.
+pub fn pin_to_core(core: Option<usize>) -> std::io::Result<usize> {
+    let allowed = rustix::thread::sched_getaffinity(None)?;
+    let core = match core {
+        Some(c) => c,
+        None => (0..rustix::thread::CpuSet::MAX_CPU)
+            .rev()
+            .find(|&c| allowed.is_set(c))
+            .unwrap_or(0),
+    };
+    let mut set = rustix::thread::CpuSet::new();
+    set.set(core);
+    rustix::thread::sched_setaffinity(None, &set)?;
+    Ok(core)
+}
+
+/// Times the tracker on one sequence (decoding first, not timed).
+pub fn bench_sequence(
+    params: &Params,
+    colornames: Option<Arc<ColorNames>>,
+    seq: &Sequence,
+) -> Result<SequenceSpeed, RunError> {
+    let frames = decode_all(seq)?;
+    let run = run_decoded(params, colornames, seq, &frames)?;
+    let updates = run.boxes.len().saturating_sub(1);
+    Ok(SequenceSpeed {
+        updates,
+        fps: run.fps(),
+        stages_ms: StageMillis::per_update(&run.stages, updates),
+    })
+}
+
+/// The median of `values` (the mean of the middle two for an even count).
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => (v[n / 2 - 1] + v[n / 2]) / 2.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&[]), 0.0);
+    }
+}
