@@ -11,6 +11,7 @@
 use rustfft::num_complex::{Complex32, Complex64};
 
 use super::filter::Crop;
+use super::planes::Planes;
 
 #[derive(Debug)]
 pub(crate) struct CropDft {
@@ -18,21 +19,21 @@ pub(crate) struct CropDft {
     /// The support as it is applied: transposed when `transposed`.
     crop: Crop,
     transposed: bool,
-    /// The transposed input and output when `transposed`.
-    t_in: Vec<Complex32>,
-    t_out: Vec<Complex32>,
-    /// `e^{+2 pi i u r / n} / n^2` for the support rows r: `rows x n`.
-    inv_rows: Vec<Complex32>,
-    /// `e^{+2 pi i v c / n}` for the support columns c: `cols x n`.
-    inv_cols: Vec<Complex32>,
-    /// `e^{-2 pi i v c / n}` for the support columns c: `cols x n`.
-    fwd_cols: Vec<Complex32>,
-    /// `e^{-2 pi i u r / n}` for the support rows r: `n x rows`.
-    fwd_rows: Vec<Complex32>,
-    /// Support rows of the half-transformed array: `rows x n`.
-    partial: Vec<Complex32>,
-    /// The spatial values on the support: `rows x cols`.
-    support: Vec<Complex32>,
+    /// Twiddles, each as real and imaginary planes: `e^{+2 pi i u r / n} /
+    /// n^2` for the support rows r (`rows x n`), `e^{+2 pi i v c / n}` and
+    /// `e^{-2 pi i v c / n}` for the support columns c (`cols x n`), and
+    /// `e^{-2 pi i u r / n}` (`n x rows`).
+    inv_rows: Planes,
+    inv_cols: Planes,
+    fwd_cols: Planes,
+    fwd_rows: Planes,
+    /// The input (transposed when `transposed`), the support rows of the
+    /// half-transformed array (`rows x n`), the spatial support (`rows x
+    /// cols`) and the output before it is interleaved (`n x n`).
+    input: Planes,
+    partial: Planes,
+    support: Planes,
+    output: Planes,
 }
 
 impl CropDft {
@@ -57,35 +58,29 @@ impl CropDft {
         let inv_scale = 1.0 / (n * n) as f64;
         let rows: Vec<usize> = (crop.r0..crop.r0 + crop.rows).collect();
         let cols: Vec<usize> = (crop.c0..crop.c0 + crop.cols).collect();
-        let z = Complex32::default();
-        let buffer = if transposed {
-            vec![z; n * n]
-        } else {
-            Vec::new()
-        };
         CropDft {
             n,
             crop,
             transposed,
-            t_in: buffer.clone(),
-            t_out: buffer,
-            inv_rows: rows
-                .iter()
-                .flat_map(|&r| (0..n).map(move |u| w(u * r, 1.0, inv_scale)))
-                .collect(),
-            inv_cols: cols
-                .iter()
-                .flat_map(|&c| (0..n).map(move |v| w(v * c, 1.0, 1.0)))
-                .collect(),
-            fwd_cols: cols
-                .iter()
-                .flat_map(|&c| (0..n).map(move |v| w(v * c, -1.0, 1.0)))
-                .collect(),
-            fwd_rows: (0..n)
-                .flat_map(|u| rows.iter().map(move |&r| w(u * r, -1.0, 1.0)))
-                .collect(),
-            partial: vec![z; crop.rows * n],
-            support: vec![z; crop.rows * crop.cols],
+            inv_rows: Planes::from_iter(
+                rows.iter()
+                    .flat_map(|&r| (0..n).map(move |u| w(u * r, 1.0, inv_scale))),
+            ),
+            inv_cols: Planes::from_iter(
+                cols.iter()
+                    .flat_map(|&c| (0..n).map(move |v| w(v * c, 1.0, 1.0))),
+            ),
+            fwd_cols: Planes::from_iter(
+                cols.iter()
+                    .flat_map(|&c| (0..n).map(move |v| w(v * c, -1.0, 1.0))),
+            ),
+            fwd_rows: Planes::from_iter(
+                (0..n).flat_map(|u| rows.iter().map(move |&r| w(u * r, -1.0, 1.0))),
+            ),
+            input: Planes::zeros(n * n),
+            partial: Planes::zeros(crop.rows * n),
+            support: Planes::zeros(crop.rows * crop.cols),
+            output: Planes::zeros(n * n),
         }
     }
 
@@ -103,90 +98,129 @@ impl CropDft {
         }
     }
 
-    /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum `m`.
-    pub(crate) fn project(&mut self, m: &[Complex32], scale: f32, out: &mut [Complex32]) {
+    /// `out = DFT(scale * P(IDFT(m)))` for the `n x n` spectrum at offset
+    /// `at` of `m`, written at the same offset of `out`.
+    pub(crate) fn project(&mut self, m: &Planes, at: usize, scale: f32, out: &mut Planes) {
+        let n = self.n;
+        let t = n * n;
         if self.transposed {
-            let (mut t_in, mut t_out) = (
-                std::mem::take(&mut self.t_in),
-                std::mem::take(&mut self.t_out),
-            );
-            transpose(m, &mut t_in, self.n);
-            self.project_rows(&t_in, scale, &mut t_out);
-            transpose(&t_out, out, self.n);
-            (self.t_in, self.t_out) = (t_in, t_out);
+            transpose(m.range(at..at + t), self.input.range_mut(0..t), n);
         } else {
-            self.project_rows(m, scale, out);
+            self.input.re.copy_from_slice(&m.re[at..at + t]);
+            self.input.im.copy_from_slice(&m.im[at..at + t]);
+        }
+        self.project_planes(scale);
+        if self.transposed {
+            transpose(self.output.range(0..t), out.range_mut(at..at + t), n);
+        } else {
+            out.re[at..at + t].copy_from_slice(&self.output.re);
+            out.im[at..at + t].copy_from_slice(&self.output.im);
         }
     }
 
-    /// [`Self::project`] with the support's rows as the shorter side.
-    fn project_rows(&mut self, m: &[Complex32], scale: f32, out: &mut [Complex32]) {
+    /// [`Self::project`] on the planes, the support's rows being the
+    /// shorter side.
+    fn project_planes(&mut self, scale: f32) {
         let (n, rows, cols) = (self.n, self.crop.rows, self.crop.cols);
+        let (input, partial, support, output) = (
+            &self.input,
+            &mut self.partial,
+            &mut self.support,
+            &mut self.output,
+        );
         // Inverse over u, only for the support rows: partial[i][v].
-        for (p, e) in self
-            .partial
-            .chunks_exact_mut(n)
-            .zip(self.inv_rows.chunks_exact(n))
-        {
-            p.fill(Complex32::default());
-            for (mu, &eu) in m.chunks_exact(n).zip(e) {
-                axpy(p, eu, mu);
-            }
+        for i in 0..rows {
+            let coeffs = self.inv_rows.range(i * n..(i + 1) * n);
+            combine(
+                partial.range_mut(i * n..(i + 1) * n),
+                coeffs,
+                input.all(),
+                n,
+            );
         }
         // Inverse over v at the support columns, times the w-step scale.
-        for (s, p) in self
-            .support
-            .chunks_exact_mut(cols)
-            .zip(self.partial.chunks_exact(n))
-        {
-            for (sj, e) in s.iter_mut().zip(self.inv_cols.chunks_exact(n)) {
-                *sj = dot(p, e) * scale;
+        for i in 0..rows {
+            let (pr, pi) = partial.range(i * n..(i + 1) * n);
+            for j in 0..cols {
+                let (er, ei) = self.inv_cols.range(j * n..(j + 1) * n);
+                let (mut sr, mut si) = (0.0f32, 0.0f32);
+                for v in 0..n {
+                    sr += pr[v] * er[v] - pi[v] * ei[v];
+                    si += pr[v] * ei[v] + pi[v] * er[v];
+                }
+                support.set(i * cols + j, Complex32::new(sr, si) * scale);
             }
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        for (p, s) in self
-            .partial
-            .chunks_exact_mut(n)
-            .zip(self.support.chunks_exact(cols))
-        {
-            p.fill(Complex32::default());
-            for (&sj, e) in s.iter().zip(self.fwd_cols.chunks_exact(n)) {
-                axpy(p, sj, e);
+        for i in 0..rows {
+            let coeffs = support.range(i * cols..(i + 1) * cols);
+            combine(
+                partial.range_mut(i * n..(i + 1) * n),
+                coeffs,
+                self.fwd_cols.all(),
+                n,
+            );
+        }
+        // Forward over r: output[u][v] = sum_i e^{-i u r_i} partial[i][v].
+        for u in 0..n {
+            let coeffs = self.fwd_rows.range(u * rows..(u + 1) * rows);
+            combine(
+                output.range_mut(u * n..(u + 1) * n),
+                coeffs,
+                partial.all(),
+                n,
+            );
+        }
+    }
+}
+
+/// `dst = src^T` for `n x n` planes.
+fn transpose(src: (&[f32], &[f32]), dst: (&mut [f32], &mut [f32]), n: usize) {
+    for (s, d) in [(src.0, dst.0), (src.1, dst.1)] {
+        for (r, row) in s.chunks_exact(n).enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                d[c * n + r] = v;
             }
         }
-        // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
-        for (o, e) in out
-            .chunks_exact_mut(n)
-            .zip(self.fwd_rows.chunks_exact(rows))
-        {
-            o.fill(Complex32::default());
-            for (&eu, p) in e.iter().zip(self.partial.chunks_exact(n)) {
-                axpy(o, eu, p);
+    }
+}
+
+/// `out = sum_j a_j x_j`, `x_j` being the row at `j * stride` of `x`: the
+/// complex products spelled out as `Complex32` computes them, summed in
+/// order of j. Blocks of columns are summed in registers so that each term
+/// costs loads only.
+#[inline]
+fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
+    const W: usize = 8;
+    let (out_re, out_im) = out;
+    let len = out_re.len();
+    let terms = a.0.len();
+    let mut k0 = 0;
+    while k0 + W <= len {
+        let (mut sr, mut si) = ([0.0f32; W], [0.0f32; W]);
+        for j in 0..terms {
+            let (ar, ai) = (a.0[j], a.1[j]);
+            let base = j * stride + k0;
+            let (xr, xi) = (&x.0[base..base + W], &x.1[base..base + W]);
+            for l in 0..W {
+                sr[l] += ar * xr[l] - ai * xi[l];
+                si[l] += ar * xi[l] + ai * xr[l];
             }
         }
+        out_re[k0..k0 + W].copy_from_slice(&sr);
+        out_im[k0..k0 + W].copy_from_slice(&si);
+        k0 += W;
     }
-}
-
-fn transpose(src: &[Complex32], dst: &mut [Complex32], n: usize) {
-    for r in 0..n {
-        for c in 0..n {
-            dst[c * n + r] = src[r * n + c];
+    for k in k0..len {
+        let (mut sr, mut si) = (0.0f32, 0.0f32);
+        for j in 0..terms {
+            let (ar, ai) = (a.0[j], a.1[j]);
+            let (xr, xi) = (x.0[j * stride + k], x.1[j * stride + k]);
+            sr += ar * xr - ai * xi;
+            si += ar * xi + ai * xr;
         }
+        (out_re[k], out_im[k]) = (sr, si);
     }
-}
-
-/// `y += a * x`.
-#[inline]
-fn axpy(y: &mut [Complex32], a: Complex32, x: &[Complex32]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * *xi;
-    }
-}
-
-/// `sum x_k * w_k`.
-#[inline]
-fn dot(x: &[Complex32], w: &[Complex32]) -> Complex32 {
-    x.iter().zip(w).map(|(a, b)| a * b).sum()
 }
 
 #[cfg(test)]
@@ -225,10 +259,11 @@ mod tests {
                 }
             }
             fft.forward(&mut want);
-            let mut got = vec![Complex32::default(); n * n];
+            let mut got = Planes::zeros(n * n);
             let mut dft = CropDft::new(n, crop);
             assert_eq!(dft.crop(), crop);
-            dft.project(&m, scale, &mut got);
+            dft.project(&Planes::from_iter(m.iter().copied()), 0, scale, &mut got);
+            let got: Vec<Complex32> = (0..n * n).map(|k| got.at(k)).collect();
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");

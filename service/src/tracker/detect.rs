@@ -74,7 +74,7 @@ pub(crate) fn symmetric_inverse(
 
 /// Result of the sub-cell peak search.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Peak {
+pub struct Peak {
     /// Displacement in cells (row, col), wrapped into [-n/2, n/2).
     pub disp: [f64; 2],
     /// Response value at the integer peak.
@@ -88,7 +88,7 @@ pub(crate) struct Peak {
 
 /// Newton refinement of the integer peak of `resp` on the trigonometric
 /// interpolant of `rf` (spec 9.3).
-pub(crate) fn refine_peak(
+pub fn refine_peak(
     rf: &[Complex32],
     resp: &[f32],
     n: usize,
@@ -179,7 +179,7 @@ pub(crate) fn refine_peak(
 
 /// Buffers of [`refine_peak`].
 #[derive(Debug, Default)]
-pub(crate) struct NewtonScratch {
+pub struct NewtonScratch {
     kf: Vec<f64>,
     er: Vec<Complex64>,
     rowsum: Vec<Complex64>,

@@ -7,11 +7,12 @@ use super::crop_dft::CropDft;
 #[cfg(test)]
 use super::fft::Fft2;
 use super::params::Params;
+use super::planes::Planes;
 
 /// The target-sized support of the filter (matrix P of the paper), centred
 /// in the `n x n` grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Crop {
+pub struct Crop {
     pub r0: usize,
     pub c0: usize,
     pub rows: usize,
@@ -20,7 +21,7 @@ pub(crate) struct Crop {
 
 impl Crop {
     /// `(fh, fw)` cells, clamped to 1..=n (spec 14).
-    pub(crate) fn centred(n: usize, fh: usize, fw: usize) -> Crop {
+    pub fn centred(n: usize, fh: usize, fw: usize) -> Crop {
         let (rows, cols) = (fh.clamp(1, n), fw.clamp(1, n));
         Crop {
             r0: n / 2 - rows / 2,
@@ -31,38 +32,48 @@ impl Crop {
     }
 }
 
-/// ADMM state and buffers, sized once per tracker.
+/// ADMM state and buffers, sized once per tracker. The iterations run on
+/// [`Planes`]; the inputs and the filter are interleaved like every other
+/// spectrum of the tracker.
 #[derive(Debug)]
-pub(crate) struct Admm {
+pub struct Admm {
     n: usize,
     channels: usize,
     /// The learned filter (the last Q of the iterations), `channels x n x n`.
-    pub(crate) q: Vec<Complex32>,
-    h: Vec<Complex32>,
-    l: Vec<Complex32>,
+    pub q: Vec<Complex32>,
+    x: Planes,
+    yhat: Planes,
+    g: Planes,
+    qp: Planes,
+    h: Planes,
+    l: Planes,
     sxx: Vec<f32>,
-    slx: Vec<Complex32>,
-    shx: Vec<Complex32>,
-    common: Vec<Complex32>,
-    spatial: Vec<Complex32>,
+    slx: Planes,
+    shx: Planes,
+    common: Planes,
+    spatial: Planes,
     projection: CropDft,
 }
 
 impl Admm {
-    pub(crate) fn new(n: usize, channels: usize, crop: Crop) -> Admm {
+    pub fn new(n: usize, channels: usize, crop: Crop) -> Admm {
         let t = n * n;
-        let z = Complex32::default();
+        let all = channels * t;
         Admm {
             n,
             channels,
-            q: vec![z; channels * t],
-            h: vec![z; channels * t],
-            l: vec![z; channels * t],
+            q: vec![Complex32::default(); all],
+            x: Planes::zeros(all),
+            yhat: Planes::zeros(t),
+            g: Planes::zeros(t),
+            qp: Planes::zeros(all),
+            h: Planes::zeros(all),
+            l: Planes::zeros(all),
             sxx: vec![0.0; t],
-            slx: vec![z; t],
-            shx: vec![z; t],
-            common: vec![z; t],
-            spatial: vec![z; t],
+            slx: Planes::zeros(t),
+            shx: Planes::zeros(t),
+            common: Planes::zeros(t),
+            spatial: Planes::zeros(all),
             projection: CropDft::new(n, crop),
         }
     }
@@ -75,7 +86,7 @@ impl Admm {
     /// Trains the filter on the model spectrum `x` with label spectrum
     /// `yhat`, history term `g` and `c = 1 + sum gamma`; the result is in
     /// `self.q`.
-    pub(crate) fn train(
+    pub fn train(
         &mut self,
         x: &[Complex32],
         yhat: &[Complex32],
@@ -85,13 +96,17 @@ impl Admm {
     ) {
         let t = self.n * self.n;
         let tf = t as f64;
-        self.q.fill(Complex32::default());
-        self.h.fill(Complex32::default());
-        self.l.fill(Complex32::default());
+        self.x.load(x);
+        self.yhat.load(yhat);
+        self.g.load(g);
+        for v in [&mut self.h, &mut self.l] {
+            v.re.fill(0.0);
+            v.im.fill(0.0);
+        }
         self.sxx.fill(0.0);
-        for xd in x.chunks_exact(t) {
-            for (s, v) in self.sxx.iter_mut().zip(xd) {
-                *s += v.norm_sqr();
+        for (xr, xi) in self.x.re.chunks_exact(t).zip(self.x.im.chunks_exact(t)) {
+            for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
+                *s += r * r + i * i;
             }
         }
         let inv_t = (1.0 / tf) as f32;
@@ -99,58 +114,128 @@ impl Admm {
         for it in 0..p.admm_iterations {
             let muf = mu as f32;
             let b_add = (tf * mu / c) as f32;
-            self.slx.fill(Complex32::default());
-            self.shx.fill(Complex32::default());
-            for ((xd, ld), hd) in x
-                .chunks_exact(t)
-                .zip(self.l.chunks_exact(t))
-                .zip(self.h.chunks_exact(t))
-            {
-                for i in 0..t {
-                    let xc = xd[i].conj();
-                    self.slx[i] += xc * ld[i];
-                    self.shx[i] += xc * hd[i];
-                }
-            }
-            for i in 0..t {
-                let s = self.sxx[i];
-                let b = s + b_add;
-                self.common[i] =
-                    (yhat[i] * (s * inv_t) + g[i] * s - self.slx[i] + self.shx[i] * muf) / b;
-            }
-            let inv_mu = 1.0 / muf;
-            for ((qd, xd), (ld, hd)) in self
-                .q
-                .chunks_exact_mut(t)
-                .zip(x.chunks_exact(t))
-                .zip(self.l.chunks_exact(t).zip(self.h.chunks_exact(t)))
-            {
-                for i in 0..t {
-                    let v = yhat[i] * xd[i] * inv_t + g[i] * xd[i] - ld[i] + hd[i] * muf;
-                    qd[i] = (v - xd[i] * self.common[i]) * inv_mu;
-                }
-            }
+            self.correlations(t);
+            self.common_term(t, muf, b_add, inv_t);
+            self.q_step(t, muf, inv_t);
             // The last Q is the filter: the w-step and multiplier update
             // after it would not change it.
             if it + 1 == p.admm_iterations {
                 break;
             }
             let w_scale = (tf / (mu * tf + p.admm_lambda)) as f32;
+            for (s, (&q, &l)) in self
+                .spatial
+                .re
+                .iter_mut()
+                .zip(self.qp.re.iter().zip(&self.l.re))
+            {
+                *s = q * muf + l;
+            }
+            for (s, (&q, &l)) in self
+                .spatial
+                .im
+                .iter_mut()
+                .zip(self.qp.im.iter().zip(&self.l.im))
+            {
+                *s = q * muf + l;
+            }
             for d in 0..self.channels {
-                let (qd, hd, ld) = (
-                    &self.q[d * t..][..t],
-                    &mut self.h[d * t..][..t],
-                    &mut self.l[d * t..][..t],
-                );
-                for i in 0..t {
-                    self.spatial[i] = qd[i] * muf + ld[i];
-                }
-                self.projection.project(&self.spatial, w_scale, hd);
-                for i in 0..t {
-                    ld[i] += (qd[i] - hd[i]) * muf;
+                self.projection
+                    .project(&self.spatial, d * t, w_scale, &mut self.h);
+            }
+            for (l, q, h) in [
+                (&mut self.l.re, &self.qp.re, &self.h.re),
+                (&mut self.l.im, &self.qp.im, &self.h.im),
+            ] {
+                for (l, (&q, &h)) in l.iter_mut().zip(q.iter().zip(h.iter())) {
+                    *l += (q - h) * muf;
                 }
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
+        }
+        self.qp.store(&mut self.q);
+    }
+
+    /// `slx = sum_d conj(x_d) l_d`, `shx = sum_d conj(x_d) h_d`.
+    fn correlations(&mut self, t: usize) {
+        for v in [&mut self.slx, &mut self.shx] {
+            v.re.fill(0.0);
+            v.im.fill(0.0);
+        }
+        // Every slice cut to `t` so that the loops run without bounds checks.
+        let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
+        let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
+        for d in 0..self.channels {
+            let r = d * t..(d + 1) * t;
+            let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
+            let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
+            let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
+            for i in 0..t {
+                // conj(x) * v, as Complex32 computes it.
+                let (ar, ai) = (xr[i], -xi[i]);
+                slr[i] += ar * lr[i] - ai * li[i];
+                sli[i] += ar * li[i] + ai * lr[i];
+                shr[i] += ar * hr[i] - ai * hi[i];
+                shi[i] += ar * hi[i] + ai * hr[i];
+            }
+        }
+    }
+
+    /// `(yhat Sxx / T + G Sxx - Slx + mu Shx) / B`, the Sherman-Morrison
+    /// term shared by the channels.
+    fn common_term(&mut self, t: usize, muf: f32, b_add: f32, inv_t: f32) {
+        let (yr, yi, gr, gi) = (
+            &self.yhat.re[..t],
+            &self.yhat.im[..t],
+            &self.g.re[..t],
+            &self.g.im[..t],
+        );
+        let (slr, sli, shr, shi) = (
+            &self.slx.re[..t],
+            &self.slx.im[..t],
+            &self.shx.re[..t],
+            &self.shx.im[..t],
+        );
+        let sxx = &self.sxx[..t];
+        let (cr, ci) = (&mut self.common.re[..t], &mut self.common.im[..t]);
+        for i in 0..t {
+            let s = sxx[i];
+            let b = s + b_add;
+            let k = s * inv_t;
+            cr[i] = (yr[i] * k + gr[i] * s - slr[i] + shr[i] * muf) / b;
+            ci[i] = (yi[i] * k + gi[i] * s - sli[i] + shi[i] * muf) / b;
+        }
+    }
+
+    /// `Q_d = (yhat x_d / T + G x_d - L_d + mu H_d - x_d common) / mu`.
+    fn q_step(&mut self, t: usize, muf: f32, inv_t: f32) {
+        let inv_mu = 1.0 / muf;
+        let (yr, yi, gr, gi) = (
+            &self.yhat.re[..t],
+            &self.yhat.im[..t],
+            &self.g.re[..t],
+            &self.g.im[..t],
+        );
+        let (cr, ci) = (&self.common.re[..t], &self.common.im[..t]);
+        for d in 0..self.channels {
+            let r = d * t..(d + 1) * t;
+            let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
+            let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
+            let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
+            let (qr, qi) = (&mut self.qp.re[r.clone()], &mut self.qp.im[r]);
+            for i in 0..t {
+                let (x_r, x_i) = (xr[i], xi[i]);
+                let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
+                let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
+                let gx_r = gr[i] * x_r - gi[i] * x_i;
+                let gx_i = gr[i] * x_i + gi[i] * x_r;
+                let v_r = yx_r + gx_r - lr[i] + hr[i] * muf;
+                let v_i = yx_i + gx_i - li[i] + hi[i] * muf;
+                let xc_r = x_r * cr[i] - x_i * ci[i];
+                let xc_i = x_r * ci[i] + x_i * cr[i];
+                qr[i] = (v_r - xc_r) * inv_mu;
+                qi[i] = (v_i - xc_i) * inv_mu;
+            }
         }
     }
 }

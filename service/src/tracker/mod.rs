@@ -16,12 +16,13 @@ mod bucketing;
 #[cfg(test)]
 mod checkpoints;
 mod crop_dft;
-mod detect;
-mod fft;
-mod filter;
+pub mod detect;
+pub mod fft;
+pub mod filter;
 mod history;
+mod planes;
 mod resize;
-mod sample;
+pub mod sample;
 mod scale;
 
 use std::sync::Arc;
@@ -383,8 +384,17 @@ impl Tracker {
                 .and(&feat)
                 .and(&self.window)
                 .for_each(|s, &f, &w| *s = Complex32::new(f * w, 0.0));
-            self.fft
-                .forward(spec.as_slice_mut().expect("standard layout"));
+        }
+        // Features are real: two channels per complex transform.
+        let t = g.n * g.n;
+        let mut pairs = flat_mut(&mut self.sample).chunks_exact_mut(2 * t);
+        for pair in &mut pairs {
+            let (a, b) = pair.split_at_mut(t);
+            self.fft.forward_real_pair(a, b);
+        }
+        let odd = pairs.into_remainder();
+        if !odd.is_empty() {
+            self.fft.forward(odd);
         }
         self.sample_at = Some((centre, csf));
         times.fft += clock.elapsed();

@@ -37,7 +37,7 @@ impl RowSource for Patch<'_, '_> {
 
 /// Extracts and resizes patches; owns its tables and resize buffers.
 #[derive(Debug, Default)]
-pub(crate) struct Sampler {
+pub struct Sampler {
     rows: Vec<usize>,
     cols: Vec<usize>,
     resizer: Resizer,
@@ -58,7 +58,7 @@ impl Sampler {
     /// `centre` (row, col), resized to `out_rows x out_cols` into `out`
     /// (interleaved, `channels` 3 or 1).
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn sample(
+    pub fn sample(
         &mut self,
         frame: &Frame<'_>,
         centre: [i64; 2],

@@ -82,25 +82,33 @@ impl Fhog {
         let o_mult = BINS as f32 / (2.0 * PI);
         self.mag.resize(h * w, 0.0);
         self.bin.resize(h * w, 0);
-        let at = |r: usize, x: usize, ch: usize| img[(r * w + x) * c + ch] as f32;
-        // Central differences inside, one-sided at the borders.
-        let diff = |n: usize, i: usize, get: &dyn Fn(usize) -> f32| -> f32 {
+        // Central differences inside, one-sided at the borders: the two
+        // neighbours and the factor of an index (multiplying by 1 is exact).
+        let neighbours = |n: usize, i: usize| -> (usize, usize, f32) {
             if n < 2 {
-                0.0
+                (0, 0, 0.0)
             } else if i == 0 {
-                get(1) - get(0)
+                (1, 0, 1.0)
             } else if i == n - 1 {
-                get(n - 1) - get(n - 2)
+                (n - 1, n - 2, 1.0)
             } else {
-                (get(i + 1) - get(i - 1)) * 0.5
+                (i + 1, i - 1, 0.5)
             }
         };
+        let line = w * c;
         for r in 0..h {
+            let (down, up, fy) = neighbours(h, r);
+            let (row, row_d, row_u) = (
+                &img[r * line..][..line],
+                &img[down * line..][..line],
+                &img[up * line..][..line],
+            );
             for x in 0..w {
+                let (right, left, fx) = neighbours(w, x);
                 let (mut gx, mut gy, mut m2) = (0.0f32, 0.0f32, -1.0f32);
                 for ch in 0..c {
-                    let dx = diff(w, x, &|i| at(r, i, ch));
-                    let dy = diff(h, r, &|i| at(i, x, ch));
+                    let dx = (row[right * c + ch] as f32 - row[left * c + ch] as f32) * fx;
+                    let dy = (row_d[x * c + ch] as f32 - row_u[x * c + ch] as f32) * fy;
                     let m = dx * dx + dy * dy;
                     if m > m2 {
                         (gx, gy, m2) = (dx, dy, m);
