@@ -10,24 +10,23 @@ use std::time::{Duration, Instant};
 use ibri_client::Client;
 use ibri_proto::Instance;
 
-/// The `ibri` binary: `$IBRI_BIN`, else beside the test executable's
-/// `deps/` folder (where `cargo test --workspace` builds it).
+/// The `ibri` binary: `$IBRI_BIN`, else beside this executable (the soak
+/// program) or beside its `deps/` folder (the tests), where `cargo test
+/// --workspace` and `cargo build` put it.
 pub fn ibri_bin() -> PathBuf {
     if let Some(p) = std::env::var_os("IBRI_BIN") {
         return p.into();
     }
-    let exe = std::env::current_exe().expect("test executable");
-    let dir = exe
+    let exe = std::env::current_exe().expect("own executable");
+    let beside = exe.parent().map(|d| d.join("ibri"));
+    let above = exe
         .parent()
         .and_then(|d| d.parent())
-        .expect("target folder");
-    let bin = dir.join("ibri");
-    assert!(
-        bin.exists(),
-        "{} not built: run the tests with `cargo test --workspace`",
-        bin.display()
-    );
-    bin
+        .map(|d| d.join("ibri"));
+    let found = [beside, above].into_iter().flatten().find(|p| p.exists());
+    found.unwrap_or_else(|| {
+        panic!("the ibri binary is not built: run `cargo build --workspace` (or set IBRI_BIN)")
+    })
 }
 
 /// A unique instance for one test, whose shared-memory leftovers are
@@ -121,6 +120,32 @@ impl Drop for Process {
             let _ = self.child.wait();
         }
     }
+}
+
+/// Resident memory of process `pid` in KiB (0 if it cannot be read).
+pub fn rss_kib(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
+/// CPU time (user + system) of process `pid` in seconds (0 if unreadable).
+pub fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // Fields after the parenthesised command name; utime and stime are 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<u64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let ticks = f.iter().sum::<u64>() as f64;
+    ticks / rustix::param::clock_ticks_per_second() as f64
 }
 
 /// The Color Names table of the dev data.

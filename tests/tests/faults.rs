@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use ibri_client::{Client, Updates};
 use ibri_proto::TrackStatus;
 use ibri_service::dataset::Sequence;
-use ibri_tests::{camera, daemon, start_target, synth, Process, TestInstance};
+use ibri_tests::{camera, daemon, rss_kib, start_target, synth, Process, TestInstance};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use rustix::process::Signal;
@@ -237,16 +237,6 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
     let info = c.list_targets().unwrap();
     assert_eq!(info.len(), 1);
     assert!(info[0].frames_processed > 300);
-}
-
-fn rss_kib(pid: u32) -> u64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    status
-        .lines()
-        .find(|l| l.starts_with("VmRSS:"))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0)
 }
 
 #[test]

@@ -33,6 +33,15 @@ pub(crate) struct CameraArgs {
     /// Seconds to wait for readers, targets and updates.
     #[arg(long, default_value_t = 30.0)]
     timeout: f64,
+    /// Replay the sequence in a loop for this many seconds instead of once
+    /// (its frames are decoded once, up front).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+fn seconds(v: f64, what: &str) -> anyhow::Result<Duration> {
+    Duration::try_from_secs_f64(v)
+        .map_err(|_| anyhow::anyhow!("{what} {v}: not a number of seconds"))
 }
 
 pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
@@ -43,7 +52,8 @@ pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
         wait_targets: a.wait_targets,
         lockstep: a.lockstep,
         no_wait: a.no_wait,
-        timeout: Duration::from_secs_f64(a.timeout),
+        timeout: seconds(a.timeout, "--timeout")?,
+        duration: a.duration.map(|d| seconds(d, "--duration")).transpose()?,
     };
     let n = replay(&instance, &a.name, &seq, &opts)?;
     eprintln!("camera {}: published {n} frames of {}", a.name, seq.name);

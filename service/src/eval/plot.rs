@@ -139,3 +139,92 @@ pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// One sample of a soak run's timeline.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct TimelinePoint {
+    /// Seconds since the start.
+    pub t: f64,
+    /// End-to-end latency quantiles of the updates in this window (ms).
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+    /// The daemon's resident memory (MiB).
+    pub rss_mib: f64,
+}
+
+/// Draws latency (left) and memory (right) over time into `path`.
+pub fn draw_timeline(path: &Path, title: &str, points: &[TimelinePoint]) -> Result<(), PlotError> {
+    register_font()?;
+    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1400, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(&e))?;
+    let (left, right) = root.split_horizontally(700);
+    let t_max = points.last().map_or(1.0, |p| p.t).max(1.0);
+    let lat_max = points.iter().map(|p| p.p99_ms).fold(1.0, f64::max) * 1.1;
+    let mut chart = ChartBuilder::on(&left)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .caption("end-to-end latency per window", ("sans-serif", 18))
+        .build_cartesian_2d(0.0..t_max, 0.0..lat_max)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("seconds")
+        .y_desc("ms")
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (name, colour, pick) in [
+        (
+            "p50",
+            BLUE,
+            (|p: &TimelinePoint| p.p50_ms) as fn(&TimelinePoint) -> f64,
+        ),
+        ("p99", RED, |p: &TimelinePoint| p.p99_ms),
+    ] {
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().map(|p| (p.t, pick(p))),
+                colour.stroke_width(2),
+            ))
+            .map_err(|e| err(&e))?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    let rss_max = points.iter().map(|p| p.rss_mib).fold(1.0, f64::max) * 1.2;
+    let mut chart = ChartBuilder::on(&right)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .caption("daemon resident memory", ("sans-serif", 18))
+        .build_cartesian_2d(0.0..t_max, 0.0..rss_max)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("seconds")
+        .y_desc("MiB")
+        .draw()
+        .map_err(|e| err(&e))?;
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().map(|p| (p.t, p.rss_mib)),
+            GREEN.stroke_width(2),
+        ))
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

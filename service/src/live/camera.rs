@@ -26,6 +26,9 @@ pub struct ReplayOptions {
     pub no_wait: bool,
     /// How long to wait for readers, targets and updates.
     pub timeout: Duration,
+    /// Replay the sequence in a loop for this long (its frames decoded
+    /// once, up front), instead of once.
+    pub duration: Option<Duration>,
 }
 
 impl Default for ReplayOptions {
@@ -36,6 +39,7 @@ impl Default for ReplayOptions {
             lockstep: false,
             no_wait: false,
             timeout: Duration::from_secs(30),
+            duration: None,
         }
     }
 }
@@ -101,13 +105,23 @@ pub fn replay(
     } else {
         Duration::ZERO
     };
+    let looped = match opts.duration {
+        Some(_) => seq
+            .frames
+            .iter()
+            .map(|p| images::decode(p))
+            .collect::<Result<Vec<_>, _>>()?,
+        None => Vec::new(),
+    };
     let start = Instant::now();
     let mut published = 0u64;
-    for (k, path) in seq.frames.iter().enumerate() {
-        let img = if k == 0 {
-            first.clone()
-        } else {
-            images::decode(path)?
+    for k in 0.. {
+        let img = match opts.duration {
+            Some(d) if start.elapsed() >= d => break,
+            Some(_) => std::borrow::Cow::Borrowed(&looped[k % looped.len()]),
+            None if k == seq.frames.len() => break,
+            None if k == 0 => std::borrow::Cow::Borrowed(&first),
+            None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
         };
         let due = start + period * k as u32;
         if let Some(wait) = due.checked_duration_since(Instant::now()) {

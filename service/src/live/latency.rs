@@ -4,8 +4,9 @@ use hdrhistogram::Histogram;
 use ibri_proto::TrackUpdate;
 
 /// The stages a track update's telemetry splits into.
-pub const STAGES: [&str; 7] = [
+pub const STAGES: [&str; 8] = [
     "end-to-end",
+    "overhead",
     "transport",
     "queue",
     "features",
@@ -32,12 +33,17 @@ impl Default for Latency {
 
 impl Latency {
     /// Stage durations of one update, in ns, in [`STAGES`] order:
-    /// capture to box publish; publish to daemon receive; receive to
-    /// processing start; then the tracker's stages.
-    pub fn stages(u: &TrackUpdate) -> [u64; 7] {
+    /// capture to box publish; the service's overhead (frame publish to
+    /// box publish, less the tracker's compute); publish to daemon
+    /// receive; receive to processing start; then the tracker's stages.
+    pub fn stages(u: &TrackUpdate) -> [u64; 8] {
         let t = &u.telemetry;
+        let compute = t.processing_end_ns.saturating_sub(t.processing_start_ns);
         [
             t.box_publish_ns.saturating_sub(t.capture_ns),
+            t.box_publish_ns
+                .saturating_sub(t.publish_ns)
+                .saturating_sub(compute),
             t.receive_ns.saturating_sub(t.publish_ns),
             t.processing_start_ns.saturating_sub(t.receive_ns),
             t.features_ns,
@@ -56,6 +62,11 @@ impl Latency {
 
     pub fn count(&self) -> u64 {
         self.hist[0].len()
+    }
+
+    /// The histogram of stage `i` (microseconds).
+    pub fn histogram(&self, i: usize) -> &Histogram<u64> {
+        &self.hist[i]
     }
 
     /// Quantile `q` of stage `i`, in microseconds.
