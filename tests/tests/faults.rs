@@ -557,3 +557,61 @@ fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
         ))
     ));
 }
+
+#[test]
+fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
+    let t = TestInstance::new("badnum");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "cam", 300, 3);
+    // Valid parameters whose ADMM penalty overflows f32 by the third
+    // iteration: the filter turns into NaN on the first frame.
+    let bad = dir.path().join("overflowing.toml");
+    std::fs::write(
+        &bad,
+        "base = \"ibri-reference\"\nadmm_beta = 1e30\nadmm_mu_max = 1e300\n",
+    )
+    .unwrap();
+    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let _cam = camera(&t, &seq, "cam", 30);
+    let mut c = Client::connect(&t.instance)
+        .unwrap()
+        .with_timeout(Duration::from_secs(10));
+    let rect = Sequence::open(&seq).unwrap().initial_box();
+    let good = start_target(&mut c, "cam", rect, None);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let bad_id = loop {
+        match c.start_leased("cam", rect, Some(bad.to_str().unwrap()), None, None) {
+            Ok(id) => break id,
+            Err(e) => assert!(Instant::now() < deadline, "{e}"),
+        }
+    };
+    let (mut good_tracking, mut bad_lost, mut bad_tracking) = (0, 0, 0);
+    let until = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < until {
+        let Some(u) = updates.next_timeout(Duration::from_millis(100)).unwrap() else {
+            continue;
+        };
+        if u.target == good {
+            assert_eq!(u.status(), Some(TrackStatus::Tracking), "{u:?}");
+            good_tracking += 1;
+        } else if u.target == bad_id {
+            // The published box is always a real one, the last good box.
+            assert!(u.rect.is_finite(), "{u:?}");
+            match u.status() {
+                Some(TrackStatus::Lost) => bad_lost += 1,
+                Some(TrackStatus::Tracking) => bad_tracking += 1,
+                s => panic!("unexpected status {s:?}"),
+            }
+        }
+    }
+    assert!(
+        good_tracking >= 30,
+        "the good target went on: {good_tracking}"
+    );
+    assert!(bad_lost >= 30, "the bad target reports lost: {bad_lost}");
+    // Only the start frame (no update yet) can report tracking.
+    assert!(bad_tracking <= 1, "{bad_tracking}");
+    let status = c.status().unwrap();
+    assert_eq!(status.targets, 2, "{status:?}");
+}

@@ -96,6 +96,8 @@ struct Target {
     last_sequence: Option<u64>,
     processed: u64,
     skipped: u64,
+    /// The last finite box, published while the tracker's numbers are bad.
+    last_rect: Rect,
 }
 
 /// The worker's ports besides its cameras.
@@ -304,6 +306,7 @@ impl Worker {
                         last_sequence: None,
                         processed: 0,
                         skipped: 0,
+                        last_rect: rect,
                     });
                     changed = true;
                 }
@@ -529,6 +532,7 @@ impl Worker {
             match result {
                 Ok(tracker) => {
                     t.tracker = Some(tracker);
+                    t.last_rect = rect;
                     // A new tracker starts on the newest frame; for a new
                     // target the frames before it that arrived are skipped.
                     if t.last_sequence.is_none() {
@@ -571,7 +575,11 @@ impl Worker {
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
             let status = status_of(&e.rect, e.peak, frame.width(), frame.height());
-            (e.rect, status, e.confidence, e.peak, e.scale)
+            // Never a made-up box: a non-finite one is replaced by the last good one.
+            if e.rect.is_finite() {
+                t.last_rect = e.rect;
+            }
+            (t.last_rect, status, e.confidence, e.peak, e.scale)
         };
         telemetry.processing_end_ns = clock::monotonic_ns();
         let t = &self.targets[i];
