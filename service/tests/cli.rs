@@ -198,3 +198,51 @@ fn bad_presets_and_overrides_are_explained() {
     );
     assert!(!o.status.success() && text(&o).contains("missing"));
 }
+
+#[test]
+fn bench_prints_per_stage_figures_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("scenes");
+    for (name, seed) in [("a", "1"), ("b", "2"), ("c", "3")] {
+        let seq = root.join(name);
+        let o = ibri(
+            &[
+                "synth",
+                seq.to_str().unwrap(),
+                "--frames",
+                "12",
+                "--seed",
+                seed,
+            ],
+            &[],
+        );
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = ibri(&["bench", root.to_str().unwrap(), "--json"], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let seqs = v["sequences"].as_object().unwrap();
+    assert_eq!(seqs.len(), 3);
+    let mut fps: Vec<f64> = seqs
+        .values()
+        .map(|s| {
+            assert_eq!(s["updates"], 11);
+            for stage in ["features", "fft", "detection", "scale", "training"] {
+                assert!(
+                    s["stages_ms"][stage].as_f64().unwrap() > 0.0,
+                    "{stage}: {s}"
+                );
+            }
+            s["fps"].as_f64().unwrap()
+        })
+        .collect();
+    fps.sort_by(f64::total_cmp);
+    assert_eq!(v["median_fps"].as_f64().unwrap(), fps[1]);
+    // Not a sequence: a clear error, no output.
+    let o = ibri(
+        &["bench", dir.path().join("missing").to_str().unwrap()],
+        &[],
+    );
+    assert!(!o.status.success());
+    assert!(text(&o).contains("missing"), "{}", text(&o));
+}
