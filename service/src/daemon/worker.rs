@@ -458,7 +458,7 @@ impl Worker {
             warn!(camera = %cam.name, sequence = header.sequence, last = cam.last_sequence.get(), "frame out of order, ignored");
             return;
         }
-        let previous = cam.last_sequence.replace(Some(header.sequence));
+        cam.last_sequence.set(Some(header.sequence));
         let frame = match Frame::new(
             payload,
             layout.width,
@@ -472,11 +472,6 @@ impl Worker {
                 return;
             }
         };
-        // Frames this worker never took from the camera (none before the first).
-        let missed = header
-            .sequence
-            .saturating_sub(previous.unwrap_or(0))
-            .saturating_sub(1);
         let base = Telemetry {
             capture_ns: header.capture_ns,
             publish_ns: header.publish_ns,
@@ -488,8 +483,7 @@ impl Worker {
             if self.targets[i].camera != cam.name {
                 continue;
             }
-            if let Some(update) = self.track(i, &frame, header.sequence, missed, base, &mut failed)
-            {
+            if let Some(update) = self.track(i, &frame, header.sequence, base, &mut failed) {
                 self.publish(update);
             }
         }
@@ -502,7 +496,6 @@ impl Worker {
         i: usize,
         frame: &Frame<'_>,
         sequence: u64,
-        missed: u64,
         base: Telemetry,
         failed: &mut Vec<u64>,
     ) -> Option<TrackUpdate> {
@@ -535,8 +528,10 @@ impl Worker {
                     t.last_rect = rect;
                     // A new tracker starts on the newest frame; for a new
                     // target the frames before it that arrived are skipped.
+                    // Every frame of the camera before its first counts as
+                    // skipped, whether or not this worker took it.
                     if t.last_sequence.is_none() {
-                        telemetry.skipped_frames = missed;
+                        telemetry.skipped_frames = sequence.saturating_sub(1);
                     } else if let Some(last) = t.last_sequence.filter(|&l| sequence > l) {
                         telemetry.skipped_frames = sequence - last - 1;
                     }
