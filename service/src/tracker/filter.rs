@@ -99,10 +99,8 @@ impl Admm {
         self.x.load(x);
         self.yhat.load(yhat);
         self.g.load(g);
-        for v in [&mut self.h, &mut self.l] {
-            v.re.fill(0.0);
-            v.im.fill(0.0);
-        }
+        self.h.clear();
+        self.l.clear();
         self.sxx.fill(0.0);
         for (xr, xi) in self.x.re.chunks_exact(t).zip(self.x.im.chunks_exact(t)) {
             for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
@@ -158,10 +156,8 @@ impl Admm {
 
     /// `slx = sum_d conj(x_d) l_d`, `shx = sum_d conj(x_d) h_d`.
     fn correlations(&mut self, t: usize) {
-        for v in [&mut self.slx, &mut self.shx] {
-            v.re.fill(0.0);
-            v.im.fill(0.0);
-        }
+        self.slx.clear();
+        self.shx.clear();
         // Every slice cut to `t` so that the loops run without bounds checks.
         let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
         let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);

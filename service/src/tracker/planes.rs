@@ -33,6 +33,11 @@ impl Planes {
         (self.re[k], self.im[k]) = (z.re, z.im);
     }
 
+    pub(crate) fn clear(&mut self) {
+        self.re.fill(0.0);
+        self.im.fill(0.0);
+    }
+
     /// Both planes of a range.
     pub(crate) fn range(&self, r: std::ops::Range<usize>) -> (&[f32], &[f32]) {
         (&self.re[r.clone()], &self.im[r])
