@@ -1,7 +1,8 @@
 //! Deterministic synthetic aerial sequences, in the same folder format as
 //! the benchmarks: textured ground seen by a drifting camera, a small
 //! vehicle-like target with its true box, a partial occluder it passes
-//! under, and a look-alike distractor driving nearby. Tests and the demo
+//! under, a look-alike distractor driving nearby, and optionally a canopy
+//! that hides the target completely for a while. Tests and the demo
 //! use it where no real data is at hand.
 
 use std::path::Path;
@@ -31,6 +32,8 @@ pub struct SynthConfig {
     /// A full occlusion: first frame (0-based) and length. Occluded frames
     /// have no ground truth.
     pub occlusion: Option<(usize, usize)>,
+    /// A look-alike vehicle in the next lane.
+    pub distractor: bool,
 }
 
 impl Default for SynthConfig {
@@ -44,6 +47,7 @@ impl Default for SynthConfig {
             growth: 1.0,
             aspect_change: 1.0,
             occlusion: None,
+            distractor: true,
         }
     }
 }
@@ -134,6 +138,41 @@ pub fn render(cfg: &SynthConfig) -> Scene {
     };
     // Where the path passes the sign: 0.25 + 0.5 t = 0.42.
     let sign_y = path_y(0.34);
+    // The target's centre and size in world coordinates in frame k.
+    let world_box = |k: usize| {
+        let t = k as f64 / (n.max(2) - 1) as f64;
+        let scale = 1.0 + (cfg.growth - 1.0) * t;
+        let aspect = 1.0 + (cfg.aspect_change - 1.0) * t;
+        let (w, h) = (
+            cfg.target.0 * scale * aspect.sqrt(),
+            cfg.target.1 * scale / aspect.sqrt(),
+        );
+        let cx = margin as f64 + cfg.width as f64 * (0.25 + 0.5 * t);
+        (cx, path_y(t), w, h)
+    };
+    // A full occluder (a canopy of trees) fixed on the ground over the
+    // stretch of the target's lane it drives along while hidden: world x0,
+    // y0, x1, y1.
+    let canopy = cfg.occlusion.map(|(start, len)| {
+        let mut c = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for k in start..(start + len).min(n) {
+            let (cx, cy, w, h) = world_box(k);
+            // The box and its shadow.
+            let pad = 3.0;
+            c = [
+                c[0].min(cx - w / 2.0 - pad),
+                c[1].min(cy - h / 2.0 - pad),
+                c[2].max(cx + w / 2.0 + pad),
+                c[3].max(cy + h / 2.0 + pad),
+            ];
+        }
+        c
+    });
     let mut frames = Vec::with_capacity(n);
     let mut truth = Vec::with_capacity(n);
     for k in 0..n {
@@ -154,29 +193,22 @@ pub fn render(cfg: &SynthConfig) -> Scene {
             let row = &ground.texels[(y + cam.1) * ground.width + cam.0..][..cfg.width];
             img.data[y * cfg.width..][..cfg.width].copy_from_slice(row);
         }
-        // Target path in world coordinates, then into the frame.
-        let scale = 1.0 + (cfg.growth - 1.0) * t;
-        let aspect = 1.0 + (cfg.aspect_change - 1.0) * t;
-        let (w, h) = (
-            cfg.target.0 * scale * aspect.sqrt(),
-            cfg.target.1 * scale / aspect.sqrt(),
-        );
-        let cx = margin as f64 + cfg.width as f64 * (0.25 + 0.5 * t);
-        let cy = path_y(t);
+        let (cx, cy, w, h) = world_box(k);
         let target = Rect {
             x: (cx - w / 2.0 - cam.0 as f64).round(),
             y: (cy - h / 2.0 - cam.1 as f64).round(),
             width: w.round(),
             height: h.round(),
         };
-        // The look-alike drives a parallel lane, 3.5 target heights away.
-        let lane = 3.5 * cfg.target.1.max(h);
-        let distractor = Rect {
-            x: target.x - 3.0 * w,
-            y: target.y + lane,
-            ..target
-        };
-        paint_vehicle(&mut img, &distractor);
+        if cfg.distractor {
+            // The look-alike drives a parallel lane, 3.5 target heights away.
+            let distractor = Rect {
+                x: target.x - 3.0 * w,
+                y: target.y + 3.5 * cfg.target.1.max(h),
+                ..target
+            };
+            paint_vehicle(&mut img, &distractor);
+        }
         paint_vehicle(&mut img, &target);
         // A partial occluder (an overhead sign), fixed on the ground where
         // the path crosses 42 % of the width; it hides the target's upper half.
@@ -187,25 +219,24 @@ pub fn render(cfg: &SynthConfig) -> Scene {
                 img.data[y as usize * cfg.width + x as usize] = 200;
             }
         }
-        let hidden = cfg
-            .occlusion
-            .is_some_and(|(start, len)| (start..start + len).contains(&k));
-        if hidden {
-            // A full occluder: a canopy of trees over the target's area.
-            let pad = 2.0 * h.max(w);
-            let (x0, y0) = (
-                (target.x - pad).max(0.0) as usize,
-                (target.y - pad).max(0.0) as usize,
-            );
-            let x1 = ((target.x + target.width + pad) as usize).min(cfg.width);
-            let y1 = ((target.y + target.height + pad) as usize).min(cfg.height);
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let v = 40.0 + 25.0 * ((x as f64 * 0.7).sin() * (y as f64 * 0.5).cos() + 1.0);
-                    img.data[y * cfg.width + x] = v as u8;
+        if let Some([x0, y0, x1, y1]) = canopy {
+            let frame_range = |a: f64, b: f64, cam: usize, len: usize| {
+                let a = (a - cam as f64).round().clamp(0.0, len as f64) as usize;
+                let b = (b - cam as f64).round().clamp(0.0, len as f64) as usize;
+                a..b
+            };
+            for y in frame_range(y0, y1, cam.1, cfg.height) {
+                for x in frame_range(x0, x1, cam.0, cfg.width) {
+                    // Leaf texture in world coordinates, so it moves with the ground.
+                    let (u, v) = ((x + cam.0) as f64, (y + cam.1) as f64);
+                    let leaf = 40.0 + 25.0 * ((u * 0.7).sin() * (v * 0.5).cos() + 1.0);
+                    img.data[y * cfg.width + x] = leaf as u8;
                 }
             }
         }
+        let hidden = cfg
+            .occlusion
+            .is_some_and(|(start, len)| (start..start + len).contains(&k));
         frames.push(img);
         truth.push((!hidden).then_some(target));
     }

@@ -54,6 +54,9 @@ pub(crate) struct SynthArgs {
     /// Hide the target completely: START:LENGTH (0-based frames).
     #[arg(long, value_name = "START:LENGTH", value_parser = parse_occlusion)]
     occlusion: Option<(usize, usize)>,
+    /// Leave out the look-alike vehicle in the next lane.
+    #[arg(long)]
+    no_distractor: bool,
 }
 
 fn parse_occlusion(s: &str) -> Result<(usize, usize), String> {
@@ -73,6 +76,7 @@ pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
         growth: a.growth,
         aspect_change: a.aspect_change,
         occlusion: a.occlusion,
+        distractor: !a.no_distractor,
         ..a.scene.config()?
     };
     synth::write(&a.dir, &cfg)?;

@@ -569,7 +569,10 @@ impl Worker {
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
-            let status = status_of(&e.rect, e.peak, frame.width(), frame.height());
+            let status = match status_of(&e.rect, e.peak, frame.width(), frame.height()) {
+                TrackStatus::Tracking => e.status,
+                bad => bad,
+            };
             // Never a made-up box: a non-finite one is replaced by the last good one.
             if e.rect.is_finite() {
                 t.last_rect = e.rect;

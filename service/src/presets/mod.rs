@@ -12,7 +12,8 @@ use toml::{Table, Value};
 use crate::tracker::Params;
 
 /// The built-in presets: name, TOML text.
-pub const BUILTIN: [(&str, &str); 4] = [
+pub const BUILTIN: [(&str, &str); 5] = [
+    ("ibri-aerial", include_str!("ibri-aerial.toml")),
     ("ibri-reference", include_str!("ibri-reference.toml")),
     ("ibri", include_str!("ibri.toml")),
     ("ibri-no-da", include_str!("ibri-no-da.toml")),
@@ -24,7 +25,7 @@ pub const DEFAULT: &str = "ibri-reference";
 
 #[derive(Debug, Error)]
 pub enum PresetError {
-    #[error("unknown preset '{0}' (built-in: ibri-reference, ibri, ibri-no-da, arcf; or a path to a .toml file)")]
+    #[error("unknown preset '{0}' (built-in: ibri-aerial, ibri-reference, ibri, ibri-no-da, arcf; or a path to a .toml file)")]
     Unknown(String),
     #[error("cannot read preset file {path}: {source}")]
     Read {

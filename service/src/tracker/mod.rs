@@ -21,6 +21,7 @@ pub mod fft;
 pub mod filter;
 mod history;
 mod planes;
+mod redetect;
 mod resize;
 pub mod sample;
 mod scale;
@@ -34,7 +35,7 @@ use thiserror::Error;
 
 pub use features::ColorNames;
 pub use frame::{Frame, FrameError};
-pub use ibri_proto::Rect;
+pub use ibri_proto::{Rect, TrackStatus};
 pub use params::{HistoryShift, HistoryTerm, Params, ParamsError};
 
 use bucketing::Buckets;
@@ -43,6 +44,7 @@ use features::Extractor;
 use fft::Fft2;
 use filter::{Admm, Crop};
 use history::History;
+use redetect::{Candidate, Watch};
 use sample::Sampler;
 use scale::ScaleFilter;
 
@@ -88,8 +90,13 @@ pub struct Estimate {
     /// response cells outside the 11 x 11 cells centred on the integer peak
     /// (wrapping around); 0 when the sidelobe is flat.
     pub confidence: f32,
+    /// The strongest disruptor (a competing peak) relative to the response
+    /// maximum; 0 when bucketing masked nothing or is off.
+    pub disruptor: f32,
     /// Target size relative to the initial box.
     pub scale: f64,
+    /// Tracking, uncertain or lost (always tracking without `redetect`).
+    pub status: TrackStatus,
     pub times: StageTimes,
 }
 
@@ -163,6 +170,7 @@ pub struct Tracker {
     history: History,
     buckets: Option<Buckets>,
     scale: ScaleFilter,
+    watch: Watch,
 }
 
 /// MATLAB's `round` (half away from zero) of a 1-based position.
@@ -288,6 +296,7 @@ impl Tracker {
             history,
             buckets,
             scale,
+            watch: Watch::new(&p),
             params: p,
         };
         tracker.initialise(frame);
@@ -418,19 +427,18 @@ impl Tracker {
         &self.params
     }
 
-    /// Tracks the target into the next frame (frame k >= 2 of spec 13).
-    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
-        self.frame_index = self.frame_index.saturating_add(1);
-        let n = self.geometry.n;
-        let mut times = StageTimes::default();
-
-        // Step 2: search sample at the previous position and scale.
-        self.sample_at = None;
-        let prev_csf = self.csf;
-        self.take_sample(frame, round_pos(self.pos), prev_csf, &mut times);
-
-        // Step 3: response, peak, new position.
+    /// Evaluates the filter on the sample centred at `centre` for scale
+    /// factor `csf`: response, refined peak, the position it points at.
+    fn detect_at(
+        &mut self,
+        frame: &Frame<'_>,
+        centre: [i64; 2],
+        csf: f64,
+        times: &mut StageTimes,
+    ) -> Candidate {
+        self.take_sample(frame, centre, csf, times);
         let clock = Instant::now();
+        let n = self.geometry.n;
         self.respond();
         let peak: Peak = detect::refine_peak(
             flat(&self.rf),
@@ -439,15 +447,121 @@ impl Tracker {
             self.params.newton_iterations,
             &mut self.newton,
         );
-        let confidence = psr(&self.resp, n, peak.index);
-        let step = CELL as f64 * prev_csf;
-        let centre = round_pos(self.pos);
-        self.pos = [
-            centre[0] as f64 + peak.disp[0] * step,
-            centre[1] as f64 + peak.disp[1] * step,
-        ];
+        let step = CELL as f64 * csf;
+        let found = Candidate {
+            pos: [
+                centre[0] as f64 + peak.disp[0] * step,
+                centre[1] as f64 + peak.disp[1] * step,
+            ],
+            peak: peak.max,
+            psr: psr(&self.resp, n, peak.index),
+            disruptor: 0.0,
+        };
+        times.detection += clock.elapsed();
+        found
+    }
+
+    /// Searches for a lost target around the prediction `around` with the
+    /// frozen filter; the best window if it passes the recovery thresholds.
+    fn search(
+        &mut self,
+        frame: &Frame<'_>,
+        around: [f64; 2],
+        times: &mut StageTimes,
+    ) -> Option<Candidate> {
+        let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
+        let (rows, cols) = (frame.height() as f64, frame.width() as f64);
+        let mut best: Option<Candidate> = None;
+        let mut windows = [[0i32; 2]; 24];
+        let mut count = 0;
+        for o in self.watch.next_windows(&self.params) {
+            windows[count] = o;
+            count += 1;
+        }
+        for o in &windows[..count] {
+            let at = [
+                around[0] + o[0] as f64 * step,
+                around[1] + o[1] as f64 * step,
+            ];
+            if !(1.0..=rows).contains(&at[0]) || !(1.0..=cols).contains(&at[1]) {
+                continue;
+            }
+            let c = self.detect_at(frame, round_pos(at), self.csf, times);
+            if best.is_none_or(|b| c.peak > b.peak) {
+                best = Some(c);
+            }
+        }
+        best.filter(|c| self.watch.recovers(&self.params, c))
+    }
+
+    /// Tracks the target into the next frame (frame k >= 2 of spec 13).
+    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+        self.frame_index = self.frame_index.saturating_add(1);
+        let n = self.geometry.n;
+        let mut times = StageTimes::default();
+
+        // Steps 2-3: search sample at the previous position and scale,
+        // response, peak, the position it points at.
+        self.sample_at = None;
+        let prev_csf = self.csf;
+        let from = self.pos;
+        let mut found = self.detect_at(frame, round_pos(from), prev_csf, &mut times);
+
+        // Steps 5-6 (they depend on the response only, so they may come
+        // before the scale step): bucketing of the shifted response, and the
+        // peak the history is aligned to.
+        let clock = Instant::now();
+        history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
+        if let Some(b) = &mut self.buckets {
+            found.disruptor = b.apply(flat_mut(&mut self.shifted));
+        }
+        let p = detect::first_max(flat(&self.shifted), n);
         times.detection += clock.elapsed();
 
+        // Loss detection: learn only while tracking, and not on the frame a
+        // lost target is found again.
+        let was_lost = self.watch.status() == TrackStatus::Lost;
+        let mut status = if self.params.redetect {
+            self.watch.judge(&self.params, &found)
+        } else {
+            TrackStatus::Tracking
+        };
+        if status == TrackStatus::Lost {
+            let predicted = self.watch.predict(from, frame.height(), frame.width());
+            match self.search(frame, predicted, &mut times) {
+                Some(c) => {
+                    found = c;
+                    status = TrackStatus::Tracking;
+                }
+                None => found.pos = predicted,
+            }
+        }
+        self.pos = found.pos;
+        self.watch.record(&self.params, status, from, &found);
+        if status == TrackStatus::Tracking && !was_lost {
+            self.learn(frame, prev_csf, p, &mut times);
+        }
+
+        Estimate {
+            rect: self.rect(),
+            status,
+            peak: found.peak as f32,
+            confidence: found.psr,
+            disruptor: found.disruptor,
+            scale: self.csf / self.initial_csf,
+            times,
+        }
+    }
+
+    /// Steps 4 and 7-10 at the new position: scale, model, filter, history
+    /// and scale model. `p` is the current response's peak for the history.
+    fn learn(
+        &mut self,
+        frame: &Frame<'_>,
+        prev_csf: f64,
+        p: (usize, usize),
+        times: &mut StageTimes,
+    ) {
         // Step 4: scale at the new position with the previous scale factor.
         let clock = Instant::now();
         self.scale_sample(frame, prev_csf);
@@ -456,18 +570,9 @@ impl Tracker {
             (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
         times.scale += clock.elapsed();
 
-        // Steps 5-6: bucketing of the shifted response, history alignment.
-        let clock = Instant::now();
-        history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
-        if let Some(b) = &mut self.buckets {
-            b.apply(flat_mut(&mut self.shifted));
-        }
-        let p = detect::first_max(flat(&self.shifted), n);
-        self.history.align(p);
-        times.detection += clock.elapsed();
-
         // Step 7: training sample and model update.
-        self.take_sample(frame, round_pos(self.pos), self.csf, &mut times);
+        self.history.align(p);
+        self.take_sample(frame, round_pos(self.pos), self.csf, times);
         let clock = Instant::now();
         let eta = self.params.learning_rate_at(self.frame_index) as f32;
         self.model
@@ -486,14 +591,6 @@ impl Tracker {
         }
         self.scale.learn(self.params.scale_learning_rate);
         times.scale += clock.elapsed();
-
-        Estimate {
-            rect: self.rect(),
-            peak: peak.max as f32,
-            confidence,
-            scale: self.csf / self.initial_csf,
-            times,
-        }
     }
 }
 

@@ -103,6 +103,36 @@ pub struct Params {
     pub scale_model_factor: f64,
     /// Largest scale model area in pixels^2.
     pub scale_model_max_area: f64,
+
+    /// Loss detection and re-detection (not in the paper): judge every
+    /// frame tracking, uncertain or lost; learn nothing unless tracking;
+    /// while lost, hold a constant-velocity prediction and search around it
+    /// with the frozen filter. Off, the tracker is the paper's.
+    pub redetect: bool,
+    /// Uncertain below this peak-to-sidelobe ratio.
+    pub uncertain_psr: f64,
+    /// Uncertain below this fraction of the running mean response peak.
+    pub uncertain_peak_ratio: f64,
+    /// Uncertain when a disruptor reaches this fraction of the peak.
+    pub uncertain_disruptor: f64,
+    /// Lost below this peak-to-sidelobe ratio and ...
+    pub lost_psr: f64,
+    /// ... below this fraction of the running mean peak, both at once.
+    pub lost_peak_ratio: f64,
+    /// A lost target is found again at this peak-to-sidelobe ratio and ...
+    pub recover_psr: f64,
+    /// ... this fraction of the running mean peak, both at once.
+    pub recover_peak_ratio: f64,
+    /// Rate of the running mean peak and of the velocity (tracking frames).
+    pub confidence_rate: f64,
+    /// Extra search windows evaluated per lost frame (the cost bound).
+    pub redetect_windows: usize,
+    /// Distance between search windows, as a fraction of the window side.
+    pub redetect_spacing: f64,
+    /// Lost frames per ring of windows added to the search.
+    pub redetect_grow_frames: u32,
+    /// Largest search radius, in rings of windows.
+    pub redetect_max_rings: usize,
 }
 
 /// A parameter set that cannot run.
@@ -286,6 +316,46 @@ impl Params {
             self.scale_model_max_area,
             self.scale_model_max_area >= 64.0,
             ">= 64",
+        )?;
+        for (name, v) in [
+            ("uncertain_psr", self.uncertain_psr),
+            ("lost_psr", self.lost_psr),
+            ("recover_psr", self.recover_psr),
+        ] {
+            check(name, v, v >= 0.0, ">= 0")?;
+        }
+        for (name, v) in [
+            ("uncertain_peak_ratio", self.uncertain_peak_ratio),
+            ("uncertain_disruptor", self.uncertain_disruptor),
+            ("lost_peak_ratio", self.lost_peak_ratio),
+            ("recover_peak_ratio", self.recover_peak_ratio),
+            ("confidence_rate", self.confidence_rate),
+        ] {
+            check(name, v, unit(v), "0..=1")?;
+        }
+        check(
+            "redetect_windows",
+            self.redetect_windows as f64,
+            self.redetect_windows <= 24,
+            "0..=24",
+        )?;
+        check(
+            "redetect_spacing",
+            self.redetect_spacing,
+            self.redetect_spacing > 0.0 && self.redetect_spacing <= 1.0,
+            "0 < spacing <= 1",
+        )?;
+        check(
+            "redetect_grow_frames",
+            self.redetect_grow_frames as f64,
+            self.redetect_grow_frames >= 1,
+            ">= 1",
+        )?;
+        check(
+            "redetect_max_rings",
+            self.redetect_max_rings as f64,
+            (1..=8).contains(&self.redetect_max_rings),
+            "1..=8",
         )?;
         Ok(())
     }
