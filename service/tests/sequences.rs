@@ -15,8 +15,8 @@ use std::sync::Arc;
 
 use ibri_service::dataset::{self, Sequence};
 use ibri_service::eval::run::run_sequence;
-use ibri_service::eval::{mean_iou, Score};
-use ibri_service::tracker::{ColorNames, Rect};
+use ibri_service::eval::{mean_iou, LossFlags, Score};
+use ibri_service::tracker::{ColorNames, Rect, TrackStatus};
 use ibri_service::{presets, resources};
 use serde::{Deserialize, Serialize};
 
@@ -51,6 +51,7 @@ fn colornames() -> Arc<ColorNames> {
 struct PresetRun {
     seqs: Vec<Sequence>,
     boxes: Vec<Vec<Option<Rect>>>,
+    statuses: Vec<Vec<TrackStatus>>,
     scores: Vec<Score>,
 }
 
@@ -59,9 +60,11 @@ fn run_preset(name: &str) -> PresetRun {
     let seqs = dataset::discover(&dataset::data_root().join("sequences")).unwrap();
     let table = colornames();
     let mut boxes = Vec::new();
+    let mut statuses = Vec::new();
     let mut scores = Vec::new();
     for seq in &seqs {
         let run = run_sequence(&params, Some(table.clone()), seq, |_| {}).unwrap();
+        statuses.push(run.statuses);
         let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
         scores.push(Score::new(&seq.groundtruth, &b));
         boxes.push(b);
@@ -69,6 +72,7 @@ fn run_preset(name: &str) -> PresetRun {
     PresetRun {
         seqs,
         boxes,
+        statuses,
         scores,
     }
 }
@@ -219,4 +223,46 @@ fn ibri_paper_preset_holds_its_scores() {
 #[test]
 fn ibri_without_bucketing_holds_its_scores() {
     check_table("ibri-no-da", &run_preset("ibri-no-da"), None);
+}
+
+#[test]
+fn ibri_aerial_flags_the_hidden_frames_and_loses_nothing_elsewhere() {
+    let run = run_preset("ibri-aerial");
+    check_table("ibri-aerial", &run, None);
+    let text = std::fs::read_to_string(table_path()).expect("regression table");
+    let table: Table = toml::from_str(&text).expect("valid table");
+    let paper = &table["ibri-reference"];
+    for (i, seq) in run.seqs.iter().enumerate() {
+        let (got, base) = (&run.scores[i], &paper[&seq.name]);
+        let flags = LossFlags::new(&seq.groundtruth, &run.statuses[i]);
+        eprintln!("ibri-aerial {}: {flags:?}", seq.name);
+        // Never worse than the authors' tracker by more than the tolerance.
+        assert!(
+            got.precision >= base.precision - SCORE_TOLERANCE
+                && got.auc >= base.auc - SCORE_TOLERANCE,
+            "{}: {:.3}/{:.3} vs ibri-reference {:.3}/{:.3}",
+            seq.name,
+            got.precision,
+            got.auc,
+            base.precision,
+            base.auc
+        );
+        if let Some(flagged) = flags.absent_flagged {
+            assert!(
+                flagged >= 0.8,
+                "{}: only {flagged:.2} of the absent frames flagged",
+                seq.name
+            );
+        }
+        // A lost box is a held prediction: where it is still within 20 px of
+        // the truth the target was only hidden (S0601's sign), elsewhere
+        // the tracker had indeed lost it.
+        if seq.name != "S0601" && seq.name != "car14" {
+            assert_eq!(flags.visible_lost, 0.0, "{}: lost while visible", seq.name);
+        }
+    }
+    // Where the target is occluded (the cyclist behind S0601's sign) the
+    // frozen model pays.
+    let s0601 = run.seqs.iter().position(|s| s.name == "S0601").unwrap();
+    assert!(run.scores[s0601].auc >= paper["S0601"].auc + 0.03);
 }

@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::TrackerArgs;
 use crate::dataset::{self, Sequence};
 use crate::eval::run::run_sequence;
-use crate::eval::Score;
+use crate::eval::{LossFlags, Score};
 
 #[derive(Debug, Args)]
 pub(crate) struct TrackArgs {
@@ -48,8 +48,12 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     println!("preset {}, results in {}", t.preset, out.display());
     println!(
-        "{:<14} {:>6} {:>9} {:>9} {:>7}",
-        "sequence", "frames", "fps", "precision", "AUC"
+        "(OTB: frames without ground truth counted as the OTB toolkit does; absent: of those, \
+         the fraction reported uncertain or lost; vis lost: frames with ground truth reported lost)"
+    );
+    println!(
+        "{:<14} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8}",
+        "sequence", "frames", "fps", "precision", "AUC", "OTB prec/AUC", "absent", "vis lost"
     );
     let mut scores = Vec::new();
     let mut total_frames = 0usize;
@@ -69,15 +73,29 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         let path = out.join(format!("{}.txt", seq.name));
         std::fs::write(&path, dataset::format_results(&run.boxes))
             .with_context(|| format!("writing {}", path.display()))?;
+        let statuses: String = run
+            .statuses
+            .iter()
+            .map(|s| format!("{}\n", s.name()))
+            .collect();
+        let path = out.join(format!("{}.status.txt", seq.name));
+        std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
         let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
         let score = Score::new(&seq.groundtruth, &boxes);
+        let otb = Score::otb(&seq.groundtruth, &boxes);
+        let flags = LossFlags::new(&seq.groundtruth, &run.statuses);
         println!(
-            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3}",
+            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3}",
             seq.name,
             seq.frames.len(),
             run.fps(),
             score.precision,
-            score.auc
+            score.auc,
+            format!("{:.3}/{:.3}", otb.precision, otb.auc),
+            flags
+                .absent_flagged
+                .map_or("-".into(), |f| format!("{f:.3}")),
+            flags.visible_lost
         );
         total_frames += run.boxes.len().saturating_sub(1);
         total_time += run.update_time.as_secs_f64();

@@ -3,7 +3,8 @@
 //! truth; precision = fraction of frames with centre error <= 20 px; success
 //! AUC = mean over the 21 IoU thresholds 0, 0.05, ..., 1 of the fraction of
 //! frames with IoU > threshold. Frames without ground truth (NaN or zero
-//! size) are left out.
+//! size) are left out ([`Score::new`]), or counted as the OTB toolkit
+//! counts them ([`Score::otb`]).
 
 pub mod bench;
 pub mod plot;
@@ -11,7 +12,7 @@ pub mod run;
 
 use serde::Serialize;
 
-use crate::tracker::Rect;
+use crate::tracker::{Rect, TrackStatus};
 
 /// Centre-error threshold of the precision score, in pixels.
 pub const PRECISION_THRESHOLD: f64 = 20.0;
@@ -40,6 +41,50 @@ pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// Centre error and overlap of one frame's result against its truth; a
+/// missing or non-finite result fails.
+fn frame_errors(gt: &Rect, result: Option<&Option<Rect>>) -> (f64, f64) {
+    match result.copied().flatten().filter(|r| r.is_finite()) {
+        Some(r) => (centre_error(gt, &r), iou(gt, &r)),
+        None => (f64::INFINITY, 0.0),
+    }
+}
+
+/// How a tracker's loss reports match the ground truth of one sequence.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct LossFlags {
+    /// Frames without ground truth (target hidden or out of view).
+    pub absent: usize,
+    /// Fraction of those reported uncertain or lost (None without any).
+    pub absent_flagged: Option<f64>,
+    /// Fraction of frames with ground truth reported lost.
+    pub visible_lost: f64,
+}
+
+impl LossFlags {
+    pub fn new(truth: &[Option<Rect>], statuses: &[TrackStatus]) -> LossFlags {
+        let (mut absent, mut flagged, mut visible, mut lost) = (0, 0, 0, 0);
+        for (gt, s) in truth.iter().zip(statuses) {
+            if gt.is_some() {
+                visible += 1;
+                lost += (*s == TrackStatus::Lost) as usize;
+            } else {
+                absent += 1;
+                flagged += (*s != TrackStatus::Tracking) as usize;
+            }
+        }
+        LossFlags {
+            absent,
+            absent_flagged: (absent > 0).then(|| flagged as f64 / absent as f64),
+            visible_lost: if visible > 0 {
+                lost as f64 / visible as f64
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
 /// Scores of one tracker on one sequence.
 #[derive(Debug, Clone, Serialize)]
 pub struct Score {
@@ -57,21 +102,31 @@ impl Score {
     /// Scores `result` against `truth`, frame by frame. A missing result
     /// (or a missing frame at the end) counts as a failure.
     pub fn new(truth: &[Option<Rect>], result: &[Option<Rect>]) -> Score {
-        let mut errors = Vec::new();
-        let mut overlaps = Vec::new();
-        for (i, gt) in truth.iter().enumerate() {
-            let Some(gt) = gt else { continue };
-            match result.get(i).copied().flatten().filter(|r| r.is_finite()) {
-                Some(r) => {
-                    errors.push(centre_error(gt, &r));
-                    overlaps.push(iou(gt, &r));
-                }
-                None => {
-                    errors.push(f64::INFINITY);
-                    overlaps.push(0.0);
-                }
-            }
-        }
+        let (errors, overlaps) = truth
+            .iter()
+            .enumerate()
+            .filter_map(|(i, gt)| Some(frame_errors(gt.as_ref()?, result.get(i))))
+            .unzip();
+        Score::from_errors(errors, overlaps)
+    }
+
+    /// The OTB toolkit's convention (`calcSeqErrRobust`, also UAV123's):
+    /// frames without ground truth count too, with centre error -1 (a hit
+    /// at every precision threshold) and overlap -1 (a miss at every
+    /// success threshold), whatever the tracker reported.
+    pub fn otb(truth: &[Option<Rect>], result: &[Option<Rect>]) -> Score {
+        let (errors, overlaps) = truth
+            .iter()
+            .enumerate()
+            .map(|(i, gt)| match gt {
+                Some(gt) => frame_errors(gt, result.get(i)),
+                None => (-1.0, -1.0),
+            })
+            .unzip();
+        Score::from_errors(errors, overlaps)
+    }
+
+    fn from_errors(errors: Vec<f64>, overlaps: Vec<f64>) -> Score {
         let frames = errors.len();
         let frac = |k: usize| {
             if frames == 0 {
@@ -184,6 +239,29 @@ mod tests {
         let s = Score::new(&[Some(a), Some(a)], &[Some(a), None]);
         assert_eq!(s.precision, 0.5);
         assert_eq!(s.success_curve[0], 0.5);
+    }
+
+    #[test]
+    fn the_otb_convention_counts_absent_frames_as_precision_hits_and_overlap_misses() {
+        let a = r(0.0, 0.0, 10.0, 10.0);
+        let gt = vec![a, None, None, a];
+        let s = Score::otb(&gt, &[a, None, a, a]);
+        assert_eq!(s.frames, 4);
+        assert_eq!(s.precision, 1.0);
+        assert_eq!(s.success_curve[0], 0.5);
+        assert_eq!(Score::new(&gt, &[a, None, a, a]).success_curve[0], 1.0);
+        let flags = LossFlags::new(
+            &gt,
+            &[
+                TrackStatus::Tracking,
+                TrackStatus::Lost,
+                TrackStatus::Tracking,
+                TrackStatus::Lost,
+            ],
+        );
+        assert_eq!(flags.absent, 2);
+        assert_eq!(flags.absent_flagged, Some(0.5));
+        assert_eq!(flags.visible_lost, 0.5);
     }
 
     #[test]

@@ -7,7 +7,7 @@ use thiserror::Error;
 
 use crate::dataset::images::{self, Image, ImageError};
 use crate::dataset::Sequence;
-use crate::tracker::{ColorNames, Params, Rect, StageTimes, Tracker, TrackerError};
+use crate::tracker::{ColorNames, Params, Rect, StageTimes, TrackStatus, Tracker, TrackerError};
 
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -31,6 +31,8 @@ pub enum RunError {
 pub struct Run {
     /// One box per frame; frame 1 is the initial box.
     pub boxes: Vec<Rect>,
+    /// The tracker's status per frame (frame 1: tracking).
+    pub statuses: Vec<TrackStatus>,
     /// Total time in `update` calls (decoding excluded).
     pub update_time: Duration,
     /// Per-stage totals over all updates.
@@ -103,6 +105,7 @@ fn run_frames<I: std::borrow::Borrow<Image>>(
             }
         })?;
     let mut boxes = vec![seq.initial_box()];
+    let mut statuses = vec![TrackStatus::Tracking];
     let mut update_time = Duration::ZERO;
     let mut stages = StageTimes::default();
     progress(1);
@@ -117,10 +120,12 @@ fn run_frames<I: std::borrow::Borrow<Image>>(
         update_time += clock.elapsed();
         stages += e.times;
         boxes.push(e.rect);
+        statuses.push(e.status);
         progress(k + 2);
     }
     Ok(Run {
         boxes,
+        statuses,
         update_time,
         stages,
     })

@@ -21,7 +21,7 @@ pub const BUILTIN: [(&str, &str); 5] = [
 ];
 
 /// The preset used when none is named. Chosen by measurement; see README.
-pub const DEFAULT: &str = "ibri-reference";
+pub const DEFAULT: &str = "ibri-aerial";
 
 #[derive(Debug, Error)]
 pub enum PresetError {
