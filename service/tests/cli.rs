@@ -173,7 +173,8 @@ fn bad_presets_and_overrides_are_explained() {
     assert!(o.status.success());
     let t = text(&o);
     for name in [
-        "ibri-reference (default)",
+        "ibri-aerial (default)",
+        "# preset: ibri-reference\n",
         "# preset: ibri\n",
         "ibri-no-da",
         "arcf",
@@ -218,7 +219,18 @@ fn bench_prints_per_stage_figures_as_json() {
         );
         assert!(o.status.success(), "{}", text(&o));
     }
-    let o = ibri(&["bench", root.to_str().unwrap(), "--json"], &[]);
+    // The paper's behaviour learns on every frame, so every stage runs (the
+    // 12-frame scene moves too fast for ibri-aerial to stay sure of it).
+    let o = ibri(
+        &[
+            "bench",
+            root.to_str().unwrap(),
+            "--json",
+            "--preset",
+            "ibri-reference",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     let seqs = v["sequences"].as_object().unwrap();

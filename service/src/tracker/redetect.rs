@@ -107,12 +107,16 @@ impl Watch {
         from: [f64; 2],
         c: &Candidate,
     ) {
+        let a = p.confidence_rate;
+        match self.peak_mean {
+            // The first frame sets the reference whatever its state.
+            None if c.peak.is_finite() => self.peak_mean = Some(c.peak),
+            Some(m) if status == TrackStatus::Tracking => {
+                self.peak_mean = Some(m * (1.0 - a) + c.peak * a)
+            }
+            _ => {}
+        }
         if status == TrackStatus::Tracking {
-            let a = p.confidence_rate;
-            self.peak_mean = Some(match self.peak_mean {
-                Some(m) => m * (1.0 - a) + c.peak * a,
-                None => c.peak,
-            });
             for k in 0..2 {
                 self.velocity[k] = self.velocity[k] * (1.0 - a) + (c.pos[k] - from[k]) * a;
             }
