@@ -7,7 +7,7 @@ use std::cell::Cell;
 
 use ibri_proto::PixelFormat;
 use ibri_service::synth::{render, SynthConfig};
-use ibri_service::tracker::{Frame, Tracker};
+use ibri_service::tracker::{Frame, TrackStatus, Tracker};
 use ibri_service::{dataset, presets, resources};
 
 struct Counting;
@@ -41,9 +41,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
-fn allocations_in_steady_state(colour: bool) -> usize {
+/// Allocations in updates 30..60 with `preset`, and how many of those
+/// updates reported the target lost (a canopy hides it from frame 32 on
+/// when `hidden`).
+fn allocations_in_steady_state(colour: bool, preset: &str, hidden: bool) -> (usize, usize) {
     let scene = render(&SynthConfig {
         frames: 60,
+        occlusion: hidden.then_some((32, 28)),
+        distractor: !hidden,
         ..SynthConfig::default()
     });
     // Colour frames: the gray scene tinted, so the colour test passes.
@@ -67,7 +72,7 @@ fn allocations_in_steady_state(colour: bool) -> usize {
         PixelFormat::Gray8
     };
     let (w, h) = (scene.frames[0].width, scene.frames[0].height);
-    let params = presets::load("ibri-reference", &[]).unwrap();
+    let params = presets::load(preset, &[]).unwrap();
     let table = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
     let table = colour.then(|| resources::colornames(Some(&table)).unwrap());
     let view = |k: usize| Frame::packed(&frames[k], w, h, format).unwrap();
@@ -76,22 +81,36 @@ fn allocations_in_steady_state(colour: bool) -> usize {
         tracker.update(&view(k));
     }
     COUNT.with(|c| c.set(0));
+    let mut lost = 0;
     COUNTING.with(|c| c.set(true));
     for k in 30..60 {
-        tracker.update(&view(k));
+        lost += (tracker.update(&view(k)).status == TrackStatus::Lost) as usize;
     }
     COUNTING.with(|c| c.set(false));
-    COUNT.with(Cell::get)
+    (COUNT.with(Cell::get), lost)
 }
 
 #[test]
 fn update_does_not_allocate_on_gray_frames() {
-    assert_eq!(allocations_in_steady_state(false), 0);
+    assert_eq!(
+        allocations_in_steady_state(false, "ibri-reference", false).0,
+        0
+    );
 }
 
 #[test]
 fn update_does_not_allocate_on_colour_frames() {
-    assert_eq!(allocations_in_steady_state(true), 0);
+    assert_eq!(
+        allocations_in_steady_state(true, "ibri-reference", false).0,
+        0
+    );
+}
+
+#[test]
+fn searching_for_a_lost_target_does_not_allocate() {
+    let (allocations, lost) = allocations_in_steady_state(false, "ibri-aerial", true);
+    assert!(lost >= 20, "only {lost} lost updates");
+    assert_eq!(allocations, 0);
 }
 
 #[test]
