@@ -90,9 +90,6 @@ pub struct Estimate {
     /// response cells outside the 11 x 11 cells centred on the integer peak
     /// (wrapping around); 0 when the sidelobe is flat.
     pub confidence: f32,
-    /// The strongest disruptor (a competing peak) relative to the response
-    /// maximum; 0 when bucketing masked nothing or is off.
-    pub disruptor: f32,
     /// Target size relative to the initial box.
     pub scale: f64,
     /// Tracking, uncertain or lost (always tracking without `redetect`).
@@ -472,13 +469,8 @@ impl Tracker {
         let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
         let (rows, cols) = (frame.height() as f64, frame.width() as f64);
         let mut best: Option<Candidate> = None;
-        let mut windows = [[0i32; 2]; 24];
-        let mut count = 0;
-        for o in self.watch.next_windows(&self.params) {
-            windows[count] = o;
-            count += 1;
-        }
-        for o in &windows[..count] {
+        for i in self.watch.next_windows(&self.params) {
+            let o = self.watch.window(&self.params, i);
             let at = [
                 around[0] + o[0] as f64 * step,
                 around[1] + o[1] as f64 * step,
@@ -547,7 +539,6 @@ impl Tracker {
             status,
             peak: found.peak as f32,
             confidence: found.psr,
-            disruptor: found.disruptor,
             scale: self.csf / self.initial_csf,
             times,
         }

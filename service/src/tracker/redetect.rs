@@ -141,17 +141,25 @@ impl Watch {
         ]
     }
 
-    /// The next search window offsets (in window steps) for this lost
-    /// frame: up to `redetect_windows` of the rings searched so far, in
-    /// turn, so that the whole region is covered every few frames.
-    pub(crate) fn next_windows(&mut self, p: &Params) -> impl Iterator<Item = [i32; 2]> + '_ {
+    /// The search windows for this lost frame, as indices for
+    /// [`Watch::window`]: up to `redetect_windows` of the rings searched so
+    /// far, in turn, so that the whole region is covered every few frames.
+    pub(crate) fn next_windows(&mut self, p: &Params) -> std::ops::Range<usize> {
+        let start = self.cursor % self.active(p);
+        self.cursor = start + p.redetect_windows.min(self.active(p));
+        start..self.cursor
+    }
+
+    /// Offset (in window steps) of search window `i` of [`Watch::next_windows`].
+    pub(crate) fn window(&self, p: &Params, i: usize) -> [i32; 2] {
+        self.offsets[i % self.active(p)]
+    }
+
+    /// How many windows the rings searched so far hold.
+    fn active(&self, p: &Params) -> usize {
         let rings =
             (1 + (self.lost_frames / p.redetect_grow_frames) as usize).min(p.redetect_max_rings);
-        let active = (2 * rings + 1).pow(2) - 1;
-        let start = self.cursor % active;
-        let count = p.redetect_windows.min(active);
-        self.cursor = start + count;
-        (start..start + count).map(move |i| self.offsets[i % active])
+        (2 * rings + 1).pow(2) - 1
     }
 }
 
@@ -225,7 +233,7 @@ mod tests {
         for frame in 0..200u32 {
             let rings =
                 (1 + frame / p.redetect_grow_frames).min(p.redetect_max_rings as u32) as i32;
-            let windows: Vec<[i32; 2]> = w.next_windows(&p).collect();
+            let windows: Vec<[i32; 2]> = w.next_windows(&p).map(|i| w.window(&p, i)).collect();
             assert_eq!(windows.len(), p.redetect_windows);
             for o in windows {
                 assert!(o != [0, 0] && o[0].abs().max(o[1].abs()) <= rings, "{o:?}");
