@@ -39,6 +39,15 @@ impl TrackStatus {
         TrackStatus::ALL.into_iter().find(|s| *s as u32 == code)
     }
 
+    /// Whether an update with this status carries a processed frame's box
+    /// (tracking, uncertain, lost) rather than a notice about the target.
+    pub fn carries_frame(self) -> bool {
+        matches!(
+            self,
+            TrackStatus::Tracking | TrackStatus::Uncertain | TrackStatus::Lost
+        )
+    }
+
     /// The name used in logs, the CLI and the docs.
     pub fn name(self) -> &'static str {
         match self {
@@ -105,5 +114,20 @@ pub struct TrackUpdate {
 impl TrackUpdate {
     pub fn status(&self) -> Option<TrackStatus> {
         TrackStatus::from_code(self.status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_per_frame_statuses_carry_a_frame() {
+        let carrying: Vec<&str> = TrackStatus::ALL
+            .into_iter()
+            .filter(|s| s.carries_frame())
+            .map(TrackStatus::name)
+            .collect();
+        assert_eq!(carrying, ["tracking", "uncertain", "lost"]);
     }
 }

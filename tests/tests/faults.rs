@@ -271,7 +271,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
     let until = Instant::now() + Duration::from_secs(60);
     while last < frames && Instant::now() < until {
         if let Some(u) = updates.next_timeout(Duration::from_millis(200)).unwrap() {
-            if u.target == target && u.status() == Some(TrackStatus::Tracking) {
+            if u.target == target && u.status().is_some_and(TrackStatus::carries_frame) {
                 processed += 1;
                 skipped += u.telemetry.skipped_frames;
                 last = u.frame_sequence;

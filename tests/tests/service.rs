@@ -57,7 +57,10 @@ fn collect(
             .unwrap()
             .expect("updates stopped arriving");
         // Boxes of processed frames (not, say, a later source-lost notice).
-        if frames.contains_key(&u.target) && u.status() == Some(ibri_proto::TrackStatus::Tracking) {
+        if frames.contains_key(&u.target)
+            && u.status()
+                .is_some_and(ibri_proto::TrackStatus::carries_frame)
+        {
             got.entry(u.target).or_default().push(u);
         }
     }

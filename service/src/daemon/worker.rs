@@ -569,10 +569,7 @@ impl Worker {
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
-            let status = match status_of(&e.rect, e.peak, frame.width(), frame.height()) {
-                TrackStatus::Tracking => e.status,
-                bad => bad,
-            };
+            let status = status_of(e.status, &e.rect, e.peak, frame.width(), frame.height());
             // Never a made-up box: a non-finite one is replaced by the last good one.
             if e.rect.is_finite() {
                 t.last_rect = e.rect;
@@ -607,11 +604,18 @@ impl Worker {
     }
 }
 
-/// A tracker whose numbers went bad (non-finite box or response) or whose
-/// box left the image entirely has lost its target.
-fn status_of(rect: &Rect, peak: f32, width: usize, height: usize) -> TrackStatus {
+/// The tracker's own `status`, unless its numbers went bad (non-finite box
+/// or response) or its box left the image entirely: then it has lost its
+/// target.
+fn status_of(
+    status: TrackStatus,
+    rect: &Rect,
+    peak: f32,
+    width: usize,
+    height: usize,
+) -> TrackStatus {
     if rect.is_finite() && peak.is_finite() && rect.overlaps_image(width, height) {
-        TrackStatus::Tracking
+        status
     } else {
         TrackStatus::Lost
     }
@@ -629,36 +633,27 @@ mod tests {
             width: 20.0,
             height: 20.0,
         };
-        assert_eq!(status_of(&r, 0.5, 640, 480), TrackStatus::Tracking);
-        assert_eq!(
-            status_of(&Rect { x: f64::NAN, ..r }, 0.5, 640, 480),
-            TrackStatus::Lost
-        );
-        assert_eq!(
-            status_of(
-                &Rect {
-                    width: f64::INFINITY,
-                    ..r
-                },
-                0.5,
-                640,
-                480
-            ),
-            TrackStatus::Lost
-        );
-        assert_eq!(status_of(&r, f32::NAN, 640, 480), TrackStatus::Lost);
-        assert_eq!(
-            status_of(&Rect { x: 700.0, ..r }, 0.5, 640, 480),
-            TrackStatus::Lost
-        );
-        assert_eq!(
-            status_of(&Rect { x: -25.0, ..r }, 0.5, 640, 480),
-            TrackStatus::Lost
-        );
+        let of = |r: Rect, peak: f32| status_of(TrackStatus::Tracking, &r, peak, 640, 480);
+        assert_eq!(of(r, 0.5), TrackStatus::Tracking);
+        assert_eq!(of(Rect { x: f64::NAN, ..r }, 0.5), TrackStatus::Lost);
+        let wide = Rect {
+            width: f64::INFINITY,
+            ..r
+        };
+        assert_eq!(of(wide, 0.5), TrackStatus::Lost);
+        assert_eq!(of(r, f32::NAN), TrackStatus::Lost);
+        assert_eq!(of(Rect { x: 700.0, ..r }, 0.5), TrackStatus::Lost);
+        assert_eq!(of(Rect { x: -25.0, ..r }, 0.5), TrackStatus::Lost);
         // Partly outside is still tracking.
+        assert_eq!(of(Rect { x: -15.0, ..r }, 0.5), TrackStatus::Tracking);
+        // Good numbers keep the tracker's own judgement; bad ones override it.
         assert_eq!(
-            status_of(&Rect { x: -15.0, ..r }, 0.5, 640, 480),
-            TrackStatus::Tracking
+            status_of(TrackStatus::Uncertain, &r, 0.5, 640, 480),
+            TrackStatus::Uncertain
+        );
+        assert_eq!(
+            status_of(TrackStatus::Uncertain, &r, f32::NAN, 640, 480),
+            TrackStatus::Lost
         );
     }
 }

@@ -216,12 +216,9 @@ fn main() -> anyhow::Result<()> {
     let mut drain_until: Option<Instant> = None;
     loop {
         if let Some(u) = updates.next_timeout(Duration::from_millis(20))? {
-            // Every processed frame's update: tracking, uncertain or lost.
-            let per_frame = matches!(
-                u.status(),
-                Some(TrackStatus::Tracking | TrackStatus::Uncertain | TrackStatus::Lost)
-            );
-            if camera_of.contains_key(&u.target) && per_frame {
+            if camera_of.contains_key(&u.target)
+                && u.status().is_some_and(TrackStatus::carries_frame)
+            {
                 latency.record(&u);
                 let e2e = Latency::stages(&u)[0] / 1000;
                 let _ = window.record(e2e);
