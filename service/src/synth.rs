@@ -15,6 +15,10 @@ use crate::dataset::format_results;
 use crate::dataset::images::{write_png, Image, ImageError};
 use crate::tracker::Rect;
 
+/// How far the canopy reaches beyond the hidden boxes: their shadow and a
+/// pixel of rounding.
+const CANOPY_PAD: f64 = 3.0;
+
 /// What to synthesise.
 #[derive(Debug, Clone)]
 pub struct SynthConfig {
@@ -29,8 +33,10 @@ pub struct SynthConfig {
     /// Aspect ratio (width / height) in the last frame relative to the
     /// first (1 = constant).
     pub aspect_change: f64,
-    /// A full occlusion: first frame (0-based) and length. Occluded frames
-    /// have no ground truth.
+    /// A full occlusion: first frame (0-based) and length. A canopy fixed on
+    /// the ground covers the stretch of the target's lane it drives along in
+    /// those frames (so it enters and leaves it partly hidden just before
+    /// and after); those frames have no ground truth.
     pub occlusion: Option<(usize, usize)>,
     /// A look-alike vehicle in the next lane.
     pub distractor: bool,
@@ -162,13 +168,11 @@ pub fn render(cfg: &SynthConfig) -> Scene {
         ];
         for k in start..(start + len).min(n) {
             let (cx, cy, w, h) = world_box(k);
-            // The box and its shadow.
-            let pad = 3.0;
             c = [
-                c[0].min(cx - w / 2.0 - pad),
-                c[1].min(cy - h / 2.0 - pad),
-                c[2].max(cx + w / 2.0 + pad),
-                c[3].max(cy + h / 2.0 + pad),
+                c[0].min(cx - w / 2.0 - CANOPY_PAD),
+                c[1].min(cy - h / 2.0 - CANOPY_PAD),
+                c[2].max(cx + w / 2.0 + CANOPY_PAD),
+                c[3].max(cy + h / 2.0 + CANOPY_PAD),
             ];
         }
         c

@@ -1,9 +1,9 @@
 //! Loss detection and re-detection (`redetect`) on synthetic full
 //! occlusions: a canopy fixed on the ground hides the target for 10, 30 or
-//! 60 frames while a look-alike drives in the next lane. With `redetect`
-//! the tracker reports the hidden frames lost, holds a predicted box and
-//! finds the target again; the paper's behaviour (`redetect=false`) is
-//! measured beside it.
+//! 60 frames. With `redetect` the tracker reports the hidden frames lost,
+//! holds a predicted box and finds the target again; the paper's behaviour
+//! (`redetect=false`) is measured beside it. A second test adds the
+//! look-alike in the next lane, which the search may take for the target.
 
 use ibri_service::eval::centre_error;
 use ibri_service::presets;
