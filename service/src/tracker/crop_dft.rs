@@ -249,9 +249,7 @@ mod tests {
             fft.inverse(&mut want);
             for r in 0..n {
                 for c in 0..n {
-                    let inside = (crop.r0..crop.r0 + crop.rows).contains(&r)
-                        && (crop.c0..crop.c0 + crop.cols).contains(&c);
-                    want[r * n + c] = if inside {
+                    want[r * n + c] = if crop.contains(r, c) {
                         want[r * n + c] * scale
                     } else {
                         Complex32::default()

@@ -30,6 +30,12 @@ impl Crop {
             cols,
         }
     }
+
+    /// Whether cell `(r, c)` lies in the support (the tests' reference masks).
+    #[cfg(test)]
+    pub(crate) fn contains(&self, r: usize, c: usize) -> bool {
+        (self.r0..self.r0 + self.rows).contains(&r) && (self.c0..self.c0 + self.cols).contains(&c)
+    }
 }
 
 /// ADMM state and buffers, sized once per tracker. The iterations run on
@@ -284,9 +290,7 @@ mod tests {
                 fft.inverse(&mut s);
                 for r in 0..n {
                     for c in 0..n {
-                        let inside = (crop.r0..crop.r0 + crop.rows).contains(&r)
-                            && (crop.c0..crop.c0 + crop.cols).contains(&c);
-                        if !inside {
+                        if !crop.contains(r, c) {
                             total += s[r * n + c].norm_sqr() as f64;
                         }
                     }
