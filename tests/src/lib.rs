@@ -230,17 +230,19 @@ pub fn camera(t: &TestInstance, seq: &std::path::Path, name: &str, fps: u32) -> 
     ])
 }
 
-/// Starts a target once the camera process has created its stream (the
-/// start is refused with `UnknownCamera` until then); panics after 20 s.
+/// Starts a target (with `preset`, else the daemon's default) once the
+/// camera process has created its stream (the start is refused with
+/// `UnknownCamera` until then); panics after 20 s.
 pub fn start_target(
     c: &mut Client,
     camera: &str,
     rect: ibri_proto::Rect,
+    preset: Option<&str>,
     lease: Option<Duration>,
 ) -> ibri_proto::TargetId {
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        match c.start_leased(camera, rect, None, None, lease) {
+        match c.start_leased(camera, rect, preset, None, lease) {
             Ok(id) => return id,
             Err(e) => assert!(Instant::now() < deadline, "start on {camera}: {e}"),
         }

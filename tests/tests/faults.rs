@@ -38,8 +38,8 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let mut updates = Updates::subscribe(&t.instance, None).unwrap();
     let first = |seq: &std::path::Path| Sequence::open(seq).unwrap().initial_box();
     let (ta, tb) = (
-        start_target(&mut c, "cam-a", first(&sa), None),
-        start_target(&mut c, "cam-b", first(&sb), None),
+        start_target(&mut c, "cam-a", first(&sa), None, None),
+        start_target(&mut c, "cam-b", first(&sb), None, None),
     );
     let seen = |updates: &mut Updates,
                 until: &dyn Fn(&ibri_proto::TrackUpdate) -> bool,
@@ -153,7 +153,7 @@ fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
         .unwrap()
         .with_timeout(Duration::from_millis(500));
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    start_target(&mut c, "cam", rect, None);
+    start_target(&mut c, "cam", rect, None, None);
 
     d1.signal(Signal::KILL);
     let _ = d1.wait(Duration::from_secs(2));
@@ -265,7 +265,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
         .unwrap()
         .with_timeout(Duration::from_secs(20));
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    let target = start_target(&mut c, "fast", rect, None);
+    let target = start_target(&mut c, "fast", rect, None, None);
     let (mut processed, mut skipped, mut last) = (0u64, 0u64, 0u64);
     let mut rss_peak = rss_start;
     let until = Instant::now() + Duration::from_secs(60);
@@ -499,7 +499,7 @@ fn configured_limits_are_enforced_with_typed_errors() {
         .unwrap()
         .with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&sa).unwrap().initial_box();
-    start_target(&mut c, "cam-a", rect, None);
+    start_target(&mut c, "cam-a", rect, None, None);
     let refused = |r: Result<u64, ibri_client::ClientError>| match r {
         Err(ibri_client::ClientError::Rejected(e)) => e,
         other => panic!("expected a refusal, got {other:?}"),
@@ -530,7 +530,7 @@ fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
         .with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     let lease = Duration::from_millis(500);
-    let target = start_target(&mut c, "cam", rect, Some(lease));
+    let target = start_target(&mut c, "cam", rect, None, Some(lease));
     for _ in 0..8 {
         std::thread::sleep(Duration::from_millis(200));
         c.renew(target).unwrap();
@@ -578,14 +578,8 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
         .unwrap()
         .with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    let good = start_target(&mut c, "cam", rect, None);
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let bad_id = loop {
-        match c.start_leased("cam", rect, Some(bad.to_str().unwrap()), None, None) {
-            Ok(id) => break id,
-            Err(e) => assert!(Instant::now() < deadline, "{e}"),
-        }
-    };
+    let good = start_target(&mut c, "cam", rect, None, None);
+    let bad_id = start_target(&mut c, "cam", rect, Some(bad.to_str().unwrap()), None);
     let (mut good_tracking, mut bad_lost, mut bad_tracking) = (0, 0, 0);
     let until = Instant::now() + Duration::from_secs(3);
     while Instant::now() < until {

@@ -18,7 +18,7 @@ fn shared_memory_and_service_files_are_owner_only() {
     let _cam = camera(&t, &seq, "permcam", 30);
     let mut c = Client::connect(&t.instance).unwrap();
     let rect = Sequence::open(&seq).unwrap().initial_box();
-    start_target(&mut c, "permcam", rect, None);
+    start_target(&mut c, "permcam", rect, None, None);
 
     let me = rustix::process::geteuid().as_raw();
     let services = std::path::Path::new("/tmp/iceoryx2/services");

@@ -188,7 +188,13 @@ fn main() -> anyhow::Result<()> {
     let mut camera_of: BTreeMap<TargetId, usize> = BTreeMap::new();
     for (k, scene) in scenes.iter().enumerate() {
         for _ in 0..a.targets {
-            let id = start_target(&mut client, &format!("cam{k}"), scene.initial_box(), None);
+            let id = start_target(
+                &mut client,
+                &format!("cam{k}"),
+                scene.initial_box(),
+                None,
+                None,
+            );
             camera_of.insert(id, k);
         }
     }
