@@ -197,21 +197,31 @@ pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
 
 /// Writes an `ibri synth` scene of `frames` frames into `dir/name`.
 pub fn synth(dir: &std::path::Path, name: &str, frames: usize, seed: u64) -> PathBuf {
+    synth_sized(dir, name, frames, seed, None).expect("ibri synth")
+}
+
+/// [`synth`] at a chosen frame size (width, height), as an error on failure.
+pub fn synth_sized(
+    dir: &std::path::Path,
+    name: &str,
+    frames: usize,
+    seed: u64,
+    size: Option<(usize, usize)>,
+) -> anyhow::Result<PathBuf> {
     let seq = dir.join(name);
-    let ok = Command::new(ibri_bin())
-        .args([
-            "synth",
-            seq.to_str().unwrap(),
-            "--frames",
-            &frames.to_string(),
-            "--seed",
-            &seed.to_string(),
-        ])
+    let mut cmd = Command::new(ibri_bin());
+    cmd.arg("synth")
+        .arg(&seq)
+        .args(["--frames", &frames.to_string(), "--seed", &seed.to_string()]);
+    if let Some((w, h)) = size {
+        cmd.args(["--width", &w.to_string(), "--height", &h.to_string()]);
+    }
+    let ok = cmd
         .stdout(Stdio::null())
         .status()
-        .expect("run ibri synth");
-    assert!(ok.success(), "ibri synth failed");
-    seq
+        .map_err(|e| anyhow::anyhow!("running ibri synth: {e}"))?;
+    anyhow::ensure!(ok.success(), "ibri synth failed for {}", seq.display());
+    Ok(seq)
 }
 
 /// A camera process replaying `seq` as `name` at `fps`, starting at once.

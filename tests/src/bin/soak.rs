@@ -19,7 +19,9 @@ use ibri_proto::{Instance, TargetId, TrackStatus};
 use ibri_service::dataset::Sequence;
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
 use ibri_service::live::latency::{Latency, STAGES};
-use ibri_tests::{cpu_seconds, ibri_bin, rss_kib, start_target, wait_for_daemon, Process};
+use ibri_tests::{
+    cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
+};
 use serde::Serialize;
 
 #[derive(Debug, Parser)]
@@ -138,20 +140,9 @@ fn main() -> anyhow::Result<()> {
     // One synthetic scene per camera; 60 frames looped keep memory small.
     let mut scenes = Vec::new();
     for k in 0..a.cameras {
-        let seq = dir.path().join(format!("cam{k}"));
-        let ok = Command::new(&bin)
-            .args(["synth", seq.to_str().unwrap(), "--frames", "60", "--seed"])
-            .arg((k + 1).to_string())
-            .args([
-                "--width",
-                &a.width.to_string(),
-                "--height",
-                &a.height.to_string(),
-            ])
-            .stdout(Stdio::null())
-            .status()
-            .context("running ibri synth")?;
-        ensure!(ok.success(), "ibri synth failed");
+        let name = format!("cam{k}");
+        let size = Some((a.width as usize, a.height as usize));
+        let seq = synth_sized(dir.path(), &name, 60, k as u64 + 1, size)?;
         scenes.push(Sequence::open(&seq)?);
     }
 
