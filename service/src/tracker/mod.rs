@@ -138,6 +138,8 @@ pub struct Tracker {
     pos: [f64; 2],
     csf: f64,
     initial_csf: f64,
+    /// Aspect ratio (width over height) relative to the first frame's.
+    aspect: f64,
     /// 1-based index of the last frame seen.
     frame_index: u32,
     sampler: Sampler,
@@ -167,6 +169,8 @@ pub struct Tracker {
     history: History,
     buckets: Option<Buckets>,
     scale: ScaleFilter,
+    /// The aspect filter, with `aspect_count > 0`.
+    aspect_filter: Option<ScaleFilter>,
     watch: Watch,
 }
 
@@ -265,13 +269,15 @@ impl Tracker {
         let buckets = p
             .bucketing
             .then(|| Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor));
-        let scale = ScaleFilter::new(&p, target, base, support, [frame.height(), frame.width()]);
+        let scale = ScaleFilter::scale(&p, target, base, support, [frame.height(), frame.width()]);
+        let aspect_filter = (p.aspect_count > 0).then(|| ScaleFilter::aspect(&p, target));
         let z = Complex32::default();
         let mut tracker = Tracker {
             geometry,
             pos,
             csf,
             initial_csf: csf,
+            aspect: 1.0,
             frame_index: 1,
             sampler: Sampler::default(),
             extractor,
@@ -293,6 +299,7 @@ impl Tracker {
             history,
             buckets,
             scale,
+            aspect_filter,
             watch: Watch::new(&p),
             params: p,
         };
@@ -321,15 +328,26 @@ impl Tracker {
         );
         let q = detect::first_max(flat(&self.shifted), self.geometry.n);
         self.history.start(flat(&self.shifted), q);
-        // Step 5: scale model.
-        self.scale_sample(frame, self.csf);
+        // Step 5: scale model (and the aspect model).
+        let size = self.size(self.csf, self.aspect);
+        self.scale
+            .sample(frame, self.pos, size, self.geometry.channels);
         self.scale.learn(1.0);
+        if let Some(a) = &mut self.aspect_filter {
+            a.sample(frame, self.pos, size, self.geometry.channels);
+            a.learn(1.0);
+        }
     }
 
-    /// The scale pyramid at the current position for scale factor `csf`.
-    fn scale_sample(&mut self, frame: &Frame<'_>, csf: f64) {
-        let g = self.geometry;
-        self.scale.sample(frame, self.pos, g.base, csf, g.channels);
+    /// Target size (rows, cols) in pixels at scale factor `csf` and
+    /// relative aspect ratio `aspect`.
+    fn size(&self, csf: f64, aspect: f64) -> [f64; 2] {
+        let base = self.geometry.base;
+        if aspect == 1.0 {
+            return [base[0] * csf, base[1] * csf];
+        }
+        let r = aspect.sqrt();
+        [base[0] * csf / r, base[1] * csf * r]
     }
 
     /// ADMM on the current model and history term into the filter.
@@ -408,10 +426,7 @@ impl Tracker {
 
     /// The current box.
     pub fn rect(&self) -> Rect {
-        let size = [
-            self.geometry.base[0] * self.csf,
-            self.geometry.base[1] * self.csf,
-        ];
+        let size = self.size(self.csf, self.aspect);
         Rect {
             x: self.pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
             y: self.pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
@@ -553,12 +568,22 @@ impl Tracker {
         p: (usize, usize),
         times: &mut StageTimes,
     ) {
-        // Step 4: scale at the new position with the previous scale factor.
+        // Step 4: scale at the new position with the previous scale factor,
+        // then the aspect ratio at the new scale.
         let clock = Instant::now();
-        self.scale_sample(frame, prev_csf);
-        let j = self.scale.detect();
+        let channels = self.geometry.channels;
+        let prev_aspect = self.aspect;
+        self.scale
+            .sample(frame, self.pos, self.size(prev_csf, prev_aspect), channels);
         self.csf =
-            (prev_csf * self.scale.factor(j)).clamp(self.scale.min_factor, self.scale.max_factor);
+            (prev_csf * self.scale.detect()).clamp(self.scale.min_factor, self.scale.max_factor);
+        let size = self.size(self.csf, prev_aspect);
+        if let Some(a) = &mut self.aspect_filter {
+            a.sample(frame, self.pos, size, channels);
+            let limit = self.params.aspect_limit;
+            self.aspect =
+                (prev_aspect * a.detect().powf(self.params.aspect_rate)).clamp(1.0 / limit, limit);
+        }
         times.scale += clock.elapsed();
 
         // Step 7: training sample and model update.
@@ -574,13 +599,21 @@ impl Tracker {
         self.history.push(flat(&self.shifted), p);
         times.training += clock.elapsed();
 
-        // Step 10: scale model update (the detection sample is reused when
-        // the scale did not change).
+        // Step 10: scale (and aspect) model update at the new size; a
+        // detection sample is reused when it was taken at that size.
         let clock = Instant::now();
-        if self.csf != prev_csf {
-            self.scale_sample(frame, self.csf);
+        let rate = self.params.scale_learning_rate;
+        let size = self.size(self.csf, self.aspect);
+        if self.csf != prev_csf || self.aspect != prev_aspect {
+            self.scale.sample(frame, self.pos, size, channels);
         }
-        self.scale.learn(self.params.scale_learning_rate);
+        self.scale.learn(rate);
+        if let Some(a) = &mut self.aspect_filter {
+            if self.aspect != prev_aspect {
+                a.sample(frame, self.pos, size, channels);
+            }
+            a.learn(rate);
+        }
         times.scale += clock.elapsed();
     }
 }

@@ -103,6 +103,26 @@ pub struct Params {
     pub scale_model_factor: f64,
     /// Largest scale model area in pixels^2.
     pub scale_model_max_area: f64,
+    /// Smallest scale model area in pixels^2: smaller targets are enlarged
+    /// to it (not in the paper; 0 keeps their own size).
+    pub scale_model_min_area: f64,
+    /// Scale (and aspect) samples read at the exact continuous centre and
+    /// size instead of whole-pixel patches (not in the paper).
+    pub scale_subpixel: bool,
+    /// The scale (and aspect) response is interpolated to this many times
+    /// as many bins before its maximum is taken, as fDSST does (not in the
+    /// paper; 1 is the paper's argmax over the bins).
+    pub scale_interp_factor: usize,
+
+    /// Aspect-ratio filter (not in the paper): number of aspect samples,
+    /// 0 keeps the first frame's aspect ratio.
+    pub aspect_count: usize,
+    /// Ratio between neighbouring aspect samples (width over height).
+    pub aspect_step: f64,
+    /// The aspect ratio stays within 1/limit..limit times the first frame's.
+    pub aspect_limit: f64,
+    /// Fraction of each detected aspect change applied (smoothing).
+    pub aspect_rate: f64,
 
     /// Loss detection and re-detection (not in the paper): judge every
     /// frame tracking, uncertain or lost; learn nothing unless tracking;
@@ -316,6 +336,42 @@ impl Params {
             self.scale_model_max_area,
             self.scale_model_max_area >= 64.0,
             ">= 64",
+        )?;
+        check(
+            "scale_model_min_area",
+            self.scale_model_min_area,
+            self.scale_model_min_area >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "scale_interp_factor",
+            self.scale_interp_factor as f64,
+            (1..=16).contains(&self.scale_interp_factor),
+            "1..=16",
+        )?;
+        check(
+            "aspect_count",
+            self.aspect_count as f64,
+            self.aspect_count != 1 && self.aspect_count <= 255,
+            "0 or 2..=255",
+        )?;
+        check(
+            "aspect_step",
+            self.aspect_step,
+            self.aspect_step > 1.0,
+            "> 1",
+        )?;
+        check(
+            "aspect_limit",
+            self.aspect_limit,
+            self.aspect_limit >= 1.0,
+            ">= 1",
+        )?;
+        check(
+            "aspect_rate",
+            self.aspect_rate,
+            self.aspect_rate > 0.0 && self.aspect_rate <= 1.0,
+            "0 < rate <= 1",
         )?;
         for (name, v) in [
             ("uncertain_psr", self.uncertain_psr),

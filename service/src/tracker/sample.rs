@@ -1,5 +1,6 @@
 //! Image samples: replicate-padded patches read from a borrowed frame and
-//! resized with `resize_auto` (spec 5), without copying the frame.
+//! resized with `resize_auto` (spec 5), or resampled at an exact continuous
+//! centre and size, without copying the frame.
 
 use super::frame::Frame;
 use super::resize::{Resizer, RowSource};
@@ -41,6 +42,75 @@ pub struct Sampler {
     rows: Vec<usize>,
     cols: Vec<usize>,
     resizer: Resizer,
+    exact: Exact,
+}
+
+/// Buffers of [`Sampler::sample_exact`].
+#[derive(Debug, Default)]
+struct Exact {
+    rows: Taps,
+    cols: Taps,
+    /// Source columns of the patch, clamped into the image.
+    source_cols: Vec<usize>,
+    line: Vec<u8>,
+    /// The source rows the patch reads, resampled horizontally, and one
+    /// output row being summed.
+    hrows: Vec<f32>,
+    acc: Vec<f32>,
+}
+
+/// Resampling weights along one axis: output `k` is the sum of
+/// `weights[i] * source[index[i]]` over `i` in `spans[k]`.
+#[derive(Debug, Default)]
+struct Taps {
+    spans: Vec<std::ops::Range<usize>>,
+    index: Vec<usize>,
+    weights: Vec<f32>,
+}
+
+impl Taps {
+    /// Output pixels `0..out` covering source pixels `[start, start + len)`
+    /// (0-based edge coordinates: pixel `i` covers `[i, i + 1)`), clamped
+    /// into `0..size`. Shrinking averages the covered area (fractional at
+    /// the ends), enlarging interpolates linearly between pixel centres.
+    fn build(&mut self, start: f64, len: f64, out: usize, size: usize) {
+        self.spans.clear();
+        self.index.clear();
+        self.weights.clear();
+        let step = len / out as f64;
+        let last = size as i64 - 1;
+        let push = |i: i64, w: f64, taps: &mut Taps| {
+            taps.index.push(i.clamp(0, last) as usize);
+            taps.weights.push(w as f32);
+        };
+        for k in 0..out {
+            let first = self.index.len();
+            let lo = start + k as f64 * step;
+            let hi = lo + step;
+            if step >= 1.0 {
+                for i in lo.floor() as i64..hi.ceil() as i64 {
+                    let w = (hi.min(i as f64 + 1.0) - lo.max(i as f64)) / step;
+                    if w > 0.0 {
+                        push(i, w, self);
+                    }
+                }
+            } else {
+                let x = (lo + hi) / 2.0 - 0.5;
+                let i = x.floor();
+                let f = x - i;
+                push(i as i64, 1.0 - f, self);
+                push(i as i64 + 1, f, self);
+            }
+            self.spans.push(first..self.index.len());
+        }
+    }
+
+    /// The smallest and largest source index used.
+    fn bounds(&self) -> (usize, usize) {
+        let lo = self.index.iter().copied().min().unwrap_or(0);
+        let hi = self.index.iter().copied().max().unwrap_or(0);
+        (lo, hi)
+    }
 }
 
 /// 0-based indices `centre + k - floor(len/2) - 1`, k = 1..=len, of a
@@ -79,11 +149,117 @@ impl Sampler {
         };
         self.resizer.resize(&src, out_size[0], out_size[1], out);
     }
+
+    /// The `size` (rows, cols; any positive reals) patch centred at the
+    /// continuous 1-based `centre`, resampled to `out_size` into `out`
+    /// (interleaved, `channels` 3 or 1) with area weights when shrinking
+    /// and bilinear ones when enlarging. Nothing is rounded to whole pixels,
+    /// so patches of nearby sizes differ however small they are; outside
+    /// the image the border pixels repeat.
+    pub fn sample_exact(
+        &mut self,
+        frame: &Frame<'_>,
+        centre: [f64; 2],
+        size: [f64; 2],
+        out_size: [usize; 2],
+        channels: usize,
+        out: &mut Vec<u8>,
+    ) {
+        let e = &mut self.exact;
+        // The 1-based centre of pixel i (0-based) is i + 1, its edge
+        // coordinates are [i, i + 1).
+        let start = |axis: usize| centre[axis] - 0.5 - size[axis] / 2.0;
+        e.rows.build(start(0), size[0], out_size[0], frame.height());
+        e.cols.build(start(1), size[1], out_size[1], frame.width());
+        let (r0, r1) = e.rows.bounds();
+        let (c0, c1) = e.cols.bounds();
+        e.source_cols.clear();
+        e.source_cols.extend(c0..=c1);
+        e.line.resize(e.source_cols.len() * channels, 0);
+        let width = out_size[1] * channels;
+        e.hrows.resize((r1 - r0 + 1) * width, 0.0);
+        for (r, hrow) in (r0..=r1).zip(e.hrows.chunks_exact_mut(width)) {
+            if frame.copies_as_is(channels) {
+                frame.copy_run(r, c0, &mut e.line);
+            } else {
+                frame.gather_row(r, &e.source_cols, channels, &mut e.line);
+            }
+            for (span, o) in e.cols.spans.iter().zip(hrow.chunks_exact_mut(channels)) {
+                o.fill(0.0);
+                for t in span.clone() {
+                    let (px, w) = ((e.cols.index[t] - c0) * channels, e.cols.weights[t]);
+                    for (v, &p) in o.iter_mut().zip(&e.line[px..px + channels]) {
+                        *v += w * p as f32;
+                    }
+                }
+            }
+        }
+        out.resize(out_size[0] * width, 0);
+        e.acc.resize(width, 0.0);
+        for (span, o) in e.rows.spans.iter().zip(out.chunks_exact_mut(width)) {
+            e.acc.fill(0.0);
+            for t in span.clone() {
+                let (r, w) = (e.rows.index[t] - r0, e.rows.weights[t]);
+                for (a, &h) in e.acc.iter_mut().zip(&e.hrows[r * width..][..width]) {
+                    *a += w * h;
+                }
+            }
+            for (v, &a) in o.iter_mut().zip(&e.acc) {
+                *v = a.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ibri_proto::PixelFormat;
+
+    /// `sample_exact` of a gray image into an `out_size` patch.
+    fn exact(img: &[u8], w: usize, centre: [f64; 2], size: [f64; 2], out: [usize; 2]) -> Vec<u8> {
+        let f = Frame::packed(img, w, img.len() / w, PixelFormat::Gray8).unwrap();
+        let mut patch = Vec::new();
+        Sampler::default().sample_exact(&f, centre, size, out, 1, &mut patch);
+        patch
+    }
+
+    #[test]
+    fn exact_sampling_copies_averages_and_interpolates() {
+        // 8 x 8 ramp: pixel (r, c) = 10 r + c.
+        let img: Vec<u8> = (0..64).map(|i| (10 * (i / 8) + i % 8) as u8).collect();
+        // A whole-pixel window of its own size is a copy: 1-based centre
+        // (4.5, 4.5) is the middle of the 4 x 4 block at rows/cols 2..=5.
+        let copy = exact(&img, 8, [4.5, 4.5], [4.0, 4.0], [4, 4]);
+        assert_eq!(&copy[..4], &[22, 23, 24, 25]);
+        assert_eq!(&copy[12..], &[52, 53, 54, 55]);
+        // Halving averages 2 x 2 blocks: (22 + 23 + 32 + 33) / 4 = 27.5.
+        let half = exact(&img, 8, [4.5, 4.5], [4.0, 4.0], [2, 2]);
+        assert_eq!(half, [28, 30, 48, 50]);
+        // A half-pixel shift of a same-size window averages neighbours
+        // (22.5 rounds to 23).
+        let shifted = exact(&img, 8, [4.5, 5.0], [4.0, 4.0], [4, 4]);
+        assert_eq!(&shifted[..4], &[23, 24, 25, 26]);
+        // Enlarging interpolates linearly between pixel centres.
+        let zoom = exact(&img, 8, [4.5, 4.5], [2.0, 2.0], [4, 4]);
+        assert_eq!(&zoom[4..8], &[35, 36, 36, 37]);
+        // Beyond the border the edge pixels repeat: the window over the
+        // top-right corner, half of it outside on both axes.
+        let corner = exact(&img, 8, [0.5, 8.5], [2.0, 2.0], [2, 2]);
+        assert_eq!(corner, [7, 7, 7, 7]);
+    }
+
+    #[test]
+    fn exact_sampling_tells_nearby_sizes_apart() {
+        // Whole-pixel patches of a small target round 1.03 apart sizes to
+        // the same patch (spec 17.5); continuous ones do not.
+        let img: Vec<u8> = (0..40 * 40)
+            .map(|i| ((i % 40) * 6 + (i / 40) * 3 % 97) as u8)
+            .collect();
+        let a = exact(&img, 40, [20.3, 20.7], [12.0, 12.0], [12, 12]);
+        let b = exact(&img, 40, [20.3, 20.7], [12.36, 12.36], [12, 12]);
+        assert_ne!(a, b);
+    }
 
     #[test]
     fn patch_rows_follow_the_spec_and_replicate_at_borders() {

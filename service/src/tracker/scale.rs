@@ -1,5 +1,12 @@
 //! DSST-style scale estimation (spec 10): a 1-D correlation filter over
-//! `scale_count` fHOG samples of the target at geometrically spaced sizes.
+//! `count` fHOG samples of the target at geometrically spaced sizes.
+//!
+//! The same filter, over samples whose width grows as their height shrinks,
+//! estimates the aspect ratio (not in the paper). Beyond the paper too, and
+//! switched by preset parameters: samples read at exact continuous sizes
+//! (spec 17.5: small targets otherwise round neighbouring scales to the same
+//! patch), a minimum model area, and the response interpolated to a finer
+//! grid (as fDSST does) instead of an argmax over the bins.
 
 use std::sync::Arc;
 
@@ -32,9 +39,37 @@ fn hann(n: usize) -> Vec<f64> {
     }
 }
 
-/// The scale filter of one tracker.
+/// What the samples of a [`ScaleFilter`] vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Axis {
+    /// Both sides by the factor (spec 10).
+    Scale,
+    /// Width by the square root of the factor, height by its inverse: the
+    /// aspect ratio changes by the factor, the area stays.
+    Aspect,
+}
+
+impl Axis {
+    /// Patch size multipliers (rows, cols) of a sample at `factor`.
+    fn sides(self, factor: f64) -> [f64; 2] {
+        match self {
+            Axis::Scale => [factor, factor],
+            Axis::Aspect => {
+                let r = factor.sqrt();
+                [1.0 / r, r]
+            }
+        }
+    }
+}
+
+/// A 1-D correlation filter over patch sizes: the scale filter of one
+/// tracker, or its aspect filter.
 pub(crate) struct ScaleFilter {
-    factors: Vec<f64>,
+    step: f64,
+    /// `ceil(count / 2)`: the label peaks at 0-based index `mid - 1`.
+    mid: f64,
+    /// Patch size multipliers (rows, cols) of each sample.
+    sides: Vec<[f64; 2]>,
     window: Vec<f64>,
     label: Vec<Complex64>,
     /// Scale model size (rows, cols) in pixels.
@@ -42,6 +77,7 @@ pub(crate) struct ScaleFilter {
     pub(crate) min_factor: f64,
     pub(crate) max_factor: f64,
     lambda: f64,
+    subpixel: bool,
     /// Feature length per scale.
     len: usize,
     /// Model numerator (`len x count`, row-major) and denominator.
@@ -49,7 +85,9 @@ pub(crate) struct ScaleFilter {
     den: Vec<f64>,
     /// Spectrum of the current sample, `len x count`.
     xs: Vec<Complex64>,
+    /// The response spectrum zero-padded to `count * interp` bins.
     response: Vec<Complex64>,
+    interp: usize,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     scratch: Vec<Complex64>,
@@ -69,21 +107,35 @@ impl std::fmt::Debug for ScaleFilter {
 }
 
 impl ScaleFilter {
-    /// `target` is the initial target size (rows, cols) in pixels, `base` the
-    /// base target size, `support` the translation sample side, `image` the
-    /// frame size (rows, cols).
-    pub(crate) fn new(
+    /// The scale filter (spec 10). `target` is the initial target size
+    /// (rows, cols) in pixels, `base` the base target size, `support` the
+    /// translation sample side, `image` the frame size (rows, cols).
+    pub(crate) fn scale(
         p: &Params,
         target: [f64; 2],
         base: [f64; 2],
         support: usize,
         image: [usize; 2],
     ) -> ScaleFilter {
-        let count = p.scale_count;
-        let step = p.scale_step;
+        let mut s = ScaleFilter::new(p, Axis::Scale, p.scale_count, p.scale_step, target);
+        let (step, ln) = (p.scale_step, p.scale_step.ln());
+        s.min_factor = step.powf(((5.0 / support as f64).ln() / ln).ceil());
+        let room = (image[0] as f64 / base[0]).min(image[1] as f64 / base[1]);
+        s.max_factor = step.powf((room.ln() / ln).floor());
+        s
+    }
+
+    /// The aspect filter: the scale filter's model and rates over
+    /// `aspect_count` aspect ratios `aspect_step` apart; its factors are
+    /// not limited here (the tracker bounds the aspect ratio).
+    pub(crate) fn aspect(p: &Params, target: [f64; 2]) -> ScaleFilter {
+        ScaleFilter::new(p, Axis::Aspect, p.aspect_count, p.aspect_step, target)
+    }
+
+    fn new(p: &Params, axis: Axis, count: usize, step: f64, target: [f64; 2]) -> ScaleFilter {
         let mid = count.div_ceil(2) as f64;
-        let factors = (0..count)
-            .map(|j| step.powf(mid - (j + 1) as f64))
+        let sides = (0..count)
+            .map(|j| axis.sides(step.powf(mid - (j + 1) as f64)))
             .collect();
         let sigma = (count as f64).sqrt() * p.scale_sigma_factor;
         let mut label: Vec<Complex64> = (0..count)
@@ -94,9 +146,10 @@ impl ScaleFilter {
                 )
             })
             .collect();
+        let interp = p.scale_interp_factor;
         let mut planner = FftPlanner::new();
         let forward = planner.plan_fft_forward(count);
-        let inverse = planner.plan_fft_inverse(count);
+        let inverse = planner.plan_fft_inverse(count * interp);
         let mut scratch = vec![
             Complex64::default();
             forward
@@ -107,6 +160,8 @@ impl ScaleFilter {
         let area = target[0] * target[1];
         let model_factor = if area > p.scale_model_max_area {
             (p.scale_model_max_area / area).sqrt()
+        } else if area < p.scale_model_min_area {
+            (p.scale_model_min_area / area).sqrt()
         } else {
             p.scale_model_factor
         };
@@ -114,24 +169,24 @@ impl ScaleFilter {
             ((target[0] * model_factor).floor() as usize).max(MIN_MODEL_SIDE),
             ((target[1] * model_factor).floor() as usize).max(MIN_MODEL_SIDE),
         ];
-        let ln = step.ln();
-        let min_factor = step.powf(((5.0 / support as f64).ln() / ln).ceil());
-        let room = (image[0] as f64 / base[0]).min(image[1] as f64 / base[1]);
-        let max_factor = step.powf((room.ln() / ln).floor());
         let len = HOG_CHANNELS * cells(model[0]) * cells(model[1]);
         ScaleFilter {
-            factors,
+            step,
+            mid,
+            sides,
             window: hann(count),
             label,
             model,
-            min_factor,
-            max_factor,
+            min_factor: 0.0,
+            max_factor: f64::INFINITY,
             lambda: p.scale_lambda,
+            subpixel: p.scale_subpixel,
             len,
             num: vec![Complex64::default(); len * count],
             den: vec![0.0; count],
             xs: vec![Complex64::default(); len * count],
-            response: vec![Complex64::default(); count],
+            response: vec![Complex64::default(); count * interp],
+            interp,
             forward,
             inverse,
             scratch,
@@ -142,8 +197,10 @@ impl ScaleFilter {
         }
     }
 
-    pub(crate) fn factor(&self, j: usize) -> f64 {
-        self.factors[j]
+    /// The factor of (fractional) sample index `t`: `step^(mid - 1 - t)`,
+    /// spec 10.1's `a_j` at whole `t = j`.
+    fn factor_at(&self, t: f64) -> f64 {
+        self.step.powf(self.mid - 1.0 - t)
     }
 
     /// Model denominator at scale-DFT bin `j`.
@@ -152,17 +209,17 @@ impl ScaleFilter {
         self.den[j]
     }
 
-    /// Samples the scale pyramid at `pos` (1-based, row/col) for scale
-    /// factor `csf` into `self.xs` (spec 10.2).
+    /// Samples the pyramid around the target of size `size` (rows, cols,
+    /// pixels: spec 10.2's `base * csf`) at `pos` (1-based, row/col) into
+    /// `self.xs` (spec 10.2).
     pub(crate) fn sample(
         &mut self,
         frame: &Frame<'_>,
         pos: [f64; 2],
-        base: [f64; 2],
-        csf: f64,
+        size: [f64; 2],
         channels: usize,
     ) {
-        let count = self.factors.len();
+        let count = self.sides.len();
         let centre = [pos[0].floor() as i64, pos[1].floor() as i64];
         for j in 0..count {
             let w = self.window[j];
@@ -173,12 +230,16 @@ impl ScaleFilter {
                 }
                 continue;
             }
-            let size = [
-                ((base[0] * csf * self.factors[j]).floor() as usize).max(1),
-                ((base[1] * csf * self.factors[j]).floor() as usize).max(1),
-            ];
-            self.sampler
-                .sample(frame, centre, size, self.model, channels, &mut self.patch);
+            let [sy, sx] = self.sides[j];
+            let exact = [size[0] * sy, size[1] * sx];
+            if self.subpixel {
+                self.sampler
+                    .sample_exact(frame, pos, exact, self.model, channels, &mut self.patch);
+            } else {
+                let whole = exact.map(|v| (v.floor() as usize).max(1));
+                self.sampler
+                    .sample(frame, centre, whole, self.model, channels, &mut self.patch);
+            }
             self.fhog.compute(
                 &self.patch,
                 self.model[0],
@@ -197,7 +258,7 @@ impl ScaleFilter {
 
     /// Blends the current sample into the model (rate 1 replaces it).
     pub(crate) fn learn(&mut self, rate: f64) {
-        let count = self.factors.len();
+        let count = self.sides.len();
         let keep = 1.0 - rate;
         for j in 0..count {
             let mut d = 0.0;
@@ -211,31 +272,37 @@ impl ScaleFilter {
         }
     }
 
-    /// Index of the best scale for the current sample (first maximum).
-    pub(crate) fn detect(&mut self) -> usize {
-        let count = self.factors.len();
+    /// The factor of the best sample for the current one (first maximum
+    /// of the response; with interpolation, on the finer grid).
+    pub(crate) fn detect(&mut self) -> f64 {
+        let count = self.sides.len();
+        let bins = self.response.len();
         self.response.fill(Complex64::default());
+        // Zero-padding the spectrum between its positive and negative
+        // frequencies interpolates the response (identity for interp 1).
+        let half = (count - 1) / 2;
+        let bin = |j: usize| if j <= half { j } else { bins - count + j };
         for (num, xs) in self
             .num
             .chunks_exact(count)
             .zip(self.xs.chunks_exact(count))
         {
             for j in 0..count {
-                self.response[j] += num[j] * xs[j];
+                self.response[bin(j)] += num[j] * xs[j];
             }
         }
         for j in 0..count {
-            self.response[j] /= self.den[j] + self.lambda;
+            self.response[bin(j)] /= self.den[j] + self.lambda;
         }
         self.inverse
             .process_with_scratch(&mut self.response, &mut self.scratch);
         let mut best = 0;
-        for j in 1..count {
-            if self.response[j].re > self.response[best].re {
-                best = j;
+        for i in 1..bins {
+            if self.response[i].re > self.response[best].re {
+                best = i;
             }
         }
-        best
+        self.factor_at(best as f64 / self.interp as f64)
     }
 }
 
@@ -267,10 +334,10 @@ mod tests {
         let frame0 = textured(1.0, cy, cx);
         let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
         let target = [40.0, 40.0];
-        let mut s = ScaleFilter::new(&p, target, target, 200, [200, 200]);
+        let mut s = ScaleFilter::scale(&p, target, target, 200, [200, 200]);
         // 1-based centre of the zoom origin.
         let pos = [cy + 1.0, cx + 1.0];
-        s.sample(&f0, pos, target, 1.0, 1);
+        s.sample(&f0, pos, target, 1);
         s.learn(1.0);
         for steps in [-8i32, -3, -1, 0, 2, 5, 8] {
             let zoom = p.scale_step.powi(steps);
@@ -280,19 +347,20 @@ mod tests {
             // sees no further change. The first step already points the right way.
             let mut csf = 1.0;
             for round in 0..20 {
-                s.sample(&f, pos, target, csf, 1);
-                let j = s.detect();
+                s.sample(&f, pos, target.map(|v| v * csf), 1);
+                let factor = s.detect();
                 if round == 0 {
+                    let step = factor.ln() / p.scale_step.ln();
                     assert_eq!(
-                        (j as i32 - 16).signum(),
-                        -steps.signum(),
-                        "zoom 1.03^{steps}: first step {j}"
+                        (step.round() as i32).signum(),
+                        steps.signum(),
+                        "zoom 1.03^{steps}: first step 1.03^{step}"
                     );
                 }
-                if j == 16 {
+                if factor == 1.0 {
                     break;
                 }
-                csf *= s.factor(j);
+                csf *= factor;
             }
             let found = csf.ln() / p.scale_step.ln();
             assert!(
@@ -306,10 +374,10 @@ mod tests {
     fn constants_match_spec_17_1() {
         let p = crate::presets::load("ibri-reference", &[]).unwrap();
         let base = [32.17141588429083, 27.975144247209414];
-        let s = ScaleFilter::new(&p, [23.0, 20.0], base, 152, [540, 1024]);
-        assert!((s.factor(0) - 1.6047064390987882).abs() < 1e-12);
-        assert_eq!(s.factor(16), 1.0);
-        assert!((s.factor(32) - 0.6231669392201139).abs() < 1e-12);
+        let s = ScaleFilter::scale(&p, [23.0, 20.0], base, 152, [540, 1024]);
+        assert!((s.factor_at(0.0) - 1.6047064390987882).abs() < 1e-12);
+        assert_eq!(s.factor_at(16.0), 1.0);
+        assert!((s.factor_at(32.0) - 0.6231669392201139).abs() < 1e-12);
         assert!((s.window[1] - 0.009607359798384785).abs() < 1e-12 && s.window[16] == 1.0);
         assert_eq!((s.model, s.len), ([23, 20], 775));
         assert!((s.min_factor - 0.033397899914836646).abs() < 1e-12);
