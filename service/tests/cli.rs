@@ -177,6 +177,7 @@ fn bad_presets_and_overrides_are_explained() {
         "# preset: ibri-reference\n",
         "# preset: ibri\n",
         "ibri-no-da",
+        "ibri-shape",
         "arcf",
     ] {
         assert!(t.contains(name), "{name} missing from: {t}");

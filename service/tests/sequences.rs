@@ -226,6 +226,11 @@ fn ibri_without_bucketing_holds_its_scores() {
 }
 
 #[test]
+fn ibri_shape_holds_its_scores() {
+    check_table("ibri-shape", &run_preset("ibri-shape"), None);
+}
+
+#[test]
 fn ibri_aerial_flags_the_hidden_frames_and_loses_nothing_elsewhere() {
     let run = run_preset("ibri-aerial");
     check_table("ibri-aerial", &run, None);

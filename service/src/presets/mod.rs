@@ -12,8 +12,9 @@ use toml::{Table, Value};
 use crate::tracker::Params;
 
 /// The built-in presets: name, TOML text.
-pub const BUILTIN: [(&str, &str); 5] = [
+pub const BUILTIN: [(&str, &str); 6] = [
     ("ibri-aerial", include_str!("ibri-aerial.toml")),
+    ("ibri-shape", include_str!("ibri-shape.toml")),
     ("ibri-reference", include_str!("ibri-reference.toml")),
     ("ibri", include_str!("ibri.toml")),
     ("ibri-no-da", include_str!("ibri-no-da.toml")),
@@ -25,8 +26,8 @@ pub const DEFAULT: &str = "ibri-aerial";
 
 #[derive(Debug, Error)]
 pub enum PresetError {
-    #[error("unknown preset '{0}' (built-in: ibri-aerial, ibri-reference, ibri, ibri-no-da, arcf; or a path to a .toml file)")]
-    Unknown(String),
+    #[error("unknown preset '{name}' (built-in: {known}; or a path to a .toml file)")]
+    Unknown { name: String, known: String },
     #[error("cannot read preset file {path}: {source}")]
     Read {
         path: String,
@@ -97,7 +98,12 @@ fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
                 source,
             })?
         }
-        None => return Err(PresetError::Unknown(name.into())),
+        None => {
+            return Err(PresetError::Unknown {
+                name: name.into(),
+                known: BUILTIN.map(|(n, _)| n).join(", "),
+            })
+        }
     };
     let mut table: Table = text.parse().map_err(|source| PresetError::Toml {
         name: name.into(),
@@ -184,7 +190,10 @@ mod tests {
             load("ibri", &["scale_step=0.5".into()]),
             Err(PresetError::Invalid(_))
         ));
-        assert!(matches!(load("nope", &[]), Err(PresetError::Unknown(_))));
+        assert!(matches!(
+            load("nope", &[]),
+            Err(PresetError::Unknown { .. })
+        ));
     }
 
     #[test]

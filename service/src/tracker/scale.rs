@@ -311,13 +311,14 @@ mod tests {
     use super::*;
     use crate::tracker::Frame;
 
-    /// A smooth texture, rendered zoomed by `zoom` about `(cy, cx)`.
-    fn textured(zoom: f64, cy: f64, cx: f64) -> Vec<u8> {
+    /// A smooth texture about `(cy, cx)`, its rows scaled by `sides[0]` and
+    /// its columns by `sides[1]`.
+    fn textured(sides: [f64; 2], cy: f64, cx: f64) -> Vec<u8> {
         let (h, w) = (200usize, 200usize);
         let mut img = vec![0u8; h * w];
         for y in 0..h {
             for x in 0..w {
-                let (u, v) = ((y as f64 - cy) / zoom, (x as f64 - cx) / zoom);
+                let (u, v) = ((y as f64 - cy) / sides[0], (x as f64 - cx) / sides[1]);
                 let t = (u * 0.31).sin() * (v * 0.23).cos()
                     + (u * 0.11 + v * 0.17).sin()
                     + ((u - v) * 0.41).cos() * 0.5;
@@ -327,47 +328,65 @@ mod tests {
         img
     }
 
-    #[test]
-    fn picks_the_scale_of_a_zoomed_target() {
-        let p = crate::presets::load("ibri-reference", &[]).unwrap();
+    /// Trains `s` on the texture, shows it changed by `1.03^steps` along
+    /// `axis` and, as over consecutive frames, applies each detected factor
+    /// until the filter sees no further change: the first step points the
+    /// right way and the end is within one step of the truth.
+    fn follows(mut s: ScaleFilter, axis: Axis, step: f64, interp: usize) {
         let (cy, cx) = (100.0, 100.0);
-        let frame0 = textured(1.0, cy, cx);
-        let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
         let target = [40.0, 40.0];
-        let mut s = ScaleFilter::scale(&p, target, target, 200, [200, 200]);
-        // 1-based centre of the zoom origin.
+        // 1-based centre of the texture's origin.
         let pos = [cy + 1.0, cx + 1.0];
+        let size = |factor: f64| {
+            let [sy, sx] = axis.sides(factor);
+            [target[0] * sy, target[1] * sx]
+        };
+        let frame0 = textured([1.0, 1.0], cy, cx);
+        let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
         s.sample(&f0, pos, target, 1);
         s.learn(1.0);
         for steps in [-8i32, -3, -1, 0, 2, 5, 8] {
-            let zoom = p.scale_step.powi(steps);
-            let img = textured(zoom, cy, cx);
+            let img = textured(axis.sides(step.powi(steps)), cy, cx);
             let f = Frame::packed(&img, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
-            // As over consecutive frames: detect, apply, until the filter
-            // sees no further change. The first step already points the right way.
-            let mut csf = 1.0;
-            for round in 0..20 {
-                s.sample(&f, pos, target.map(|v| v * csf), 1);
+            let mut estimate = 1.0;
+            for round in 0..20 * interp {
+                s.sample(&f, pos, size(estimate), 1);
                 let factor = s.detect();
                 if round == 0 {
-                    let step = factor.ln() / p.scale_step.ln();
+                    let first = (factor.ln() / step.ln() * interp as f64).round() as i32;
                     assert_eq!(
-                        (step.round() as i32).signum(),
+                        first.signum(),
                         steps.signum(),
-                        "zoom 1.03^{steps}: first step 1.03^{step}"
+                        "{axis:?} 1.03^{steps}: first step {factor}"
                     );
                 }
                 if factor == 1.0 {
                     break;
                 }
-                csf *= factor;
+                estimate *= factor;
             }
-            let found = csf.ln() / p.scale_step.ln();
+            let found = estimate.ln() / step.ln();
             assert!(
                 (found - steps as f64).abs() <= 1.0 + 1e-9,
-                "zoom 1.03^{steps}: converged to 1.03^{found:.2}"
+                "{axis:?} 1.03^{steps}: converged to 1.03^{found:.2}"
             );
         }
+    }
+
+    #[test]
+    fn picks_the_scale_of_a_zoomed_target() {
+        for preset in ["ibri-reference", "ibri-shape"] {
+            let p = crate::presets::load(preset, &[]).unwrap();
+            let s = ScaleFilter::scale(&p, [40.0, 40.0], [40.0, 40.0], 200, [200, 200]);
+            follows(s, Axis::Scale, p.scale_step, p.scale_interp_factor);
+        }
+    }
+
+    #[test]
+    fn picks_the_aspect_ratio_of_a_stretched_target() {
+        let p = crate::presets::load("ibri-shape", &[]).unwrap();
+        let s = ScaleFilter::aspect(&p, [40.0, 40.0]);
+        follows(s, Axis::Aspect, p.aspect_step, p.scale_interp_factor);
     }
 
     #[test]
