@@ -114,6 +114,11 @@ fn searching_for_a_lost_target_does_not_allocate() {
 }
 
 #[test]
+fn scale_and_aspect_estimation_do_not_allocate() {
+    assert_eq!(allocations_in_steady_state(true, "ibri-shape", false).0, 0);
+}
+
+#[test]
 fn the_counter_sees_allocations() {
     COUNT.with(|c| c.set(0));
     COUNTING.with(|c| c.set(true));
