@@ -474,27 +474,18 @@ impl Tracker {
     }
 
     /// Searches for a lost target around the prediction `around` with the
-    /// frozen filter on `redetect_windows` windows inside the image (the
-    /// ones outside cost nothing and are skipped); the best window if it
-    /// passes the recovery thresholds.
+    /// frozen filter; the best window if it passes the recovery thresholds.
     fn search(
         &mut self,
         frame: &Frame<'_>,
         around: [f64; 2],
         times: &mut StageTimes,
     ) -> Option<Candidate> {
-        let p = &self.params;
-        let step = p.redetect_spacing * self.geometry.support as f64 * self.csf;
+        let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
         let (rows, cols) = (frame.height() as f64, frame.width() as f64);
         let mut best: Option<Candidate> = None;
-        let mut evaluated = 0;
-        // At most one pass over the rings, so a search around a corner,
-        // whose windows mostly lie outside, still ends.
-        for _ in 0..self.watch.active(p) {
-            if evaluated == self.params.redetect_windows {
-                break;
-            }
-            let o = self.watch.next_window(&self.params);
+        for i in self.watch.next_windows(&self.params) {
+            let o = self.watch.window(&self.params, i);
             let at = [
                 around[0] + o[0] as f64 * step,
                 around[1] + o[1] as f64 * step,
@@ -502,7 +493,6 @@ impl Tracker {
             if !(1.0..=rows).contains(&at[0]) || !(1.0..=cols).contains(&at[1]) {
                 continue;
             }
-            evaluated += 1;
             let c = self.detect_at(frame, round_pos(at), self.csf, times);
             if best.is_none_or(|b| c.peak > b.peak) {
                 best = Some(c);

@@ -141,18 +141,22 @@ impl Watch {
         ]
     }
 
-    /// The next search window, as an offset in window steps: the windows
-    /// of the rings searched so far in turn, so that the whole region is
-    /// covered every few frames. The cursor stays where it is between lost
-    /// frames; the caller decides how many to evaluate per frame.
-    pub(crate) fn next_window(&mut self, p: &Params) -> [i32; 2] {
-        let i = self.cursor % self.active(p);
-        self.cursor = i + 1;
-        self.offsets[i]
+    /// The search windows for this lost frame, as indices for
+    /// [`Watch::window`]: up to `redetect_windows` of the rings searched so
+    /// far, in turn, so that the whole region is covered every few frames.
+    pub(crate) fn next_windows(&mut self, p: &Params) -> std::ops::Range<usize> {
+        let start = self.cursor % self.active(p);
+        self.cursor = start + p.redetect_windows.min(self.active(p));
+        start..self.cursor
+    }
+
+    /// Offset (in window steps) of search window `i` of [`Watch::next_windows`].
+    pub(crate) fn window(&self, p: &Params, i: usize) -> [i32; 2] {
+        self.offsets[i % self.active(p)]
     }
 
     /// How many windows the rings searched so far hold.
-    pub(crate) fn active(&self, p: &Params) -> usize {
+    fn active(&self, p: &Params) -> usize {
         let rings =
             (1 + (self.lost_frames / p.redetect_grow_frames) as usize).min(p.redetect_max_rings);
         (2 * rings + 1).pow(2) - 1
@@ -229,8 +233,9 @@ mod tests {
         for frame in 0..200u32 {
             let rings =
                 (1 + frame / p.redetect_grow_frames).min(p.redetect_max_rings as u32) as i32;
-            for _ in 0..p.redetect_windows {
-                let o = w.next_window(&p);
+            let windows: Vec<[i32; 2]> = w.next_windows(&p).map(|i| w.window(&p, i)).collect();
+            assert_eq!(windows.len(), p.redetect_windows);
+            for o in windows {
                 assert!(o != [0, 0] && o[0].abs().max(o[1].abs()) <= rings, "{o:?}");
                 seen.insert(o);
             }
