@@ -343,9 +343,7 @@ impl Tracker {
     /// relative aspect ratio `aspect`.
     fn size(&self, csf: f64, aspect: f64) -> [f64; 2] {
         let base = self.geometry.base;
-        if aspect == 1.0 {
-            return [base[0] * csf, base[1] * csf];
-        }
+        // At aspect 1, r is exactly 1: the paper's base * csf to the bit.
         let r = aspect.sqrt();
         [base[0] * csf / r, base[1] * csf * r]
     }

@@ -79,10 +79,6 @@ impl Taps {
         self.weights.clear();
         let step = len / out as f64;
         let last = size as i64 - 1;
-        let push = |i: i64, w: f64, taps: &mut Taps| {
-            taps.index.push(i.clamp(0, last) as usize);
-            taps.weights.push(w as f32);
-        };
         for k in 0..out {
             let first = self.index.len();
             let lo = start + k as f64 * step;
@@ -91,18 +87,23 @@ impl Taps {
                 for i in lo.floor() as i64..hi.ceil() as i64 {
                     let w = (hi.min(i as f64 + 1.0) - lo.max(i as f64)) / step;
                     if w > 0.0 {
-                        push(i, w, self);
+                        self.push(i.clamp(0, last), w);
                     }
                 }
             } else {
                 let x = (lo + hi) / 2.0 - 0.5;
                 let i = x.floor();
                 let f = x - i;
-                push(i as i64, 1.0 - f, self);
-                push(i as i64 + 1, f, self);
+                self.push((i as i64).clamp(0, last), 1.0 - f);
+                self.push((i as i64 + 1).clamp(0, last), f);
             }
             self.spans.push(first..self.index.len());
         }
+    }
+
+    fn push(&mut self, index: i64, weight: f64) {
+        self.index.push(index as usize);
+        self.weights.push(weight as f32);
     }
 
     /// The smallest and largest source index used.
@@ -178,8 +179,9 @@ impl Sampler {
         e.line.resize(e.source_cols.len() * channels, 0);
         let width = out_size[1] * channels;
         e.hrows.resize((r1 - r0 + 1) * width, 0.0);
+        let as_is = frame.copies_as_is(channels);
         for (r, hrow) in (r0..=r1).zip(e.hrows.chunks_exact_mut(width)) {
-            if frame.copies_as_is(channels) {
+            if as_is {
                 frame.copy_run(r, c0, &mut e.line);
             } else {
                 frame.gather_row(r, &e.source_cols, channels, &mut e.line);
