@@ -48,11 +48,67 @@ struct CellTap {
 pub struct Fhog {
     mag: Vec<f32>,
     bin: Vec<u8>,
+    /// One row's strongest gradients and arc-cosine table indices.
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+    index: Vec<i32>,
     r1: Vec<f32>,
     r2: Vec<f32>,
     norm: Vec<f32>,
     taps_r: Vec<CellTap>,
     taps_c: Vec<CellTap>,
+}
+
+/// Central differences inside, one-sided at the borders: the two
+/// neighbours of index `i` of `n` and the factor (multiplying by 1 is exact).
+fn neighbours(n: usize, i: usize) -> (usize, usize, f32) {
+    if n < 2 {
+        (0, 0, 0.0)
+    } else if i == 0 {
+        (1, 0, 1.0)
+    } else if i == n - 1 {
+        (n - 1, n - 2, 1.0)
+    } else {
+        (i + 1, i - 1, 0.5)
+    }
+}
+
+/// Per pixel of a row (`rows`: the row and the ones below and above it,
+/// `C` interleaved channels), the gradient of the channel with the largest
+/// squared magnitude (the first on ties) into `gx`, `gy`, and that squared
+/// magnitude into `m2`.
+fn strongest<const C: usize>(
+    rows: [&[u8]; 3],
+    fy: f32,
+    gx: &mut [f32],
+    gy: &mut [f32],
+    m2: &mut [f32],
+) {
+    let w = m2.len();
+    let [row, row_d, row_u] = rows;
+    let mut pixel = |x: usize, right: usize, left: usize, fx: f32| {
+        let (mut bx, mut by, mut bm) = (0.0f32, 0.0f32, -1.0f32);
+        for ch in 0..C {
+            let dx = (row[right * C + ch] as f32 - row[left * C + ch] as f32) * fx;
+            let dy = (row_d[x * C + ch] as f32 - row_u[x * C + ch] as f32) * fy;
+            let m = dx * dx + dy * dy;
+            if m > bm {
+                (bx, by, bm) = (dx, dy, m);
+            }
+        }
+        gx[x] = bx;
+        gy[x] = by;
+        m2[x] = bm;
+    };
+    let (right, left, fx) = neighbours(w, 0);
+    pixel(0, right, left, fx);
+    for x in 1..w.saturating_sub(1) {
+        pixel(x, x + 1, x - 1, 0.5);
+    }
+    if w > 1 {
+        let (right, left, fx) = neighbours(w, w - 1);
+        pixel(w - 1, right, left, fx);
+    }
 }
 
 /// Number of HOG cells along an axis of `n` pixels.
@@ -78,63 +134,54 @@ impl Fhog {
 
     /// Magnitude and orientation bin of the strongest channel per pixel.
     fn gradients(&mut self, img: &[u8], h: usize, w: usize, c: usize) {
-        let table = acos_table();
-        let o_mult = BINS as f32 / (2.0 * PI);
         self.mag.resize(h * w, 0.0);
         self.bin.resize(h * w, 0);
-        // Central differences inside, one-sided at the borders: the two
-        // neighbours and the factor of an index (multiplying by 1 is exact).
-        let neighbours = |n: usize, i: usize| -> (usize, usize, f32) {
-            if n < 2 {
-                (0, 0, 0.0)
-            } else if i == 0 {
-                (1, 0, 1.0)
-            } else if i == n - 1 {
-                (n - 1, n - 2, 1.0)
-            } else {
-                (i + 1, i - 1, 0.5)
-            }
-        };
+        self.gx.resize(w, 0.0);
+        self.gy.resize(w, 0.0);
+        self.index.resize(w, 0);
         let line = w * c;
         for r in 0..h {
             let (down, up, fy) = neighbours(h, r);
-            let (row, row_d, row_u) = (
+            let rows = [
                 &img[r * line..][..line],
                 &img[down * line..][..line],
                 &img[up * line..][..line],
-            );
-            for x in 0..w {
-                let (right, left, fx) = neighbours(w, x);
-                let (mut gx, mut gy, mut m2) = (0.0f32, 0.0f32, -1.0f32);
-                for ch in 0..c {
-                    let dx = (row[right * c + ch] as f32 - row[left * c + ch] as f32) * fx;
-                    let dy = (row_d[x * c + ch] as f32 - row_u[x * c + ch] as f32) * fy;
-                    let m = dx * dx + dy * dy;
-                    if m > m2 {
-                        (gx, gy, m2) = (dx, dy, m);
-                    }
-                }
-                let (m, minv) = if m2 > 0.0 {
-                    let m = m2.sqrt();
-                    (m, 1.0 / m)
+            ];
+            // One pass per step over the row, each simple enough to
+            // vectorise: the strongest channel's gradient, its magnitude
+            // and arc-cosine table index, then the table lookups.
+            let mag = &mut self.mag[r * w..][..w];
+            let bin = &mut self.bin[r * w..][..w];
+            match c {
+                3 => strongest::<3>(rows, fy, &mut self.gx, &mut self.gy, mag),
+                _ => strongest::<1>(rows, fy, &mut self.gx, &mut self.gy, mag),
+            }
+            for ((m, k), (&gx, &gy)) in mag
+                .iter_mut()
+                .zip(self.index.iter_mut())
+                .zip(self.gx.iter().zip(&self.gy))
+            {
+                let m2 = *m;
+                let (v, minv) = if m2 > 0.0 {
+                    let v = m2.sqrt();
+                    (v, 1.0 / v)
                 } else {
                     (1e-10, 1e10)
                 };
-                let mut k = gx * minv * 10000.0;
-                if gy < 0.0 {
-                    k = -k;
-                }
-                let k = (k as i32).clamp(-10000, 10000);
+                let t = gx * minv * 10000.0;
+                let t = if gy < 0.0 { -t } else { t };
+                *k = (t as i32).clamp(-10000, 10000);
+                *m = v * (1.0 / (CELL * CELL) as f32);
+            }
+            let table = acos_table();
+            let o_mult = BINS as f32 / (2.0 * PI);
+            for ((b, &k), &gy) in bin.iter_mut().zip(&self.index).zip(&self.gy) {
                 let mut theta = table[(k + 10000) as usize];
                 if gy < 0.0 {
                     theta += PI;
                 }
-                let mut b = (theta * o_mult + 0.5) as usize;
-                if b >= BINS {
-                    b = 0;
-                }
-                self.mag[r * w + x] = m * (1.0 / (CELL * CELL) as f32);
-                self.bin[r * w + x] = b as u8;
+                let o = (theta * o_mult + 0.5) as usize;
+                *b = if o >= BINS { 0 } else { o as u8 };
             }
         }
     }
