@@ -123,7 +123,8 @@ impl Fhog {
     pub fn compute(&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
         let (hb, wb) = (cells(h), cells(w));
         assert_eq!(out.len(), HOG_CHANNELS * hb * wb);
-        out.fill(0.0);
+        // Without a whole cell there is nothing to write; otherwise every
+        // element of `out` is stored by `normalise`.
         if hb == 0 || wb == 0 {
             return;
         }
@@ -304,25 +305,30 @@ impl Fhog {
                     self.norm[(y + 1) * wb1 + x],
                     self.norm[y * wb1 + x],
                 ];
+                // The cell's channels are summed in a local array, in the
+                // toolbox's order, then stored once each.
                 let cell = y * wb + x;
-                let put = |out: &mut [f32], ch: usize, v: f32| out[ch * cells + cell] += v;
+                let mut v = [0.0f32; HOG_CHANNELS];
                 for o in 0..BINS {
                     let r = self.r1[cell * BINS + o];
                     for &nj in &nrm {
-                        put(out, o, (r * nj).min(CLIP) * 0.5);
+                        v[o] += (r * nj).min(CLIP) * 0.5;
                     }
                 }
                 for o in 0..ORIENTS {
                     let r = self.r2[cell * ORIENTS + o];
                     for &nj in &nrm {
-                        put(out, BINS + o, (r * nj).min(CLIP) * 0.5);
+                        v[BINS + o] += (r * nj).min(CLIP) * 0.5;
                     }
                 }
                 for o in 0..BINS {
                     let r = self.r1[cell * BINS + o];
                     for (j, &nj) in nrm.iter().enumerate() {
-                        put(out, BINS + ORIENTS + j, (r * nj).min(CLIP) * 0.2357);
+                        v[BINS + ORIENTS + j] += (r * nj).min(CLIP) * 0.2357;
                     }
+                }
+                for (ch, &value) in v.iter().enumerate() {
+                    out[ch * cells + cell] = value;
                 }
             }
         }
