@@ -117,8 +117,8 @@ impl Watch {
             _ => {}
         }
         if status == TrackStatus::Tracking {
-            for k in 0..2 {
-                self.velocity[k] = self.velocity[k] * (1.0 - a) + (c.pos[k] - from[k]) * a;
+            for ((v, &to), &at) in self.velocity.iter_mut().zip(&c.pos).zip(&from) {
+                *v = *v * (1.0 - a) + (to - at) * a;
             }
         }
         self.lost_frames = if status == TrackStatus::Lost {

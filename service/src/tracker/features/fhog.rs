@@ -48,7 +48,9 @@ struct CellTap {
 pub struct Fhog {
     mag: Vec<f32>,
     bin: Vec<u8>,
-    /// One row's strongest gradients and arc-cosine table indices.
+    /// The image as float planes, and one row's strongest gradients and
+    /// arc-cosine table indices.
+    planes: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
     index: Vec<i32>,
@@ -73,41 +75,43 @@ fn neighbours(n: usize, i: usize) -> (usize, usize, f32) {
     }
 }
 
-/// Per pixel of a row (`rows`: the row and the ones below and above it,
-/// `C` interleaved channels), the gradient of the channel with the largest
-/// squared magnitude (the first on ties) into `gx`, `gy`, and that squared
-/// magnitude into `m2`.
-fn strongest<const C: usize>(
-    rows: [&[u8]; 3],
+/// Per pixel of row `r` (its neighbours `down` and `up`, factor `fy`), the
+/// gradient of the channel with the largest squared magnitude (the first
+/// on ties) into `gx`, `gy`, and that squared magnitude into `m2`.
+/// `planes` holds the image as float planes, channel after channel.
+#[allow(clippy::too_many_arguments)]
+fn strongest(
+    planes: &[f32],
+    c: usize,
+    [r, down, up]: [usize; 3],
     fy: f32,
     gx: &mut [f32],
     gy: &mut [f32],
     m2: &mut [f32],
 ) {
     let w = m2.len();
-    let [row, row_d, row_u] = rows;
-    let mut pixel = |x: usize, right: usize, left: usize, fx: f32| {
-        let (mut bx, mut by, mut bm) = (0.0f32, 0.0f32, -1.0f32);
-        for ch in 0..C {
-            let dx = (row[right * C + ch] as f32 - row[left * C + ch] as f32) * fx;
-            let dy = (row_d[x * C + ch] as f32 - row_u[x * C + ch] as f32) * fy;
+    let hw = planes.len() / c;
+    m2.fill(-1.0);
+    for p in planes.chunks_exact(hw) {
+        let (row, row_d, row_u) = (&p[r * w..][..w], &p[down * w..][..w], &p[up * w..][..w]);
+        let mut keep = |x: usize, dx: f32, dy: f32| {
             let m = dx * dx + dy * dy;
-            if m > bm {
-                (bx, by, bm) = (dx, dy, m);
+            if m > m2[x] {
+                (gx[x], gy[x], m2[x]) = (dx, dy, m);
             }
+        };
+        // The interior, as equal-length slices so that the loop has no
+        // bounds checks and vectorises; then the two border columns.
+        let n = w.saturating_sub(2);
+        let (ahead, behind) = (&row[2.min(w)..][..n], &row[..n]);
+        let (d, u) = (&row_d[1.min(w)..][..n], &row_u[1.min(w)..][..n]);
+        for i in 0..n {
+            keep(i + 1, (ahead[i] - behind[i]) * 0.5, (d[i] - u[i]) * fy);
         }
-        gx[x] = bx;
-        gy[x] = by;
-        m2[x] = bm;
-    };
-    let (right, left, fx) = neighbours(w, 0);
-    pixel(0, right, left, fx);
-    for x in 1..w.saturating_sub(1) {
-        pixel(x, x + 1, x - 1, 0.5);
-    }
-    if w > 1 {
-        let (right, left, fx) = neighbours(w, w - 1);
-        pixel(w - 1, right, left, fx);
+        for x in [0, w - 1] {
+            let (right, left, fx) = neighbours(w, x);
+            keep(x, (row[right] - row[left]) * fx, (row_d[x] - row_u[x]) * fy);
+        }
     }
 }
 
@@ -140,23 +144,22 @@ impl Fhog {
         self.gx.resize(w, 0.0);
         self.gy.resize(w, 0.0);
         self.index.resize(w, 0);
-        let line = w * c;
+        let hw = h * w;
+        self.planes.resize(c * hw, 0.0);
+        for (ch, plane) in self.planes.chunks_exact_mut(hw).enumerate() {
+            for (v, px) in plane.iter_mut().zip(img.chunks_exact(c)) {
+                *v = px[ch] as f32;
+            }
+        }
         for r in 0..h {
             let (down, up, fy) = neighbours(h, r);
-            let rows = [
-                &img[r * line..][..line],
-                &img[down * line..][..line],
-                &img[up * line..][..line],
-            ];
             // One pass per step over the row, each simple enough to
             // vectorise: the strongest channel's gradient, its magnitude
             // and arc-cosine table index, then the table lookups.
             let mag = &mut self.mag[r * w..][..w];
             let bin = &mut self.bin[r * w..][..w];
-            match c {
-                3 => strongest::<3>(rows, fy, &mut self.gx, &mut self.gy, mag),
-                _ => strongest::<1>(rows, fy, &mut self.gx, &mut self.gy, mag),
-            }
+            let (gx, gy) = (&mut self.gx, &mut self.gy);
+            strongest(&self.planes, c, [r, down, up], fy, gx, gy, mag);
             for ((m, k), (&gx, &gy)) in mag
                 .iter_mut()
                 .zip(self.index.iter_mut())
@@ -309,22 +312,21 @@ impl Fhog {
                 // toolbox's order, then stored once each.
                 let cell = y * wb + x;
                 let mut v = [0.0f32; HOG_CHANNELS];
-                for o in 0..BINS {
-                    let r = self.r1[cell * BINS + o];
+                let r1 = &self.r1[cell * BINS..][..BINS];
+                let r2 = &self.r2[cell * ORIENTS..][..ORIENTS];
+                for (vo, &r) in v[..BINS].iter_mut().zip(r1) {
                     for &nj in &nrm {
-                        v[o] += (r * nj).min(CLIP) * 0.5;
+                        *vo += (r * nj).min(CLIP) * 0.5;
                     }
                 }
-                for o in 0..ORIENTS {
-                    let r = self.r2[cell * ORIENTS + o];
+                for (vo, &r) in v[BINS..BINS + ORIENTS].iter_mut().zip(r2) {
                     for &nj in &nrm {
-                        v[BINS + o] += (r * nj).min(CLIP) * 0.5;
+                        *vo += (r * nj).min(CLIP) * 0.5;
                     }
                 }
-                for o in 0..BINS {
-                    let r = self.r1[cell * BINS + o];
-                    for (j, &nj) in nrm.iter().enumerate() {
-                        v[BINS + ORIENTS + j] += (r * nj).min(CLIP) * 0.2357;
+                for &r in r1 {
+                    for (vj, &nj) in v[BINS + ORIENTS..].iter_mut().zip(&nrm) {
+                        *vj += (r * nj).min(CLIP) * 0.2357;
                     }
                 }
                 for (ch, &value) in v.iter().enumerate() {
