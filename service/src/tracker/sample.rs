@@ -106,10 +106,11 @@ impl Taps {
         self.weights.push(weight as f32);
     }
 
-    /// The smallest and largest source index used.
+    /// The smallest and largest source index used (the indices never
+    /// decrease along the axis).
     fn bounds(&self) -> (usize, usize) {
-        let lo = self.index.iter().copied().min().unwrap_or(0);
-        let hi = self.index.iter().copied().max().unwrap_or(0);
+        let lo = self.index.first().copied().unwrap_or(0);
+        let hi = self.index.last().copied().unwrap_or(0);
         (lo, hi)
     }
 }

@@ -40,7 +40,7 @@ fn hann(n: usize) -> Vec<f64> {
 }
 
 /// What the samples of a [`ScaleFilter`] vary.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub(crate) enum Axis {
     /// Both sides by the factor (spec 10).
     Scale,
