@@ -94,23 +94,35 @@ fn strongest(
     m2.fill(-1.0);
     for p in planes.chunks_exact(hw) {
         let (row, row_d, row_u) = (&p[r * w..][..w], &p[down * w..][..w], &p[up * w..][..w]);
-        let mut keep = |x: usize, dx: f32, dy: f32| {
+        // The interior, as equal-length slices and selects, so that the
+        // loop has no bounds checks or branches and vectorises.
+        let n = w.saturating_sub(2);
+        let (ahead, behind) = (&row[2.min(w)..][..n], &row[..n]);
+        let (d, u) = (&row_d[1.min(w)..][..n], &row_u[1.min(w)..][..n]);
+        let inner = 1.min(w)..1.min(w) + n;
+        let (bx, by, bm) = (
+            &mut gx[inner.clone()],
+            &mut gy[inner.clone()],
+            &mut m2[inner],
+        );
+        for i in 0..n {
+            let dx = (ahead[i] - behind[i]) * 0.5;
+            let dy = (d[i] - u[i]) * fy;
+            let m = dx * dx + dy * dy;
+            let take = m > bm[i];
+            bx[i] = if take { dx } else { bx[i] };
+            by[i] = if take { dy } else { by[i] };
+            bm[i] = if take { m } else { bm[i] };
+        }
+        // The two border columns, with one-sided differences.
+        for x in [0, w - 1] {
+            let (right, left, fx) = neighbours(w, x);
+            let dx = (row[right] - row[left]) * fx;
+            let dy = (row_d[x] - row_u[x]) * fy;
             let m = dx * dx + dy * dy;
             if m > m2[x] {
                 (gx[x], gy[x], m2[x]) = (dx, dy, m);
             }
-        };
-        // The interior, as equal-length slices so that the loop has no
-        // bounds checks and vectorises; then the two border columns.
-        let n = w.saturating_sub(2);
-        let (ahead, behind) = (&row[2.min(w)..][..n], &row[..n]);
-        let (d, u) = (&row_d[1.min(w)..][..n], &row_u[1.min(w)..][..n]);
-        for i in 0..n {
-            keep(i + 1, (ahead[i] - behind[i]) * 0.5, (d[i] - u[i]) * fy);
-        }
-        for x in [0, w - 1] {
-            let (right, left, fx) = neighbours(w, x);
-            keep(x, (row[right] - row[left]) * fx, (row_d[x] - row_u[x]) * fy);
         }
     }
 }
