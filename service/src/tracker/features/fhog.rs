@@ -78,7 +78,8 @@ fn neighbours(n: usize, i: usize) -> (usize, usize, f32) {
 /// Per pixel of row `r` (its neighbours `down` and `up`, factor `fy`), the
 /// gradient of the channel with the largest squared magnitude (the first
 /// on ties) into `gx`, `gy`, and that squared magnitude into `m2`.
-/// `planes` holds the image as float planes, channel after channel.
+/// `planes` holds the image as float planes, channel after channel; rows
+/// have at least 2 pixels (fHOG runs on whole cells).
 #[allow(clippy::too_many_arguments)]
 fn strongest(
     planes: &[f32],
@@ -96,15 +97,10 @@ fn strongest(
         let (row, row_d, row_u) = (&p[r * w..][..w], &p[down * w..][..w], &p[up * w..][..w]);
         // The interior, as equal-length slices and selects, so that the
         // loop has no bounds checks or branches and vectorises.
-        let n = w.saturating_sub(2);
-        let (ahead, behind) = (&row[2.min(w)..][..n], &row[..n]);
-        let (d, u) = (&row_d[1.min(w)..][..n], &row_u[1.min(w)..][..n]);
-        let inner = 1.min(w)..1.min(w) + n;
-        let (bx, by, bm) = (
-            &mut gx[inner.clone()],
-            &mut gy[inner.clone()],
-            &mut m2[inner],
-        );
+        let n = w - 2;
+        let (ahead, behind) = (&row[2..], &row[..n]);
+        let (d, u) = (&row_d[1..][..n], &row_u[1..][..n]);
+        let (bx, by, bm) = (&mut gx[1..][..n], &mut gy[1..][..n], &mut m2[1..][..n]);
         for i in 0..n {
             let dx = (ahead[i] - behind[i]) * 0.5;
             let dy = (d[i] - u[i]) * fy;
