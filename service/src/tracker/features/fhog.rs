@@ -159,6 +159,8 @@ impl Fhog {
                 *v = px[ch] as f32;
             }
         }
+        let table = acos_table();
+        let o_mult = BINS as f32 / (2.0 * PI);
         for r in 0..h {
             let (down, up, fy) = neighbours(h, r);
             // One pass per step over the row, each simple enough to
@@ -185,8 +187,6 @@ impl Fhog {
                 *k = (t as i32).clamp(-10000, 10000);
                 *m = v * (1.0 / (CELL * CELL) as f32);
             }
-            let table = acos_table();
-            let o_mult = BINS as f32 / (2.0 * PI);
             for ((b, &k), &gy) in bin.iter_mut().zip(&self.index).zip(&self.gy) {
                 let mut theta = table[(k + 10000) as usize];
                 if gy < 0.0 {
