@@ -4,9 +4,10 @@
 //! precomputed twiddles. With a support of `rows x cols` cells in an
 //! `n x n` grid this costs `2 rows n^2 + 2 rows cols n` complex
 //! multiply-adds instead of four full 2-D transforms, and is exact up to
-//! floating-point rounding. A support taller than wide is handled on the
+//! floating-point rounding. A support taller than wide is handled on
 //! transposed arrays (the 2-D DFT commutes with transposition), so the
-//! `n^2` term always carries the support's shorter side.
+//! `n^2` term always carries the support's shorter side; the caller keeps
+//! its arrays in that layout.
 
 use rustfft::num_complex::{Complex32, Complex64};
 
@@ -27,28 +28,16 @@ pub(crate) struct CropDft {
     inv_cols: Planes,
     fwd_cols: Planes,
     fwd_rows: Planes,
-    /// The input (transposed when `transposed`), the support rows of the
-    /// half-transformed array (`rows x n`), the spatial support (`rows x
-    /// cols`) and the output before it is interleaved (`n x n`).
-    input: Planes,
+    /// The support rows of the half-transformed array (`rows x n`) and the
+    /// spatial support (`rows x cols`).
     partial: Planes,
     support: Planes,
-    output: Planes,
 }
 
 impl CropDft {
     pub(crate) fn new(n: usize, crop: Crop) -> CropDft {
         let transposed = crop.cols < crop.rows;
-        let crop = if transposed {
-            Crop {
-                r0: crop.c0,
-                c0: crop.r0,
-                rows: crop.cols,
-                cols: crop.rows,
-            }
-        } else {
-            crop
-        };
+        let crop = if transposed { crop.transposed() } else { crop };
         // Twiddles in f64, rounded once: as accurate as the FFT's own.
         let w = |k: usize, sign: f64, scale: f64| {
             let angle = sign * 2.0 * std::f64::consts::PI * (k % n) as f64 / n as f64;
@@ -77,66 +66,40 @@ impl CropDft {
             fwd_rows: Planes::from_iter(
                 (0..n).flat_map(|u| rows.iter().map(move |&r| w(u * r, -1.0, 1.0))),
             ),
-            input: Planes::zeros(n * n),
             partial: Planes::zeros(crop.rows * n),
             support: Planes::zeros(crop.rows * crop.cols),
-            output: Planes::zeros(n * n),
         }
     }
 
+    /// Whether [`Self::project`] takes and gives transposed arrays.
+    pub(crate) fn transposed(&self) -> bool {
+        self.transposed
+    }
+
+    /// The support in the caller's (untransposed) layout.
     #[cfg(test)]
     pub(crate) fn crop(&self) -> Crop {
         if self.transposed {
-            Crop {
-                r0: self.crop.c0,
-                c0: self.crop.r0,
-                rows: self.crop.cols,
-                cols: self.crop.rows,
-            }
+            self.crop.transposed()
         } else {
             self.crop
         }
     }
 
-    /// `out = DFT(scale * P(IDFT(m)))` for the `n x n` spectrum at offset
-    /// `at` of `m`, written at the same offset of `out`.
-    pub(crate) fn project(&mut self, m: &Planes, at: usize, scale: f32, out: &mut Planes) {
-        let n = self.n;
-        let t = n * n;
-        if self.transposed {
-            transpose(m.range(at..at + t), self.input.range_mut(0..t), n);
-        } else {
-            self.input.re.copy_from_slice(&m.re[at..at + t]);
-            self.input.im.copy_from_slice(&m.im[at..at + t]);
-        }
-        self.project_planes(scale);
-        if self.transposed {
-            transpose(self.output.range(0..t), out.range_mut(at..at + t), n);
-        } else {
-            out.re[at..at + t].copy_from_slice(&self.output.re);
-            out.im[at..at + t].copy_from_slice(&self.output.im);
-        }
-    }
-
-    /// [`Self::project`] on the planes, the support's rows being the
-    /// shorter side.
-    fn project_planes(&mut self, scale: f32) {
+    /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both
+    /// transposed when [`Self::transposed`].
+    pub(crate) fn project(
+        &mut self,
+        m: (&[f32], &[f32]),
+        scale: f32,
+        out: (&mut [f32], &mut [f32]),
+    ) {
         let (n, rows, cols) = (self.n, self.crop.rows, self.crop.cols);
-        let (input, partial, support, output) = (
-            &self.input,
-            &mut self.partial,
-            &mut self.support,
-            &mut self.output,
-        );
+        let (partial, support) = (&mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
         for i in 0..rows {
             let coeffs = self.inv_rows.range(i * n..(i + 1) * n);
-            combine(
-                partial.range_mut(i * n..(i + 1) * n),
-                coeffs,
-                input.all(),
-                n,
-            );
+            combine(partial.range_mut(i * n..(i + 1) * n), coeffs, m, n);
         }
         // Inverse over v at the support columns, times the w-step scale.
         for i in 0..rows {
@@ -161,26 +124,15 @@ impl CropDft {
                 n,
             );
         }
-        // Forward over r: output[u][v] = sum_i e^{-i u r_i} partial[i][v].
-        for u in 0..n {
+        // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
+        let (out_re, out_im) = out;
+        for (u, (re, im)) in out_re
+            .chunks_exact_mut(n)
+            .zip(out_im.chunks_exact_mut(n))
+            .enumerate()
+        {
             let coeffs = self.fwd_rows.range(u * rows..(u + 1) * rows);
-            combine(
-                output.range_mut(u * n..(u + 1) * n),
-                coeffs,
-                partial.all(),
-                n,
-            );
-        }
-    }
-}
-
-/// `dst = src^T` for `n x n` planes.
-fn transpose(src: (&[f32], &[f32]), dst: (&mut [f32], &mut [f32]), n: usize) {
-    for (s, d) in [(src.0, dst.0), (src.1, dst.1)] {
-        for (r, row) in s.chunks_exact(n).enumerate() {
-            for (c, &v) in row.iter().enumerate() {
-                d[c * n + r] = v;
-            }
+            combine((re, im), coeffs, partial.all(), n);
         }
     }
 }
@@ -257,11 +209,22 @@ mod tests {
                 }
             }
             fft.forward(&mut want);
-            let mut got = Planes::zeros(n * n);
             let mut dft = CropDft::new(n, crop);
             assert_eq!(dft.crop(), crop);
-            dft.project(&Planes::from_iter(m.iter().copied()), 0, scale, &mut got);
-            let got: Vec<Complex32> = (0..n * n).map(|k| got.at(k)).collect();
+            assert_eq!(dft.transposed(), fw < fh);
+            // In and out in the projection's layout.
+            let mut input = Planes::zeros(n * n);
+            let mut got = vec![Complex32::default(); n * n];
+            let mut out = Planes::zeros(n * n);
+            if dft.transposed() {
+                input.load_transposed(&m, n);
+                dft.project(input.all(), scale, out.range_mut(0..n * n));
+                out.store_transposed(&mut got, n);
+            } else {
+                input.load(&m);
+                dft.project(input.all(), scale, out.range_mut(0..n * n));
+                out.store(&mut got);
+            }
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");

@@ -31,6 +31,16 @@ impl Crop {
         }
     }
 
+    /// The same support on the transposed grid.
+    pub fn transposed(&self) -> Crop {
+        Crop {
+            r0: self.c0,
+            c0: self.r0,
+            rows: self.cols,
+            cols: self.rows,
+        }
+    }
+
     /// Whether cell `(r, c)` lies in the support (the tests' reference masks).
     #[cfg(test)]
     pub(crate) fn contains(&self, r: usize, c: usize) -> bool {
@@ -40,7 +50,10 @@ impl Crop {
 
 /// ADMM state and buffers, sized once per tracker. The iterations run on
 /// [`Planes`]; the inputs and the filter are interleaved like every other
-/// spectrum of the tracker.
+/// spectrum of the tracker. Each iteration is one pass over the channels
+/// that does every per-channel step on one channel before the next, so the
+/// working set of a pass is one channel's arrays (a few tens of KiB) rather
+/// than all of them (MiBs for 42 channels).
 #[derive(Debug)]
 pub struct Admm {
     n: usize,
@@ -50,13 +63,15 @@ pub struct Admm {
     x: Planes,
     yhat: Planes,
     g: Planes,
-    qp: Planes,
     h: Planes,
     l: Planes,
     sxx: Vec<f32>,
     slx: Planes,
     shx: Planes,
     common: Planes,
+    /// One channel's Q and the w-step's input `mu Q + L`, reused by each
+    /// channel in turn.
+    qp: Planes,
     spatial: Planes,
     projection: CropDft,
 }
@@ -72,14 +87,14 @@ impl Admm {
             x: Planes::zeros(all),
             yhat: Planes::zeros(t),
             g: Planes::zeros(t),
-            qp: Planes::zeros(all),
             h: Planes::zeros(all),
             l: Planes::zeros(all),
             sxx: vec![0.0; t],
             slx: Planes::zeros(t),
             shx: Planes::zeros(t),
             common: Planes::zeros(t),
-            spatial: Planes::zeros(all),
+            qp: Planes::zeros(t),
+            spatial: Planes::zeros(t),
             projection: CropDft::new(n, crop),
         }
     }
@@ -100,13 +115,26 @@ impl Admm {
         c: f64,
         p: &Params,
     ) {
-        let t = self.n * self.n;
+        let (n, t) = (self.n, self.n * self.n);
         let tf = t as f64;
-        self.x.load(x);
-        self.yhat.load(yhat);
-        self.g.load(g);
+        // The iterations are per frequency except for the projection, so
+        // they run in the projection's layout: transposed for a support
+        // taller than wide, transposed once here and back at the end.
+        let transposed = self.projection.transposed();
+        if transposed {
+            self.x.load_transposed(x, n);
+            self.yhat.load_transposed(yhat, n);
+            self.g.load_transposed(g, n);
+        } else {
+            self.x.load(x);
+            self.yhat.load(yhat);
+            self.g.load(g);
+        }
         self.h.clear();
         self.l.clear();
+        // L = H = 0: their correlations with X are zero.
+        self.slx.clear();
+        self.shx.clear();
         self.sxx.fill(0.0);
         for (xr, xi) in self.x.re.chunks_exact(t).zip(self.x.im.chunks_exact(t)) {
             for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
@@ -118,68 +146,33 @@ impl Admm {
         for it in 0..p.admm_iterations {
             let muf = mu as f32;
             let b_add = (tf * mu / c) as f32;
-            self.correlations(t);
             self.common_term(t, muf, b_add, inv_t);
-            self.q_step(t, muf, inv_t);
             // The last Q is the filter: the w-step and multiplier update
             // after it would not change it.
-            if it + 1 == p.admm_iterations {
-                break;
-            }
+            let last = it + 1 == p.admm_iterations;
             let w_scale = (tf / (mu * tf + p.admm_lambda)) as f32;
-            for (s, (&q, &l)) in self
-                .spatial
-                .re
-                .iter_mut()
-                .zip(self.qp.re.iter().zip(&self.l.re))
-            {
-                *s = q * muf + l;
-            }
-            for (s, (&q, &l)) in self
-                .spatial
-                .im
-                .iter_mut()
-                .zip(self.qp.im.iter().zip(&self.l.im))
-            {
-                *s = q * muf + l;
+            if !last {
+                // Accumulated anew, channel by channel, for the next
+                // iteration's common term.
+                self.slx.clear();
+                self.shx.clear();
             }
             for d in 0..self.channels {
-                self.projection
-                    .project(&self.spatial, d * t, w_scale, &mut self.h);
-            }
-            for (l, q, h) in [
-                (&mut self.l.re, &self.qp.re, &self.h.re),
-                (&mut self.l.im, &self.qp.im, &self.h.im),
-            ] {
-                for (l, (&q, &h)) in l.iter_mut().zip(q.iter().zip(h.iter())) {
-                    *l += (q - h) * muf;
+                let r = d * t..(d + 1) * t;
+                self.q_step(r.clone(), muf, inv_t);
+                if last {
+                    if transposed {
+                        self.qp.store_transposed(&mut self.q[r], n);
+                    } else {
+                        self.qp.store(&mut self.q[r]);
+                    }
+                    continue;
                 }
+                self.projection
+                    .project(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
+                self.multiplier_step(r, muf);
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
-        }
-        self.qp.store(&mut self.q);
-    }
-
-    /// `slx = sum_d conj(x_d) l_d`, `shx = sum_d conj(x_d) h_d`.
-    fn correlations(&mut self, t: usize) {
-        self.slx.clear();
-        self.shx.clear();
-        // Every slice cut to `t` so that the loops run without bounds checks.
-        let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
-        let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
-        for d in 0..self.channels {
-            let r = d * t..(d + 1) * t;
-            let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
-            let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-            let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
-            for i in 0..t {
-                // conj(x) * v, as Complex32 computes it.
-                let (ar, ai) = (xr[i], -xi[i]);
-                slr[i] += ar * lr[i] - ai * li[i];
-                sli[i] += ar * li[i] + ai * lr[i];
-                shr[i] += ar * hr[i] - ai * hi[i];
-                shi[i] += ar * hi[i] + ai * hr[i];
-            }
         }
     }
 
@@ -209,9 +202,13 @@ impl Admm {
         }
     }
 
-    /// `Q_d = (yhat x_d / T + G x_d - L_d + mu H_d - x_d common) / mu`.
-    fn q_step(&mut self, t: usize, muf: f32, inv_t: f32) {
+    /// For the channel at `r`: `Q = (yhat x / T + G x - L + mu H - x
+    /// common) / mu` into `qp`, and the w-step's input `mu Q + L` into
+    /// `spatial`.
+    fn q_step(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
+        let t = r.len();
         let inv_mu = 1.0 / muf;
+        // Every slice cut to `t` so that the loop runs without bounds checks.
         let (yr, yi, gr, gi) = (
             &self.yhat.re[..t],
             &self.yhat.im[..t],
@@ -219,25 +216,48 @@ impl Admm {
             &self.g.im[..t],
         );
         let (cr, ci) = (&self.common.re[..t], &self.common.im[..t]);
-        for d in 0..self.channels {
-            let r = d * t..(d + 1) * t;
-            let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
-            let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-            let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
-            let (qr, qi) = (&mut self.qp.re[r.clone()], &mut self.qp.im[r]);
-            for i in 0..t {
-                let (x_r, x_i) = (xr[i], xi[i]);
-                let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
-                let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
-                let gx_r = gr[i] * x_r - gi[i] * x_i;
-                let gx_i = gr[i] * x_i + gi[i] * x_r;
-                let v_r = yx_r + gx_r - lr[i] + hr[i] * muf;
-                let v_i = yx_i + gx_i - li[i] + hi[i] * muf;
-                let xc_r = x_r * cr[i] - x_i * ci[i];
-                let xc_i = x_r * ci[i] + x_i * cr[i];
-                qr[i] = (v_r - xc_r) * inv_mu;
-                qi[i] = (v_i - xc_i) * inv_mu;
-            }
+        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
+        let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
+        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
+        let (qr, qi) = (&mut self.qp.re[..t], &mut self.qp.im[..t]);
+        let (sr, si) = (&mut self.spatial.re[..t], &mut self.spatial.im[..t]);
+        for i in 0..t {
+            let (x_r, x_i) = (xr[i], xi[i]);
+            let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
+            let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
+            let gx_r = gr[i] * x_r - gi[i] * x_i;
+            let gx_i = gr[i] * x_i + gi[i] * x_r;
+            let v_r = yx_r + gx_r - lr[i] + hr[i] * muf;
+            let v_i = yx_i + gx_i - li[i] + hi[i] * muf;
+            let xc_r = x_r * cr[i] - x_i * ci[i];
+            let xc_i = x_r * ci[i] + x_i * cr[i];
+            qr[i] = (v_r - xc_r) * inv_mu;
+            qi[i] = (v_i - xc_i) * inv_mu;
+            sr[i] = qr[i] * muf + lr[i];
+            si[i] = qi[i] * muf + li[i];
+        }
+    }
+
+    /// For the channel at `r`, after its projection: `L += mu (Q - H)`,
+    /// then its terms of `slx = sum_d conj(x_d) L_d` and `shx = sum_d
+    /// conj(x_d) H_d` (summed in channel order).
+    fn multiplier_step(&mut self, r: std::ops::Range<usize>, muf: f32) {
+        let t = r.len();
+        let (qr, qi) = (&self.qp.re[..t], &self.qp.im[..t]);
+        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
+        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
+        let (lr, li) = (&mut self.l.re[r.clone()], &mut self.l.im[r]);
+        let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
+        let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
+        for i in 0..t {
+            lr[i] += (qr[i] - hr[i]) * muf;
+            li[i] += (qi[i] - hi[i]) * muf;
+            // conj(x) * v, as Complex32 computes it.
+            let (ar, ai) = (xr[i], -xi[i]);
+            slr[i] += ar * lr[i] - ai * li[i];
+            sli[i] += ar * li[i] + ai * lr[i];
+            shr[i] += ar * hr[i] - ai * hi[i];
+            shi[i] += ar * hi[i] + ai * hr[i];
         }
     }
 }
