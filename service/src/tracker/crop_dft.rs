@@ -140,15 +140,16 @@ impl CropDft {
 /// `out = sum_j a_j x_j`, `x_j` being the row at `j * stride` of `x`: the
 /// complex products spelled out as `Complex32` computes them, summed in
 /// order of j. Blocks of columns are summed in registers so that each term
-/// costs loads only.
+/// costs loads only; a row that is not a whole number of blocks ends with a
+/// block overlapping the one before (its outputs are computed twice, the
+/// same way).
 #[inline]
 fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
     const W: usize = 8;
     let (out_re, out_im) = out;
     let len = out_re.len();
     let terms = a.0.len();
-    let mut k0 = 0;
-    while k0 + W <= len {
+    let block = |k0: usize, out_re: &mut [f32], out_im: &mut [f32]| {
         let (mut sr, mut si) = ([0.0f32; W], [0.0f32; W]);
         for j in 0..terms {
             let (ar, ai) = (a.0[j], a.1[j]);
@@ -161,17 +162,22 @@ fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32
         }
         out_re[k0..k0 + W].copy_from_slice(&sr);
         out_im[k0..k0 + W].copy_from_slice(&si);
-        k0 += W;
-    }
-    for k in k0..len {
-        let (mut sr, mut si) = (0.0f32, 0.0f32);
-        for j in 0..terms {
-            let (ar, ai) = (a.0[j], a.1[j]);
-            let (xr, xi) = (x.0[j * stride + k], x.1[j * stride + k]);
-            sr += ar * xr - ai * xi;
-            si += ar * xi + ai * xr;
+    };
+    if len < W {
+        for k in 0..len {
+            let (mut sr, mut si) = (0.0f32, 0.0f32);
+            for j in 0..terms {
+                let (ar, ai) = (a.0[j], a.1[j]);
+                let (xr, xi) = (x.0[j * stride + k], x.1[j * stride + k]);
+                sr += ar * xr - ai * xi;
+                si += ar * xi + ai * xr;
+            }
+            (out_re[k], out_im[k]) = (sr, si);
         }
-        (out_re[k], out_im[k]) = (sr, si);
+        return;
+    }
+    for k0 in (0..len - W).step_by(W).chain([len - W]) {
+        block(k0, out_re, out_im);
     }
 }
 
