@@ -8,6 +8,9 @@
 //! The numbered steps follow the specification's per-frame pipeline
 //! (`ibri-algorithm.md`, section 13).
 
+#[macro_use]
+mod simd;
+
 pub mod features;
 pub mod frame;
 pub mod params;

@@ -52,6 +52,7 @@ impl Resizer {
     /// Resizes `src` to `out_rows x out_cols` into `out` (interleaved,
     /// resized to fit). The method choice reproduces the upstream quirk:
     /// LINEAR when the new column count exceeds the old row count, else AREA.
+    #[inline(always)]
     pub(crate) fn resize(
         &mut self,
         src: &impl RowSource,
@@ -114,6 +115,7 @@ impl Resizer {
         }
     }
 
+    #[inline(always)]
     fn bilinear(
         &mut self,
         src: &impl RowSource,
@@ -145,11 +147,13 @@ impl Resizer {
     }
 
     /// Index of the buffer holding the horizontal pass of source row `r`.
+    #[inline(always)]
     fn horizontal(&mut self, src: &impl RowSource, r: usize) -> usize {
         self.horizontal_keeping(src, r, usize::MAX)
     }
 
     /// Like [`Self::horizontal`], never overwriting buffer `keep`.
+    #[inline(always)]
     fn horizontal_keeping(&mut self, src: &impl RowSource, r: usize, keep: usize) -> usize {
         if let Some(i) = self.hrow_of.iter().position(|&x| x == Some(r)) {
             return i;
@@ -183,6 +187,7 @@ impl Resizer {
 
     /// AREA with integer ratios: block sums scaled by an f32 reciprocal, as
     /// OpenCV's `resizeAreaFast`.
+    #[inline(always)]
     fn area_blocks(
         &mut self,
         src: &impl RowSource,
@@ -220,6 +225,7 @@ impl Resizer {
     /// half to even (the specified rule; spec 5.3). Separable: each source
     /// row is summed horizontally once (a row shared by two destination
     /// rows is kept), then weighted into the destination rows it overlaps.
+    #[inline(always)]
     fn area_exact(
         &mut self,
         src: &impl RowSource,
@@ -252,6 +258,7 @@ impl Resizer {
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
+        let inv_denom = 1.0 / denom as f64;
         self.acc.resize(width, 0);
         self.hsum.resize(width, 0);
         let mut hsum_of = None;
@@ -278,13 +285,33 @@ impl Resizer {
                 }
             }
             for (o, &s) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
-                let (q, r) = (s / denom, s % denom);
+                let (q, r) = div_exact(s, denom, inv_denom);
                 let up = 2 * r > denom || (2 * r == denom && q % 2 == 1);
                 *o = (q + up as u64).min(255) as u8;
             }
             self.area_y = rows;
         }
     }
+}
+
+/// `(s / d, s % d)` for `s < 2^52`, from a float estimate of the quotient
+/// (`inv_d = 1 / d`) made exact with the remainder: a hardware 64-bit
+/// division per output pixel costs more than the rest of the resize.
+#[inline(always)]
+fn div_exact(s: u64, d: u64, inv_d: f64) -> (u64, u64) {
+    // The estimate is off by at most one either way. Signed conversions
+    // are single instructions; unsigned ones are not before AVX-512.
+    let (s, d) = (s as i64, d as i64);
+    let q = (s as f64 * inv_d) as i64;
+    let r = s - q * d;
+    let (q, r) = if r < 0 {
+        (q - 1, r + d)
+    } else if r >= d {
+        (q + 1, r - d)
+    } else {
+        (q, r)
+    };
+    (q as u64, r as u64)
 }
 
 /// One (source column, destination column, overlap) term of an area shrink.
@@ -351,6 +378,16 @@ mod tests {
     }
 
     // The four cases of spec 17.3, outputs of the shipped mexResize binary.
+    #[test]
+    fn division_from_the_float_estimate_is_exact() {
+        for d in [1u64, 2, 3, 7, 49, 1000, 59049, 65535 * 65535] {
+            let inv = 1.0 / d as f64;
+            for s in (0..2000u64).chain((1..300).flat_map(|k| [k * d - 1, k * d, k * d + 1])) {
+                assert_eq!(div_exact(s, d, inv), (s / d, s % d), "{s} / {d}");
+            }
+        }
+    }
+
     #[test]
     fn linear_enlarge_matches_opencv_2_4_2() {
         let src = [0, 100, 200, 50, 150, 250, 0, 0, 0];

@@ -126,89 +126,93 @@ fn axis(out: &mut Vec<usize>, centre: i64, len: usize, size: usize) {
 }
 
 impl Sampler {
-    /// The `patch_rows x patch_cols` patch whose 1-based integer centre is
-    /// `centre` (row, col), resized to `out_rows x out_cols` into `out`
-    /// (interleaved, `channels` 3 or 1).
-    #[allow(clippy::too_many_arguments)]
-    pub fn sample(
-        &mut self,
-        frame: &Frame<'_>,
-        centre: [i64; 2],
-        patch: [usize; 2],
-        out_size: [usize; 2],
-        channels: usize,
-        out: &mut Vec<u8>,
-    ) {
-        axis(&mut self.rows, centre[0], patch[0], frame.height());
-        axis(&mut self.cols, centre[1], patch[1], frame.width());
-        let is_run = self.cols.windows(2).all(|w| w[1] == w[0] + 1);
-        let src = Patch {
-            frame,
-            rows: &self.rows,
-            cols: &self.cols,
-            channels,
-            run: (self.cols.first().copied()).filter(|_| is_run && frame.copies_as_is(channels)),
-        };
-        self.resizer.resize(&src, out_size[0], out_size[1], out);
+    avx2_dispatch! {
+        /// The `patch_rows x patch_cols` patch whose 1-based integer centre is
+        /// `centre` (row, col), resized to `out_rows x out_cols` into `out`
+        /// (interleaved, `channels` 3 or 1).
+        #[allow(clippy::too_many_arguments)]
+        pub fn sample / sample_avx2 / sample_any(
+            &mut self,
+            frame: &Frame<'_>,
+            centre: [i64; 2],
+            patch: [usize; 2],
+            out_size: [usize; 2],
+            channels: usize,
+            out: &mut Vec<u8>,
+        ) {
+            axis(&mut self.rows, centre[0], patch[0], frame.height());
+            axis(&mut self.cols, centre[1], patch[1], frame.width());
+            let is_run = self.cols.windows(2).all(|w| w[1] == w[0] + 1);
+            let src = Patch {
+                frame,
+                rows: &self.rows,
+                cols: &self.cols,
+                channels,
+                run: (self.cols.first().copied()).filter(|_| is_run && frame.copies_as_is(channels)),
+            };
+            self.resizer.resize(&src, out_size[0], out_size[1], out);
+        }
     }
 
-    /// The `size` (rows, cols; any positive reals) patch centred at the
-    /// continuous 1-based `centre`, resampled to `out_size` into `out`
-    /// (interleaved, `channels` 3 or 1) with area weights when shrinking
-    /// and bilinear ones when enlarging. Nothing is rounded to whole pixels,
-    /// so patches of nearby sizes differ however small they are; outside
-    /// the image the border pixels repeat.
-    pub fn sample_exact(
-        &mut self,
-        frame: &Frame<'_>,
-        centre: [f64; 2],
-        size: [f64; 2],
-        out_size: [usize; 2],
-        channels: usize,
-        out: &mut Vec<u8>,
-    ) {
-        let e = &mut self.exact;
-        // The 1-based centre of pixel i (0-based) is i + 1, its edge
-        // coordinates are [i, i + 1).
-        let start = |axis: usize| centre[axis] - 0.5 - size[axis] / 2.0;
-        e.rows.build(start(0), size[0], out_size[0], frame.height());
-        e.cols.build(start(1), size[1], out_size[1], frame.width());
-        let (r0, r1) = e.rows.bounds();
-        let (c0, c1) = e.cols.bounds();
-        e.source_cols.clear();
-        e.source_cols.extend(c0..=c1);
-        e.line.resize(e.source_cols.len() * channels, 0);
-        let width = out_size[1] * channels;
-        e.hrows.resize((r1 - r0 + 1) * width, 0.0);
-        let as_is = frame.copies_as_is(channels);
-        for (r, hrow) in (r0..=r1).zip(e.hrows.chunks_exact_mut(width)) {
-            if as_is {
-                frame.copy_run(r, c0, &mut e.line);
-            } else {
-                frame.gather_row(r, &e.source_cols, channels, &mut e.line);
-            }
-            for (span, o) in e.cols.spans.iter().zip(hrow.chunks_exact_mut(channels)) {
-                o.fill(0.0);
-                for t in span.clone() {
-                    let (px, w) = ((e.cols.index[t] - c0) * channels, e.cols.weights[t]);
-                    for (v, &p) in o.iter_mut().zip(&e.line[px..px + channels]) {
-                        *v += w * p as f32;
+    avx2_dispatch! {
+        /// The `size` (rows, cols; any positive reals) patch centred at the
+        /// continuous 1-based `centre`, resampled to `out_size` into `out`
+        /// (interleaved, `channels` 3 or 1) with area weights when shrinking
+        /// and bilinear ones when enlarging. Nothing is rounded to whole pixels,
+        /// so patches of nearby sizes differ however small they are; outside
+        /// the image the border pixels repeat.
+        pub fn sample_exact / sample_exact_avx2 / sample_exact_any(
+            &mut self,
+            frame: &Frame<'_>,
+            centre: [f64; 2],
+            size: [f64; 2],
+            out_size: [usize; 2],
+            channels: usize,
+            out: &mut Vec<u8>,
+        ) {
+            let e = &mut self.exact;
+            // The 1-based centre of pixel i (0-based) is i + 1, its edge
+            // coordinates are [i, i + 1).
+            let start = |axis: usize| centre[axis] - 0.5 - size[axis] / 2.0;
+            e.rows.build(start(0), size[0], out_size[0], frame.height());
+            e.cols.build(start(1), size[1], out_size[1], frame.width());
+            let (r0, r1) = e.rows.bounds();
+            let (c0, c1) = e.cols.bounds();
+            e.source_cols.clear();
+            e.source_cols.extend(c0..=c1);
+            e.line.resize(e.source_cols.len() * channels, 0);
+            let width = out_size[1] * channels;
+            e.hrows.resize((r1 - r0 + 1) * width, 0.0);
+            let as_is = frame.copies_as_is(channels);
+            for (r, hrow) in (r0..=r1).zip(e.hrows.chunks_exact_mut(width)) {
+                if as_is {
+                    frame.copy_run(r, c0, &mut e.line);
+                } else {
+                    frame.gather_row(r, &e.source_cols, channels, &mut e.line);
+                }
+                for (span, o) in e.cols.spans.iter().zip(hrow.chunks_exact_mut(channels)) {
+                    o.fill(0.0);
+                    for t in span.clone() {
+                        let (px, w) = ((e.cols.index[t] - c0) * channels, e.cols.weights[t]);
+                        for (v, &p) in o.iter_mut().zip(&e.line[px..px + channels]) {
+                            *v += w * p as f32;
+                        }
                     }
                 }
             }
-        }
-        out.resize(out_size[0] * width, 0);
-        e.acc.resize(width, 0.0);
-        for (span, o) in e.rows.spans.iter().zip(out.chunks_exact_mut(width)) {
-            e.acc.fill(0.0);
-            for t in span.clone() {
-                let (r, w) = (e.rows.index[t] - r0, e.rows.weights[t]);
-                for (a, &h) in e.acc.iter_mut().zip(&e.hrows[r * width..][..width]) {
-                    *a += w * h;
+            out.resize(out_size[0] * width, 0);
+            e.acc.resize(width, 0.0);
+            for (span, o) in e.rows.spans.iter().zip(out.chunks_exact_mut(width)) {
+                e.acc.fill(0.0);
+                for t in span.clone() {
+                    let (r, w) = (e.rows.index[t] - r0, e.rows.weights[t]);
+                    for (a, &h) in e.acc.iter_mut().zip(&e.hrows[r * width..][..width]) {
+                        *a += w * h;
+                    }
                 }
-            }
-            for (v, &a) in o.iter_mut().zip(&e.acc) {
-                *v = a.round().clamp(0.0, 255.0) as u8;
+                for (v, &a) in o.iter_mut().zip(&e.acc) {
+                    *v = a.round().clamp(0.0, 255.0) as u8;
+                }
             }
         }
     }
@@ -262,6 +266,45 @@ mod tests {
         let a = exact(&img, 40, [20.3, 20.7], [12.0, 12.0], [12, 12]);
         let b = exact(&img, 40, [20.3, 20.7], [12.36, 12.36], [12, 12]);
         assert_ne!(a, b);
+    }
+
+    /// The AVX2 copies of both samplers give the baseline's bytes, for
+    /// each resize method and at the borders.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_copies_sample_the_same_bytes() {
+        if !crate::tracker::simd::has_avx2() {
+            return;
+        }
+        let (w, h) = (200, 150);
+        for (format, ch) in [(PixelFormat::Rgb8, 3), (PixelFormat::Gray8, 1)] {
+            let img = crate::tracker::simd::noise_bytes(w * h * ch, 5);
+            let f = Frame::packed(&img, w, h, format).unwrap();
+            // Non-integer and integer area shrinks, bilinear enlargements
+            // (both rules), a patch over the corner.
+            for (centre, patch, out) in [
+                ([75, 100], [97, 97], [64, 64]),
+                ([75, 100], [128, 128], [64, 64]),
+                ([75, 100], [40, 40], [64, 64]),
+                ([75, 100], [80, 40], [64, 64]),
+                ([3, 198], [50, 50], [32, 32]),
+            ] {
+                let (mut base, mut avx2) = (Vec::new(), Vec::new());
+                Sampler::default().sample_any(&f, centre, patch, out, ch, &mut base);
+                // SAFETY: the CPU has AVX2 (checked above).
+                unsafe { Sampler::default().sample_avx2(&f, centre, patch, out, ch, &mut avx2) };
+                assert_eq!(base, avx2, "{centre:?} {patch:?}");
+            }
+            for (centre, size) in [([75.3, 100.6], [97.4, 61.2]), ([2.0, 197.5], [20.2, 20.2])] {
+                let (mut base, mut avx2) = (Vec::new(), Vec::new());
+                Sampler::default().sample_exact_any(&f, centre, size, [32, 16], ch, &mut base);
+                // SAFETY: the CPU has AVX2 (checked above).
+                unsafe {
+                    Sampler::default().sample_exact_avx2(&f, centre, size, [32, 16], ch, &mut avx2)
+                };
+                assert_eq!(base, avx2, "{centre:?} {size:?}");
+            }
+        }
     }
 
     #[test]

@@ -81,6 +81,7 @@ fn neighbours(n: usize, i: usize) -> (usize, usize, f32) {
 /// `planes` holds the image as float planes, channel after channel; rows
 /// have at least 2 pixels (fHOG runs on whole cells).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn strongest(
     planes: &[f32],
     c: usize,
@@ -129,23 +130,27 @@ pub const fn cells(n: usize) -> usize {
 }
 
 impl Fhog {
-    /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved) into
-    /// `out`, channel-major: `out[(k * hb + y) * wb + x]` for channel `k` of
-    /// cell `(y, x)`, `hb = h / 4`, `wb = w / 4`.
-    pub fn compute(&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
-        let (hb, wb) = (cells(h), cells(w));
-        assert_eq!(out.len(), HOG_CHANNELS * hb * wb);
-        // Without a whole cell there is nothing to write; otherwise every
-        // element of `out` is stored by `normalise`.
-        if hb == 0 || wb == 0 {
-            return;
+    avx2_dispatch! {
+        /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved) into
+        /// `out`, channel-major: `out[(k * hb + y) * wb + x]` for channel `k` of
+        /// cell `(y, x)`, `hb = h / 4`, `wb = w / 4`.
+        pub fn compute / compute_avx2 / compute_any
+            (&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
+            let (hb, wb) = (cells(h), cells(w));
+            assert_eq!(out.len(), HOG_CHANNELS * hb * wb);
+            // Without a whole cell there is nothing to write; otherwise every
+            // element of `out` is stored by `normalise`.
+            if hb == 0 || wb == 0 {
+                return;
+            }
+            self.gradients(img, h, w, c);
+            self.histogram(w, hb, wb);
+            self.normalise(hb, wb, out);
         }
-        self.gradients(img, h, w, c);
-        self.histogram(w, hb, wb);
-        self.normalise(hb, wb, out);
     }
 
     /// Magnitude and orientation bin of the strongest channel per pixel.
+    #[inline(always)]
     fn gradients(&mut self, img: &[u8], h: usize, w: usize, c: usize) {
         self.mag.resize(h * w, 0.0);
         self.bin.resize(h * w, 0);
@@ -200,6 +205,7 @@ impl Fhog {
 
     /// Cell histograms with bilinear spatial weights, in the toolbox's
     /// column-major accumulation order, then the 8/7 border compensation.
+    #[inline(always)]
     fn histogram(&mut self, w: usize, hb: usize, wb: usize) {
         fn taps(out: &mut Vec<CellTap>, n: usize) {
             out.clear();
@@ -271,6 +277,7 @@ impl Fhog {
     }
 
     /// Block normalisation, clipping and the output channels.
+    #[inline(always)]
     fn normalise(&mut self, hb: usize, wb: usize, out: &mut [f32]) {
         let cells = hb * wb;
         self.r2.clear();
@@ -406,6 +413,25 @@ mod tests {
             };
             let got = at(&f, 3, 3, ch, 1, 1);
             assert!((got - want).abs() < 1e-5, "ch {ch}: {got} != {want}");
+        }
+    }
+
+    /// The AVX2 copy of `compute` gives the baseline's bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_copy_computes_the_same_bits() {
+        use crate::tracker::simd::{bits, has_avx2, noise_bytes};
+        if !has_avx2() {
+            return;
+        }
+        for (h, w, c) in [(52, 44, 3), (37, 61, 1), (8, 8, 3)] {
+            let img = noise_bytes(h * w * c, 99);
+            let mut base = vec![0.0f32; HOG_CHANNELS * cells(h) * cells(w)];
+            let mut avx2 = vec![1.0f32; base.len()];
+            Fhog::default().compute_any(&img, h, w, c, &mut base);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { Fhog::default().compute_avx2(&img, h, w, c, &mut avx2) };
+            assert_eq!(bits(&base), bits(&avx2), "{h} x {w} x {c}");
         }
     }
 

@@ -57,56 +57,60 @@ impl Extractor {
         self.set.channels()
     }
 
-    /// Writes the features of `patch` (`side x side x channels`, interleaved
-    /// 8-bit, channels 3 or 1) into `out`, channel-major `D x n x n` with
-    /// `n = side / 4`.
-    pub fn compute(&mut self, patch: &[u8], side: usize, channels: usize, out: &mut [f32]) {
-        let n = side / CELL;
-        let plane = n * n;
-        assert_eq!(out.len(), self.channels() * plane);
-        let mut next = 0;
-        if self.set.gray {
-            cell_average(patch, side, channels, &mut out[..plane], 1, |p, o| {
-                let g = if channels == 3 {
-                    let v = p[0] as f32 / 255.0 * GRAY_WEIGHTS[0]
-                        + p[1] as f32 / 255.0 * GRAY_WEIGHTS[1]
-                        + p[2] as f32 / 255.0 * GRAY_WEIGHTS[2];
-                    v.clamp(0.0, 1.0)
-                } else {
-                    p[0] as f32 / 255.0
-                };
-                o[0] += g - 0.5;
-            });
-            next += plane;
-        }
-        if self.set.hog {
-            let hog = &mut out[next..next + HOG_CHANNELS * plane];
-            self.fhog.compute(patch, side, side, channels, hog);
-            next += HOG_CHANNELS * plane;
-        }
-        if self.set.colornames {
-            let table = self
-                .colornames
-                .as_ref()
-                .expect("Color Names table checked at start-up");
-            cell_average(
-                patch,
-                side,
-                channels,
-                &mut out[next..],
-                CN_CHANNELS,
-                |p, o| {
-                    for (acc, v) in o.iter_mut().zip(table.lookup(p[0], p[1], p[2])) {
-                        *acc += v;
-                    }
-                },
-            );
+    avx2_dispatch! {
+        /// Writes the features of `patch` (`side x side x channels`, interleaved
+        /// 8-bit, channels 3 or 1) into `out`, channel-major `D x n x n` with
+        /// `n = side / 4`.
+        pub fn compute / compute_avx2 / compute_any
+            (&mut self, patch: &[u8], side: usize, channels: usize, out: &mut [f32]) {
+            let n = side / CELL;
+            let plane = n * n;
+            assert_eq!(out.len(), self.channels() * plane);
+            let mut next = 0;
+            if self.set.gray {
+                cell_average(patch, side, channels, &mut out[..plane], 1, |p, o| {
+                    let g = if channels == 3 {
+                        let v = p[0] as f32 / 255.0 * GRAY_WEIGHTS[0]
+                            + p[1] as f32 / 255.0 * GRAY_WEIGHTS[1]
+                            + p[2] as f32 / 255.0 * GRAY_WEIGHTS[2];
+                        v.clamp(0.0, 1.0)
+                    } else {
+                        p[0] as f32 / 255.0
+                    };
+                    o[0] += g - 0.5;
+                });
+                next += plane;
+            }
+            if self.set.hog {
+                let hog = &mut out[next..next + HOG_CHANNELS * plane];
+                self.fhog.compute(patch, side, side, channels, hog);
+                next += HOG_CHANNELS * plane;
+            }
+            if self.set.colornames {
+                let table = self
+                    .colornames
+                    .as_ref()
+                    .expect("Color Names table checked at start-up");
+                cell_average(
+                    patch,
+                    side,
+                    channels,
+                    &mut out[next..],
+                    CN_CHANNELS,
+                    |p, o| {
+                        for (acc, v) in o.iter_mut().zip(table.lookup(p[0], p[1], p[2])) {
+                            *acc += v;
+                        }
+                    },
+                );
+            }
         }
     }
 }
 
 /// Averages a per-pixel feature of `k` channels over 4x4 cells into the
 /// channel-major `out` (`k x n x n`). `f(pixel, acc)` adds a pixel's values.
+#[inline(always)]
 fn cell_average(
     patch: &[u8],
     side: usize,
@@ -130,5 +134,40 @@ fn cell_average(
                 out[(c * n + cy) * n + cx] = v / (CELL * CELL) as f32;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tracker::simd;
+
+    /// The AVX2 copy of `compute` (gray and Color Names cell averages,
+    /// fHOG) gives the baseline's bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_copy_computes_the_same_bits() {
+        if !simd::has_avx2() {
+            return;
+        }
+        // Any table of the right size: the lookups are what is compared.
+        let table = simd::noise_bytes(colornames::CN_TABLE_BYTES, 3)
+            .chunks_exact(4)
+            .flat_map(|b| (b[0] as f32 / 255.0).to_le_bytes())
+            .collect::<Vec<u8>>();
+        let table = Arc::new(ColorNames::from_bytes(&table).unwrap());
+        let set = FeatureSet {
+            gray: true,
+            hog: true,
+            colornames: true,
+        };
+        let side = 48;
+        let patch = simd::noise_bytes(side * side * 3, 8);
+        let len = set.channels() * (side / CELL) * (side / CELL);
+        let (mut base, mut avx2) = (vec![0.0f32; len], vec![1.0f32; len]);
+        Extractor::new(set, Some(table.clone())).compute_any(&patch, side, 3, &mut base);
+        // SAFETY: the CPU has AVX2 (checked above).
+        unsafe { Extractor::new(set, Some(table)).compute_avx2(&patch, side, 3, &mut avx2) };
+        assert_eq!(simd::bits(&base), simd::bits(&avx2));
     }
 }
