@@ -21,9 +21,10 @@ pub(crate) struct CropDft {
     crop: Crop,
     transposed: bool,
     /// Twiddles, each as real and imaginary planes: `e^{+2 pi i u r / n} /
-    /// n^2` for the support rows r (`rows x n`), `e^{+2 pi i v c / n}` and
-    /// `e^{-2 pi i v c / n}` for the support columns c (`cols x n`), and
-    /// `e^{-2 pi i u r / n}` (`n x rows`).
+    /// n^2` for the support rows r (`rows x n`), `e^{+2 pi i v c / n}` for
+    /// the support columns c (`n x cols`), `e^{-2 pi i v c / n}` (`cols x
+    /// n`) and `e^{-2 pi i u r / n}` (`n x rows`), each laid out as the
+    /// products read it.
     inv_rows: Planes,
     inv_cols: Planes,
     fwd_cols: Planes,
@@ -56,8 +57,7 @@ impl CropDft {
                     .flat_map(|&r| (0..n).map(move |u| w(u * r, 1.0, inv_scale))),
             ),
             inv_cols: Planes::from_iter(
-                cols.iter()
-                    .flat_map(|&c| (0..n).map(move |v| w(v * c, 1.0, 1.0))),
+                (0..n).flat_map(|v| cols.iter().map(move |&c| w(v * c, 1.0, 1.0))),
             ),
             fwd_cols: Planes::from_iter(
                 cols.iter()
@@ -101,17 +101,14 @@ impl CropDft {
             let coeffs = self.inv_rows.range(i * n..(i + 1) * n);
             combine(partial.range_mut(i * n..(i + 1) * n), coeffs, m, n);
         }
-        // Inverse over v at the support columns, times the w-step scale.
+        // Inverse over v at the support columns, times the w-step scale:
+        // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
         for i in 0..rows {
-            let (pr, pi) = partial.range(i * n..(i + 1) * n);
-            for j in 0..cols {
-                let (er, ei) = self.inv_cols.range(j * n..(j + 1) * n);
-                let (mut sr, mut si) = (0.0f32, 0.0f32);
-                for v in 0..n {
-                    sr += pr[v] * er[v] - pi[v] * ei[v];
-                    si += pr[v] * ei[v] + pi[v] * er[v];
-                }
-                support.set(i * cols + j, Complex32::new(sr, si) * scale);
+            let coeffs = partial.range(i * n..(i + 1) * n);
+            let (re, im) = support.range_mut(i * cols..(i + 1) * cols);
+            combine((&mut *re, &mut *im), coeffs, self.inv_cols.all(), cols);
+            for v in re.iter_mut().chain(im.iter_mut()) {
+                *v *= scale;
             }
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
@@ -140,16 +137,33 @@ impl CropDft {
 /// `out = sum_j a_j x_j`, `x_j` being the row at `j * stride` of `x`: the
 /// complex products spelled out as `Complex32` computes them, summed in
 /// order of j. Blocks of columns are summed in registers so that each term
-/// costs loads only; a row that is not a whole number of blocks ends with a
-/// block overlapping the one before (its outputs are computed twice, the
-/// same way).
+/// costs loads only (and the sums of a block are independent chains); a
+/// row that is not a whole number of blocks ends with a block overlapping
+/// the one before (its outputs are computed twice, the same way).
 #[inline]
 fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
-    const W: usize = 8;
+    let len = out.0.len();
+    if len >= 8 {
+        combine_blocks::<8>(out, a, x, stride);
+    } else if len >= 4 {
+        combine_blocks::<4>(out, a, x, stride);
+    } else if len > 0 {
+        combine_blocks::<1>(out, a, x, stride);
+    }
+}
+
+/// [`combine`] in blocks of `W <= out.len()` columns.
+#[inline(always)]
+fn combine_blocks<const W: usize>(
+    out: (&mut [f32], &mut [f32]),
+    a: (&[f32], &[f32]),
+    x: (&[f32], &[f32]),
+    stride: usize,
+) {
     let (out_re, out_im) = out;
     let len = out_re.len();
     let terms = a.0.len();
-    let block = |k0: usize, out_re: &mut [f32], out_im: &mut [f32]| {
+    for k0 in (0..len - W).step_by(W).chain([len - W]) {
         let (mut sr, mut si) = ([0.0f32; W], [0.0f32; W]);
         for j in 0..terms {
             let (ar, ai) = (a.0[j], a.1[j]);
@@ -162,22 +176,6 @@ fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32
         }
         out_re[k0..k0 + W].copy_from_slice(&sr);
         out_im[k0..k0 + W].copy_from_slice(&si);
-    };
-    if len < W {
-        for k in 0..len {
-            let (mut sr, mut si) = (0.0f32, 0.0f32);
-            for j in 0..terms {
-                let (ar, ai) = (a.0[j], a.1[j]);
-                let (xr, xi) = (x.0[j * stride + k], x.1[j * stride + k]);
-                sr += ar * xr - ai * xi;
-                si += ar * xi + ai * xr;
-            }
-            (out_re[k], out_im[k]) = (sr, si);
-        }
-        return;
-    }
-    for k0 in (0..len - W).step_by(W).chain([len - W]) {
-        block(k0, out_re, out_im);
     }
 }
 

@@ -24,10 +24,6 @@ impl Planes {
         Planes { re, im }
     }
 
-    pub(crate) fn set(&mut self, k: usize, z: Complex32) {
-        (self.re[k], self.im[k]) = (z.re, z.im);
-    }
-
     pub(crate) fn clear(&mut self) {
         self.re.fill(0.0);
         self.im.fill(0.0);
