@@ -86,9 +86,10 @@ impl CropDft {
         }
     }
 
+    avx2_dispatch! {
     /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both
     /// transposed when [`Self::transposed`].
-    pub(crate) fn project(
+    pub(crate) fn project / project_avx2 / project_any(
         &mut self,
         m: (&[f32], &[f32]),
         scale: f32,
@@ -132,6 +133,7 @@ impl CropDft {
             combine((re, im), coeffs, partial.all(), n);
         }
     }
+    }
 }
 
 /// `out = sum_j a_j x_j`, `x_j` being the row at `j * stride` of `x`: the
@@ -140,7 +142,7 @@ impl CropDft {
 /// costs loads only (and the sums of a block are independent chains); a
 /// row that is not a whole number of blocks ends with a block overlapping
 /// the one before (its outputs are computed twice, the same way).
-#[inline]
+#[inline(always)]
 fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
     let len = out.0.len();
     if len >= 8 {
@@ -233,6 +235,29 @@ mod tests {
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");
             }
+        }
+    }
+
+    /// The AVX2 copy of `project` gives the baseline's bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_copy_projects_the_same_bits() {
+        use crate::tracker::simd::{bits, has_avx2};
+        if !has_avx2() {
+            return;
+        }
+        for (n, fh, fw) in [(38, 8, 6), (50, 6, 14), (13, 5, 7), (7, 1, 1)] {
+            let t = n * n;
+            let m = Planes::from_iter(
+                (0..t).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32 * 0.71).cos())),
+            );
+            let mut dft = CropDft::new(n, Crop::centred(n, fh, fw));
+            let (mut base, mut avx2) = (Planes::zeros(t), Planes::zeros(t));
+            dft.project_any(m.all(), 0.8, base.range_mut(0..t));
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { dft.project_avx2(m.all(), 0.8, avx2.range_mut(0..t)) };
+            assert_eq!(bits(&base.re), bits(&avx2.re), "n={n}");
+            assert_eq!(bits(&base.im), bits(&avx2.im), "n={n}");
         }
     }
 }

@@ -1,9 +1,10 @@
-//! The instruction set of the per-pixel stages, chosen at run time.
+//! The instruction set of the hottest loops, chosen at run time.
 //!
 //! The build targets its architecture's baseline (SSE2 on x86-64) so that
 //! one binary runs on any onboard computer. The per-pixel stages (patch
-//! sampling, fHOG, cell averages) run about twice as fast with AVX2, so
-//! their entry points are written with [`avx2_dispatch!`]: compiled twice,
+//! sampling, fHOG, cell averages) run about twice as fast with AVX2 and
+//! the ADMM's projection (pruned DFTs) about 10 % faster, so their entry
+//! points are written with [`avx2_dispatch!`]: compiled twice,
 //! the AVX2 copy taken when the CPU has it. Both copies are the same Rust
 //! with the same operations in the same order (Rust never fuses a multiply
 //! and an add on its own), so their results are identical to the bit.
