@@ -197,8 +197,10 @@ impl Fhog {
                 if gy < 0.0 {
                     theta += PI;
                 }
-                let o = (theta * o_mult + 0.5) as usize;
-                *b = if o >= BINS { 0 } else { o as u8 };
+                // theta is in [0, 2 pi], so the signed conversion (one
+                // instruction) truncates as an unsigned one would.
+                let o = (theta * o_mult + 0.5) as i32;
+                *b = if o >= BINS as i32 { 0 } else { o as u8 };
             }
         }
     }
