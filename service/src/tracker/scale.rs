@@ -251,9 +251,10 @@ impl ScaleFilter {
                 self.xs[l * count + j] = Complex64::new(v as f64 * w, 0.0);
             }
         }
-        for row in self.xs.chunks_exact_mut(count) {
-            self.forward.process_with_scratch(row, &mut self.scratch);
-        }
+        // One call transforms every row (rustfft takes a whole number of
+        // transforms), without a call per feature.
+        self.forward
+            .process_with_scratch(&mut self.xs, &mut self.scratch);
     }
 
     /// Blends the current sample into the model (rate 1 replaces it).
