@@ -7,7 +7,7 @@
 //! floating-point rounding. A support taller than wide is handled on
 //! transposed arrays (the 2-D DFT commutes with transposition), so the
 //! `n^2` term always carries the support's shorter side; the caller keeps
-//! its arrays in that layout.
+//! its arrays in that layout, converting with `load` and `store`.
 
 use rustfft::num_complex::{Complex32, Complex64};
 
@@ -71,9 +71,24 @@ impl CropDft {
         }
     }
 
-    /// Whether [`Self::project`] takes and gives transposed arrays.
-    pub(crate) fn transposed(&self) -> bool {
-        self.transposed
+    /// Copies interleaved `n x n` spectra into `planes` in the layout
+    /// [`Self::project`] works in (transposed for a tall support).
+    pub(crate) fn load(&self, planes: &mut Planes, values: &[Complex32]) {
+        if self.transposed {
+            planes.load_transposed(values, self.n);
+        } else {
+            planes.load(values);
+        }
+    }
+
+    /// Copies `planes`, in the layout of [`Self::project`], out as
+    /// interleaved `n x n` spectra.
+    pub(crate) fn store(&self, planes: &Planes, out: &mut [Complex32]) {
+        if self.transposed {
+            planes.store_transposed(out, self.n);
+        } else {
+            planes.store(out);
+        }
     }
 
     /// The support in the caller's (untransposed) layout.
@@ -87,8 +102,8 @@ impl CropDft {
     }
 
     avx2_dispatch! {
-    /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both
-    /// transposed when [`Self::transposed`].
+    /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both in
+    /// the layout of [`Self::load`].
     pub(crate) fn project / project_avx2 / project_any(
         &mut self,
         m: (&[f32], &[f32]),
@@ -217,20 +232,13 @@ mod tests {
             fft.forward(&mut want);
             let mut dft = CropDft::new(n, crop);
             assert_eq!(dft.crop(), crop);
-            assert_eq!(dft.transposed(), fw < fh);
-            // In and out in the projection's layout.
+            assert_eq!(dft.transposed, fw < fh);
             let mut input = Planes::zeros(n * n);
             let mut got = vec![Complex32::default(); n * n];
             let mut out = Planes::zeros(n * n);
-            if dft.transposed() {
-                input.load_transposed(&m, n);
-                dft.project(input.all(), scale, out.range_mut(0..n * n));
-                out.store_transposed(&mut got, n);
-            } else {
-                input.load(&m);
-                dft.project(input.all(), scale, out.range_mut(0..n * n));
-                out.store(&mut got);
-            }
+            dft.load(&mut input, &m);
+            dft.project(input.all(), scale, out.range_mut(0..n * n));
+            dft.store(&out, &mut got);
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");

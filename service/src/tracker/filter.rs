@@ -115,21 +115,14 @@ impl Admm {
         c: f64,
         p: &Params,
     ) {
-        let (n, t) = (self.n, self.n * self.n);
+        let t = self.n * self.n;
         let tf = t as f64;
         // The iterations are per frequency except for the projection, so
-        // they run in the projection's layout: transposed for a support
-        // taller than wide, transposed once here and back at the end.
-        let transposed = self.projection.transposed();
-        if transposed {
-            self.x.load_transposed(x, n);
-            self.yhat.load_transposed(yhat, n);
-            self.g.load_transposed(g, n);
-        } else {
-            self.x.load(x);
-            self.yhat.load(yhat);
-            self.g.load(g);
-        }
+        // they run in the projection's layout (transposed for a support
+        // taller than wide), converted once here and back at the end.
+        self.projection.load(&mut self.x, x);
+        self.projection.load(&mut self.yhat, yhat);
+        self.projection.load(&mut self.g, g);
         self.h.clear();
         self.l.clear();
         // L = H = 0: their correlations with X are zero.
@@ -161,11 +154,7 @@ impl Admm {
                 let r = d * t..(d + 1) * t;
                 self.q_step(r.clone(), muf, inv_t);
                 if last {
-                    if transposed {
-                        self.qp.store_transposed(&mut self.q[r], n);
-                    } else {
-                        self.qp.store(&mut self.q[r]);
-                    }
+                    self.projection.store(&self.qp, &mut self.q[r]);
                     continue;
                 }
                 self.projection

@@ -42,7 +42,7 @@ macro_rules! avx2_dispatch {
     };
 }
 
-/// Random bytes for the tests that compare the two copies.
+/// Random bytes for tests (a linear congruential generator).
 #[cfg(test)]
 pub(crate) fn noise_bytes(len: usize, seed: u32) -> Vec<u8> {
     let mut state = seed;

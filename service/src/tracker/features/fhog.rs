@@ -442,13 +442,7 @@ mod tests {
     #[test]
     fn matches_naive_reference_on_random_image() {
         let (h, w) = (20, 24);
-        let mut state = 12345u32;
-        let img: Vec<u8> = (0..h * w * 3)
-            .map(|_| {
-                state = state.wrapping_mul(1664525).wrapping_add(1013904223);
-                (state >> 24) as u8
-            })
-            .collect();
+        let img = crate::tracker::simd::noise_bytes(h * w * 3, 12345);
         let got = fhog(&img, h, w, 3);
         let want = naive_fhog(&img, h, w, 3);
         let max = got
