@@ -3,7 +3,8 @@
 //! The build targets its architecture's baseline (SSE2 on x86-64) so that
 //! one binary runs on any onboard computer. The per-pixel stages (patch
 //! sampling, fHOG, cell averages) run about twice as fast with AVX2 and
-//! the ADMM's projection (pruned DFTs) about 10 % faster, so their entry
+//! the ADMM about 15 % faster through its projection (pruned DFTs), so
+//! their entry
 //! points are written with [`avx2_dispatch!`]: compiled twice,
 //! the AVX2 copy taken when the CPU has it. Both copies are the same Rust
 //! with the same operations in the same order (Rust never fuses a multiply
