@@ -4,8 +4,7 @@
 //! one binary runs on any onboard computer. The per-pixel stages (patch
 //! sampling, fHOG, cell averages) run about twice as fast with AVX2 and
 //! the ADMM about 15 % faster through its projection (pruned DFTs), so
-//! their entry
-//! points are written with [`avx2_dispatch!`]: compiled twice,
+//! their entry points are written with [`avx2_dispatch!`]: compiled twice,
 //! the AVX2 copy taken when the CPU has it. Both copies are the same Rust
 //! with the same operations in the same order (Rust never fuses a multiply
 //! and an add on its own), so their results are identical to the bit.
