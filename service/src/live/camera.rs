@@ -116,6 +116,13 @@ pub fn replay(
     let start = Instant::now();
     let mut published = 0u64;
     for k in 0.. {
+        // Wait first, then read the frame, as a camera exposes then reads
+        // out: decoding the next frame right after a publish would compete
+        // with the daemon for the CPU just when it wakes for that frame.
+        let due = start + period * k as u32;
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
         let img = match opts.duration {
             Some(d) if start.elapsed() >= d => break,
             Some(_) => std::borrow::Cow::Borrowed(&looped[k % looped.len()]),
@@ -123,10 +130,6 @@ pub fn replay(
             None if k == 0 => std::borrow::Cow::Borrowed(&first),
             None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
         };
-        let due = start + period * k as u32;
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
         let stride = (img.width * img.format.bytes_per_pixel()) as u32;
         let capture_ns = clock::monotonic_ns();
         let sequence = camera
