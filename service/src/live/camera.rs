@@ -116,6 +116,9 @@ pub fn replay(
     let start = Instant::now();
     let mut published = 0u64;
     for k in 0.. {
+        if opts.duration.is_none() && k == seq.frames.len() {
+            break;
+        }
         // Wait first, then read the frame, as a camera exposes then reads
         // out: decoding the next frame right after a publish would compete
         // with the daemon for the CPU just when it wakes for that frame.
@@ -126,7 +129,6 @@ pub fn replay(
         let img = match opts.duration {
             Some(d) if start.elapsed() >= d => break,
             Some(_) => std::borrow::Cow::Borrowed(&looped[k % looped.len()]),
-            None if k == seq.frames.len() => break,
             None if k == 0 => std::borrow::Cow::Borrowed(&first),
             None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
         };

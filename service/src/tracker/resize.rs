@@ -48,6 +48,8 @@ fn rne(v: f32) -> i32 {
     v.round_ties_even() as i32
 }
 
+// The methods a resize runs are `#[inline(always)]` so that the
+// sampler's AVX2 copy (tracker/simd.rs) includes them.
 impl Resizer {
     /// Resizes `src` to `out_rows x out_cols` into `out` (interleaved,
     /// resized to fit). The method choice reproduces the upstream quirk:
@@ -258,6 +260,7 @@ impl Resizer {
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
+        // Every sum is at most 255 * denom, well inside div_exact's range.
         let inv_denom = 1.0 / denom as f64;
         self.acc.resize(width, 0);
         self.hsum.resize(width, 0);
