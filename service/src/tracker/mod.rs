@@ -143,8 +143,9 @@ pub struct Tracker {
     initial_csf: f64,
     /// Aspect ratio (width over height) relative to the first frame's.
     aspect: f64,
-    /// 1-based index of the last frame seen.
-    frame_index: u32,
+    /// 1-based index of the last frame seen (u64: it also tells the scale
+    /// samples of one frame from the next, so it must never stop counting).
+    frame_index: u64,
     sampler: Sampler,
     extractor: Extractor,
     fft: Fft2,
@@ -333,11 +334,11 @@ impl Tracker {
         self.history.start(flat(&self.shifted), q);
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
-        self.scale
-            .sample(frame, self.pos, size, self.geometry.channels);
+        let (number, channels) = (self.frame_index, self.geometry.channels);
+        self.scale.sample(frame, number, self.pos, size, channels);
         self.scale.learn(1.0);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, self.pos, size, self.geometry.channels);
+            a.sample(frame, number, self.pos, size, channels);
             a.learn(1.0);
         }
     }
@@ -572,15 +573,20 @@ impl Tracker {
         // Step 4: scale at the new position with the previous scale factor,
         // then the aspect ratio at the new scale.
         let clock = Instant::now();
-        let channels = self.geometry.channels;
+        let (number, channels) = (self.frame_index, self.geometry.channels);
         let prev_aspect = self.aspect;
-        self.scale
-            .sample(frame, self.pos, self.size(prev_csf, prev_aspect), channels);
+        self.scale.sample(
+            frame,
+            number,
+            self.pos,
+            self.size(prev_csf, prev_aspect),
+            channels,
+        );
         self.csf =
             (prev_csf * self.scale.detect()).clamp(self.scale.min_factor, self.scale.max_factor);
         let size = self.size(self.csf, prev_aspect);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, self.pos, size, channels);
+            a.sample(frame, number, self.pos, size, channels);
             let limit = self.params.aspect_limit;
             self.aspect =
                 (prev_aspect * a.detect().powf(self.params.aspect_rate)).clamp(1.0 / limit, limit);
@@ -606,12 +612,12 @@ impl Tracker {
         let rate = self.params.scale_learning_rate;
         let size = self.size(self.csf, self.aspect);
         if self.csf != prev_csf || self.aspect != prev_aspect {
-            self.scale.sample(frame, self.pos, size, channels);
+            self.scale.sample(frame, number, self.pos, size, channels);
         }
         self.scale.learn(rate);
         if let Some(a) = &mut self.aspect_filter {
             if self.aspect != prev_aspect {
-                a.sample(frame, self.pos, size, channels);
+                a.sample(frame, number, self.pos, size, channels);
             }
             a.learn(rate);
         }

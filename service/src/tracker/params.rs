@@ -179,8 +179,8 @@ impl Params {
     }
 
     /// Learning rate of frame `k` (1-based, k >= 2).
-    pub fn learning_rate_at(&self, k: u32) -> f64 {
-        if k <= self.learning_rate_early_frames {
+    pub fn learning_rate_at(&self, k: u64) -> f64 {
+        if k <= u64::from(self.learning_rate_early_frames) {
             self.learning_rate_early
         } else {
             self.learning_rate

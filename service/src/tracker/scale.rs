@@ -94,7 +94,66 @@ pub(crate) struct ScaleFilter {
     sampler: Sampler,
     fhog: Fhog,
     patch: Vec<u8>,
-    hog: Vec<f32>,
+    hogs: HogCache,
+}
+
+/// The fHOG of every patch sampled on the current frame, by what was
+/// sampled. Neighbouring sizes of a small target round to the same patch
+/// (spec 17.5), and the model update after a scale change samples mostly
+/// the sizes the detection just did; a patch is a function of the frame
+/// and its key only, so a cached one is the same to the bit.
+struct HogCache {
+    frame: Option<u64>,
+    keys: Vec<[u64; 4]>,
+    /// `keys.len()` feature vectors of `len` each.
+    hogs: Vec<f32>,
+    len: usize,
+    capacity: usize,
+}
+
+impl HogCache {
+    /// Room for two full pyramids a frame (detection and model update).
+    fn new(len: usize, count: usize) -> HogCache {
+        let capacity = 2 * count;
+        HogCache {
+            frame: None,
+            keys: Vec::with_capacity(capacity),
+            hogs: Vec::with_capacity(capacity * len),
+            len,
+            capacity,
+        }
+    }
+
+    /// The entry of `key` on frame number `frame`, forgetting the entries
+    /// of any other frame.
+    fn find(&mut self, frame: u64, key: [u64; 4]) -> Option<usize> {
+        if self.frame != Some(frame) {
+            self.frame = Some(frame);
+            self.keys.clear();
+            self.hogs.clear();
+        }
+        self.keys.iter().position(|k| *k == key)
+    }
+
+    /// A new entry for `key`, its features to be written (a third pyramid
+    /// on one frame starts the cache afresh, so it never grows).
+    fn insert(&mut self, key: [u64; 4]) -> usize {
+        if self.keys.len() == self.capacity {
+            self.keys.clear();
+            self.hogs.clear();
+        }
+        self.keys.push(key);
+        self.hogs.resize(self.keys.len() * self.len, 0.0);
+        self.keys.len() - 1
+    }
+
+    fn features(&self, i: usize) -> &[f32] {
+        &self.hogs[i * self.len..][..self.len]
+    }
+
+    fn features_mut(&mut self, i: usize) -> &mut [f32] {
+        &mut self.hogs[i * self.len..][..self.len]
+    }
 }
 
 impl std::fmt::Debug for ScaleFilter {
@@ -193,7 +252,7 @@ impl ScaleFilter {
             sampler: Sampler::default(),
             fhog: Fhog::default(),
             patch: Vec::new(),
-            hog: vec![0.0; len],
+            hogs: HogCache::new(len, count),
         }
     }
 
@@ -210,11 +269,12 @@ impl ScaleFilter {
     }
 
     /// Samples the pyramid around the target of size `size` (rows, cols,
-    /// pixels: spec 10.2's `base * csf`) at `pos` (1-based, row/col) into
-    /// `self.xs` (spec 10.2).
+    /// pixels: spec 10.2's `base * csf`) at `pos` (1-based, row/col) on
+    /// frame number `frame_number` into `self.xs` (spec 10.2).
     pub(crate) fn sample(
         &mut self,
         frame: &Frame<'_>,
+        frame_number: u64,
         pos: [f64; 2],
         size: [f64; 2],
         channels: usize,
@@ -232,22 +292,48 @@ impl ScaleFilter {
             }
             let [sy, sx] = self.sides[j];
             let exact = [size[0] * sy, size[1] * sx];
-            if self.subpixel {
-                self.sampler
-                    .sample_exact(frame, pos, exact, self.model, channels, &mut self.patch);
+            let whole = exact.map(|v| (v.floor() as usize).max(1));
+            // What the patch is a function of (besides the frame).
+            let key = if self.subpixel {
+                [pos[0], pos[1], exact[0], exact[1]].map(f64::to_bits)
             } else {
-                let whole = exact.map(|v| (v.floor() as usize).max(1));
-                self.sampler
-                    .sample(frame, centre, whole, self.model, channels, &mut self.patch);
-            }
-            self.fhog.compute(
-                &self.patch,
-                self.model[0],
-                self.model[1],
-                channels,
-                &mut self.hog,
-            );
-            for (l, &v) in self.hog.iter().enumerate() {
+                [
+                    centre[0] as u64,
+                    centre[1] as u64,
+                    whole[0] as u64,
+                    whole[1] as u64,
+                ]
+            };
+            let i = match self.hogs.find(frame_number, key) {
+                Some(i) => i,
+                None => {
+                    if self.subpixel {
+                        self.sampler.sample_exact(
+                            frame,
+                            pos,
+                            exact,
+                            self.model,
+                            channels,
+                            &mut self.patch,
+                        );
+                    } else {
+                        self.sampler.sample(
+                            frame,
+                            centre,
+                            whole,
+                            self.model,
+                            channels,
+                            &mut self.patch,
+                        );
+                    }
+                    let i = self.hogs.insert(key);
+                    let hog = self.hogs.features_mut(i);
+                    self.fhog
+                        .compute(&self.patch, self.model[0], self.model[1], channels, hog);
+                    i
+                }
+            };
+            for (l, &v) in self.hogs.features(i).iter().enumerate() {
                 self.xs[l * count + j] = Complex64::new(v as f64 * w, 0.0);
             }
         }
@@ -344,14 +430,14 @@ mod tests {
         };
         let frame0 = textured([1.0, 1.0], cy, cx);
         let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
-        s.sample(&f0, pos, target, 1);
+        s.sample(&f0, 0, pos, target, 1);
         s.learn(1.0);
-        for steps in [-8i32, -3, -1, 0, 2, 5, 8] {
+        for (number, steps) in (1..).zip([-8i32, -3, -1, 0, 2, 5, 8]) {
             let img = textured(axis.sides(step.powi(steps)), cy, cx);
             let f = Frame::packed(&img, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
             let mut estimate = 1.0;
             for round in 0..20 * interp {
-                s.sample(&f, pos, size(estimate), 1);
+                s.sample(&f, number, pos, size(estimate), 1);
                 let factor = s.detect();
                 if round == 0 {
                     let first = (factor.ln() / step.ln() * interp as f64).round() as i32;
@@ -402,5 +488,33 @@ mod tests {
         assert_eq!((s.model, s.len), ([23, 20], 775));
         assert!((s.min_factor - 0.033397899914836646).abs() < 1e-12);
         assert!((s.max_factor - 16.578160770533067).abs() < 1e-9);
+    }
+
+    /// The patch cache: a second pyramid on the same frame, partly at the
+    /// same sizes, and a pyramid on a new frame with the same sizes, each
+    /// equal to the bit to what a filter without history samples.
+    #[test]
+    fn cached_patches_change_nothing_and_never_outlive_their_frame() {
+        let p = crate::presets::load("ibri-reference", &[]).unwrap();
+        let new = || ScaleFilter::scale(&p, [20.0, 20.0], [20.0, 20.0], 100, [200, 200]);
+        let (img0, img1) = (
+            textured([1.0, 1.0], 100.0, 100.0),
+            textured([1.1, 1.1], 100.0, 100.0),
+        );
+        let f0 = Frame::packed(&img0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
+        let f1 = Frame::packed(&img1, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
+        let pos = [101.0, 101.0];
+        let fresh = |f: &Frame<'_>, size: [f64; 2]| {
+            let mut s = new();
+            s.sample(f, 7, pos, size, 1);
+            s.xs
+        };
+        let mut s = new();
+        s.sample(&f0, 0, pos, [20.0, 20.0], 1);
+        s.sample(&f0, 0, pos, [20.6, 20.6], 1);
+        assert_eq!(s.xs, fresh(&f0, [20.6, 20.6]));
+        s.sample(&f1, 1, pos, [20.6, 20.6], 1);
+        assert_eq!(s.xs, fresh(&f1, [20.6, 20.6]));
+        assert_ne!(s.xs, fresh(&f0, [20.6, 20.6]));
     }
 }
