@@ -124,6 +124,70 @@ fn strongest(
     }
 }
 
+/// One pixel column of the image and its cells' bilinear weights.
+struct Column {
+    x: usize,
+    /// Image width.
+    w: usize,
+    tap: CellTap,
+}
+
+impl Column {
+    /// Adds the column's pixels, top to bottom, into the cell histograms
+    /// `r1`. A function of slices so that the compiler keeps their bounds in
+    /// registers across the scatter-adds.
+    #[inline(always)]
+    fn vote(
+        &self,
+        r1: &mut [f32],
+        mag: &[f32],
+        bin: &[u8],
+        taps_r: &[CellTap],
+        hb: usize,
+        wb: usize,
+    ) {
+        let (hb_i, wb_i) = (hb as i32, wb as i32);
+        let tc = self.tap;
+        let has_left = tc.lo >= 0;
+        let has_right = tc.lo < wb_i - 1;
+        let xd = tc.d;
+        // Index steps to the next cell down and to the right.
+        let (down, right) = ((wb * BINS) as isize, BINS as isize);
+        for (y, tr) in taps_r.iter().enumerate() {
+            // The toolbox stops its two-row branch once the lower row
+            // reaches the last cell.
+            let lo_r = tr.lo.min(hb_i - 1);
+            let yd = tr.d;
+            let xyd = xd * yd;
+            let ms = [1.0 - xd - yd + xyd, yd - xyd, xd - xyd, xyd];
+            let m = mag[y * self.w + self.x];
+            let b = bin[y * self.w + self.x] as isize;
+            // Index of the (lower row, lower column) cell's bin; negative
+            // when that cell lies before the first, and then not used.
+            let at = (lo_r as isize * wb as isize + tc.lo as isize) * right + b;
+            let top = lo_r >= 0;
+            let bottom = lo_r < hb_i - 1;
+            let mut add = |i: isize, wgt: f32| r1[i as usize] += wgt * m;
+            if has_left {
+                if top {
+                    add(at, ms[0]);
+                }
+                if bottom {
+                    add(at + down, ms[1]);
+                }
+            }
+            if has_right {
+                if top {
+                    add(at + right, ms[2]);
+                }
+                if bottom {
+                    add(at + down + right, ms[3]);
+                }
+            }
+        }
+    }
+}
+
 /// Number of HOG cells along an axis of `n` pixels.
 pub const fn cells(n: usize) -> usize {
     n / CELL
@@ -225,45 +289,13 @@ impl Fhog {
         taps(&mut self.taps_c, wb * CELL);
         self.r1.clear();
         self.r1.resize(hb * wb * BINS, 0.0);
-        let (hb_i, wb_i) = (hb as i32, wb as i32);
         for x in 0..wb * CELL {
-            let tc = self.taps_c[x];
-            let has_left = tc.lo >= 0;
-            let has_right = tc.lo < wb_i - 1;
-            for y in 0..hb * CELL {
-                let tr = self.taps_r[y];
-                // The toolbox stops its two-row branch once the lower row
-                // reaches the last cell.
-                let lo_r = tr.lo.min(hb_i - 1);
-                let yd = tr.d;
-                let xd = tc.d;
-                let xyd = xd * yd;
-                let ms = [1.0 - xd - yd + xyd, yd - xyd, xd - xyd, xyd];
-                let m = self.mag[y * w + x];
-                let b = self.bin[y * w + x] as usize;
-                let mut add = |cy: i32, cx: i32, wgt: f32| {
-                    let i = ((cy as usize) * wb + cx as usize) * BINS + b;
-                    self.r1[i] += wgt * m;
-                };
-                let top = lo_r >= 0;
-                let bottom = lo_r < hb_i - 1;
-                if has_left {
-                    if top {
-                        add(lo_r, tc.lo, ms[0]);
-                    }
-                    if bottom {
-                        add(lo_r + 1, tc.lo, ms[1]);
-                    }
-                }
-                if has_right {
-                    if top {
-                        add(lo_r, tc.lo + 1, ms[2]);
-                    }
-                    if bottom {
-                        add(lo_r + 1, tc.lo + 1, ms[3]);
-                    }
-                }
-            }
+            let column = Column {
+                x,
+                w,
+                tap: self.taps_c[x],
+            };
+            column.vote(&mut self.r1, &self.mag, &self.bin, &self.taps_r, hb, wb);
         }
         let k = 8.0f32 / 7.0;
         let r1 = &mut self.r1;
