@@ -38,8 +38,11 @@ pub(crate) struct Resizer {
     hrow_of: [Option<usize>; 2],
     /// Area shrink: the column terms, in destination order.
     area_x: Vec<AreaTap>,
-    area_y: Vec<(usize, u64)>,
-    hsum: Vec<u64>,
+    area_y: Vec<(usize, u32)>,
+    /// Area shrink's sums (one source row's horizontal sums, a
+    /// destination row's totals) in the narrowest type they fit.
+    sums32: [Vec<u32>; 2],
+    sums64: [Vec<u64>; 2],
     acc: Vec<u64>,
 }
 
@@ -73,8 +76,10 @@ impl Resizer {
             let integer = |s: f64| (s - s.round_ties_even()).abs() < f64::EPSILON;
             if integer(scale_y) && integer(scale_x) {
                 self.area_blocks(src, h / out_rows, w / out_cols, out_rows, out_cols, out);
+            } else if <u32 as AreaSum>::fits(h * w) {
+                self.area_exact::<u32>(src, out_rows, out_cols, out);
             } else {
-                self.area_exact(src, out_rows, out_cols, out);
+                self.area_exact::<u64>(src, out_rows, out_cols, out);
             }
         } else {
             self.bilinear(src, out_rows, out_cols, true, out);
@@ -228,7 +233,7 @@ impl Resizer {
     /// row is summed horizontally once (a row shared by two destination
     /// rows is kept), then weighted into the destination rows it overlaps.
     #[inline(always)]
-    fn area_exact(
+    fn area_exact<S: AreaSum>(
         &mut self,
         src: &impl RowSource,
         out_rows: usize,
@@ -237,13 +242,14 @@ impl Resizer {
     ) {
         let (h, w, ch) = (src.rows(), src.cols(), src.channels());
         // In units where a source pixel is `l_out` long and a destination
-        // pixel `l` long, overlaps are integers.
-        fn overlaps(l: usize, l_out: usize, d: usize, mut f: impl FnMut(usize, u64)) {
+        // pixel `l` long, overlaps are integers (at most `l`, which is at
+        // most the source's side, so a u32).
+        fn overlaps(l: usize, l_out: usize, d: usize, mut f: impl FnMut(usize, u32)) {
             let (lo, hi) = (d * l, (d + 1) * l);
             for s in lo / l_out..hi.div_ceil(l_out) {
                 let o = hi.min((s + 1) * l_out) - lo.max(s * l_out);
                 if o > 0 {
-                    f(s, o as u64);
+                    f(s, o as u32);
                 }
             }
         }
@@ -260,79 +266,123 @@ impl Resizer {
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
-        // Every sum is at most 255 * denom, well inside div_exact's range.
-        let inv_denom = 1.0 / denom as f64;
-        self.acc.resize(width, 0);
-        self.hsum.resize(width, 0);
+        let [mut hsum, mut acc] = std::mem::take(S::buffers(self));
+        hsum.resize(width, S::default());
+        acc.resize(width, S::default());
         let mut hsum_of = None;
         for dy in 0..out_rows {
-            self.acc.fill(0);
+            acc.fill(S::default());
             let mut rows = std::mem::take(&mut self.area_y);
             rows.clear();
             overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
             for &(r, oy) in &rows {
                 if hsum_of != Some(r) {
                     src.read_row(r, &mut self.src_row);
-                    self.hsum.fill(0);
+                    hsum.fill(S::default());
                     // Literal channel counts let the inlined loop unroll.
-                    let (taps, row, hsum) = (&self.area_x, &self.src_row, &mut self.hsum);
+                    let (taps, row) = (&self.area_x, &self.src_row);
                     match ch {
-                        1 => sum_row(taps, row, hsum, 1),
-                        3 => sum_row(taps, row, hsum, 3),
-                        ch => sum_row(taps, row, hsum, ch),
+                        1 => sum_row(taps, row, &mut hsum, 1),
+                        3 => sum_row(taps, row, &mut hsum, 3),
+                        ch => sum_row(taps, row, &mut hsum, ch),
                     }
                     hsum_of = Some(r);
                 }
-                for (a, &s) in self.acc.iter_mut().zip(&self.hsum) {
+                let oy = S::weight(oy);
+                for (a, &s) in acc.iter_mut().zip(&hsum) {
                     *a += oy * s;
                 }
             }
-            for (o, &s) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
-                let (q, r) = div_exact(s, denom, inv_denom);
-                let up = 2 * r > denom || (2 * r == denom && q % 2 == 1);
-                *o = (q + up as u64).min(255) as u8;
-            }
+            S::average(&acc, denom, &mut out[dy * width..][..width]);
             self.area_y = rows;
         }
+        *S::buffers(self) = [hsum, acc];
     }
 }
 
-/// `(s / d, s % d)` for `s < 2^52`, from a float estimate of the quotient
-/// (`inv_d = 1 / d`) made exact with the remainder: a hardware 64-bit
-/// division per output pixel costs more than the rest of the resize.
-#[inline(always)]
-fn div_exact(s: u64, d: u64, inv_d: f64) -> (u64, u64) {
-    // The estimate is off by at most one either way. Signed conversions
-    // are single instructions; unsigned ones are not before AVX-512.
-    let (s, d) = (s as i64, d as i64);
-    let q = (s as f64 * inv_d) as i64;
-    let r = s - q * d;
-    let (q, r) = if r < 0 {
-        (q - 1, r + d)
-    } else if r >= d {
-        (q + 1, r - d)
-    } else {
-        (q, r)
-    };
-    (q as u64, r as u64)
+/// The integer type of an area shrink's sums (at most 255 times the
+/// source area): `u32` whenever they fit in 31 bits, since 32-bit integer
+/// multiplies and conversions vectorise and 64-bit ones do not before
+/// AVX-512; `u64` otherwise. Both give the same, exact, results.
+trait AreaSum: Copy + Default + From<u8> + std::ops::Mul<Output = Self> + std::ops::AddAssign {
+    /// Whether the sums over a source of `area` pixels fit.
+    fn fits(area: usize) -> bool;
+    fn weight(w: u32) -> Self;
+    fn buffers(r: &mut Resizer) -> &mut [Vec<Self>; 2];
+    /// `(s / d, s % d)` for `s < 2^52` in the signed range, from a float
+    /// estimate of the quotient (`inv_d = 1 / d`) made exact with the
+    /// remainder: a hardware division per output pixel costs more than
+    /// the rest of the resize.
+    fn divide(s: Self, d: Self, inv_d: f64) -> (Self, Self);
+    /// `out = round_half_even(sums / denom)`, saturated to 255.
+    fn average(sums: &[Self], denom: u64, out: &mut [u8]);
 }
+
+/// [`AreaSum`] for an unsigned type, its signed twin (whose conversions to
+/// and from f64 are single instructions, unlike the unsigned ones before
+/// AVX-512) and its buffers.
+macro_rules! area_sum {
+    ($t:ty, $signed:ty, $buffers:ident) => {
+        impl AreaSum for $t {
+            fn fits(area: usize) -> bool {
+                (area as u64).saturating_mul(255) <= <$signed>::MAX as u64
+            }
+            fn weight(w: u32) -> $t {
+                w.into()
+            }
+            fn buffers(r: &mut Resizer) -> &mut [Vec<$t>; 2] {
+                &mut r.$buffers
+            }
+            #[inline(always)]
+            fn divide(s: $t, d: $t, inv_d: f64) -> ($t, $t) {
+                // The estimate is off by at most one either way.
+                let (s, d) = (s as $signed, d as $signed);
+                let q = (s as f64 * inv_d) as $signed;
+                let r = s - q * d;
+                let (q, r) = if r < 0 {
+                    (q - 1, r + d)
+                } else if r >= d {
+                    (q + 1, r - d)
+                } else {
+                    (q, r)
+                };
+                (q as $t, r as $t)
+            }
+            #[inline(always)]
+            fn average(sums: &[$t], denom: u64, out: &mut [u8]) {
+                // The sums are at most 255 * denom, inside divide's range.
+                let d = denom as $t;
+                let inv_d = 1.0 / denom as f64;
+                for (o, &s) in out.iter_mut().zip(sums) {
+                    let (q, r) = Self::divide(s, d, inv_d);
+                    let up = 2 * r > d || (2 * r == d && q % 2 == 1);
+                    *o = (q + up as $t).min(255) as u8;
+                }
+            }
+        }
+    };
+}
+
+area_sum!(u32, i32, sums32);
+area_sum!(u64, i64, sums64);
 
 /// One (source column, destination column, overlap) term of an area shrink.
 #[derive(Debug, Clone, Copy)]
 struct AreaTap {
     src: usize,
     dst: usize,
-    weight: u64,
+    weight: u32,
 }
 
 /// `hsum[dst] += weight * row[src]` over the taps, per channel.
 #[inline(always)]
-fn sum_row(taps: &[AreaTap], row: &[u8], hsum: &mut [u64], ch: usize) {
+fn sum_row<S: AreaSum>(taps: &[AreaTap], row: &[u8], hsum: &mut [S], ch: usize) {
     for t in taps {
         let p = &row[t.src * ch..][..ch];
         let s = &mut hsum[t.dst * ch..][..ch];
+        let weight = S::weight(t.weight);
         for (s, &p) in s.iter_mut().zip(p) {
-            *s += t.weight * p as u64;
+            *s += weight * S::from(p);
         }
     }
 }
@@ -380,16 +430,42 @@ mod tests {
         out
     }
 
-    // The four cases of spec 17.3, outputs of the shipped mexResize binary.
     #[test]
     fn division_from_the_float_estimate_is_exact() {
         for d in [1u64, 2, 3, 7, 49, 1000, 59049, 65535 * 65535] {
             let inv = 1.0 / d as f64;
             for s in (0..2000u64).chain((1..300).flat_map(|k| [k * d - 1, k * d, k * d + 1])) {
-                assert_eq!(div_exact(s, d, inv), (s / d, s % d), "{s} / {d}");
+                assert_eq!(u64::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
+                // The u32 path holds sums up to 255 times an area below 2^31 / 255.
+                if let (Ok(s), Ok(d)) = (u32::try_from(s), u32::try_from(d)) {
+                    if s <= 255 * d && <u32 as AreaSum>::fits(d as usize) {
+                        assert_eq!(u32::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
+                    }
+                }
             }
         }
     }
+
+    #[test]
+    fn area_shrink_sums_in_u32_and_u64_agree() {
+        let (rows, cols) = (97, 131);
+        let data: Vec<u8> = crate::tracker::simd::noise_bytes(rows * cols * 3, 5);
+        let img = Image {
+            data: &data,
+            rows,
+            cols,
+            channels: 3,
+        };
+        let (mut narrow, mut wide) = (vec![0; 61 * 83 * 3], vec![0; 61 * 83 * 3]);
+        let mut r = Resizer::default();
+        r.src_row.resize(cols * 3, 0);
+        r.area_exact::<u32>(&img, 61, 83, &mut narrow);
+        r.area_exact::<u64>(&img, 61, 83, &mut wide);
+        assert_eq!(narrow, wide);
+        assert!(narrow.iter().any(|&v| v != narrow[0]));
+    }
+
+    // The four cases of spec 17.3, outputs of the shipped mexResize binary.
 
     #[test]
     fn linear_enlarge_matches_opencv_2_4_2() {
