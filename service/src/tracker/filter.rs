@@ -104,10 +104,11 @@ impl Admm {
         self.projection.crop()
     }
 
+    avx2_dispatch! {
     /// Trains the filter on the model spectrum `x` with label spectrum
     /// `yhat`, history term `g` and `c = 1 + sum gamma`; the result is in
     /// `self.q`.
-    pub fn train(
+    pub fn train / train_avx2 / train_any(
         &mut self,
         x: &[Complex32],
         yhat: &[Complex32],
@@ -164,9 +165,11 @@ impl Admm {
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
         }
     }
+    }
 
     /// `(yhat Sxx / T + G Sxx - Slx + mu Shx) / B`, the Sherman-Morrison
     /// term shared by the channels.
+    #[inline(always)]
     fn common_term(&mut self, t: usize, muf: f32, b_add: f32, inv_t: f32) {
         let (yr, yi, gr, gi) = (
             &self.yhat.re[..t],
@@ -194,6 +197,7 @@ impl Admm {
     /// For the channel at `r`: `Q = (yhat x / T + G x - L + mu H - x
     /// common) / mu` into `qp`, and the w-step's input `mu Q + L` into
     /// `spatial`.
+    #[inline(always)]
     fn q_step(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
         let t = r.len();
         let inv_mu = 1.0 / muf;
@@ -230,6 +234,7 @@ impl Admm {
     /// For the channel at `r`, after its projection: `L += mu (Q - H)`,
     /// then its terms of `slx = sum_d conj(x_d) L_d` and `shx = sum_d
     /// conj(x_d) H_d` (summed in channel order).
+    #[inline(always)]
     fn multiplier_step(&mut self, r: std::ops::Range<usize>, muf: f32) {
         let t = r.len();
         let (qr, qi) = (&self.qp.re[..t], &self.qp.im[..t]);
@@ -315,5 +320,39 @@ mod tests {
             );
         }
         assert!(r[4] < 1e-3 * r[0], "residual {r:?}");
+    }
+
+    /// The AVX2 copy of `train` learns the baseline's filter to the bit, for
+    /// a wide and a tall (transposed) support, with a history term.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_copy_trains_the_same_bits() {
+        use crate::tracker::simd::{has_avx2, noise_bytes};
+        if !has_avx2() {
+            return;
+        }
+        let (n, d) = (13, 5);
+        let t = n * n;
+        let spectrum = |len: usize, seed: u32| -> Vec<Complex32> {
+            let b = noise_bytes(2 * len, seed);
+            b.chunks_exact(2)
+                .map(|p| Complex32::new(p[0] as f32 / 64.0 - 2.0, p[1] as f32 / 64.0 - 2.0))
+                .collect()
+        };
+        let (x, y, g) = (spectrum(d * t, 1), spectrum(t, 2), spectrum(t, 3));
+        let p = presets::load("ibri-reference", &[]).unwrap();
+        for (fh, fw) in [(4, 6), (7, 3)] {
+            let (mut base, mut avx2) = (
+                Admm::new(n, d, Crop::centred(n, fh, fw)),
+                Admm::new(n, d, Crop::centred(n, fh, fw)),
+            );
+            base.train_any(&x, &y, &g, 1.726187307, &p);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { avx2.train_avx2(&x, &y, &g, 1.726187307, &p) };
+            let bits = |q: &[Complex32]| -> Vec<(u32, u32)> {
+                q.iter().map(|v| (v.re.to_bits(), v.im.to_bits())).collect()
+            };
+            assert_eq!(bits(&base.q), bits(&avx2.q), "support {fh} x {fw}");
+        }
     }
 }

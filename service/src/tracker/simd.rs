@@ -2,14 +2,16 @@
 //!
 //! The build targets its architecture's baseline (SSE2 on x86-64) so that
 //! one binary runs on any onboard computer. The per-pixel stages (patch
-//! sampling, fHOG, cell averages) run about twice as fast with AVX2 and
-//! the ADMM about 15 % faster through its projection (pruned DFTs), so
-//! their entry points are written with [`avx2_dispatch!`]: compiled twice,
-//! the AVX2 copy taken when the CPU has it. Both copies are the same Rust
-//! with the same operations in the same order (Rust never fuses a multiply
-//! and an add on its own), so their results are identical to the bit.
-//! The helpers they call are `#[inline(always)]` so that the AVX2 copy
-//! includes them.
+//! sampling, fHOG, cell averages) run about twice as fast with AVX2, the
+//! ADMM's projection (pruned DFTs) about 15 % faster, and the whole ADMM
+//! once its per-frequency steps are in the AVX2 copy too 10 % faster again
+//! on a 38 x 38 grid (criterion `admm/train` 1.43 -> 1.29 ms; 2 % on 50 x
+//! 50). So their entry points are written with [`avx2_dispatch!`]:
+//! compiled twice, the AVX2 copy taken when the CPU has it. Both copies
+//! are the same Rust with the same operations in the same order (Rust
+//! never fuses a multiply and an add on its own), so their results are
+//! identical to the bit. The helpers they call are `#[inline(always)]` so
+//! that the AVX2 copy includes them.
 
 /// A method `$name` that runs `$body`, compiled once more with AVX2 as
 /// `$avx2` and taken when the CPU has AVX2; `$any` is the body itself.
