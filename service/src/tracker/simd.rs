@@ -5,9 +5,11 @@
 //! sampling, fHOG, cell averages) run about twice as fast with AVX2, the
 //! ADMM's projection (pruned DFTs) about 15 % faster, and the whole ADMM
 //! once its per-frequency steps are in the AVX2 copy too 10 % faster again
-//! on a 38 x 38 grid (criterion `admm/train` 1.43 -> 1.29 ms; 2 % on 50 x
-//! 50). So their entry points are written with [`avx2_dispatch!`]:
-//! compiled twice, the AVX2 copy taken when the CPU has it. Both copies
+//! on a 38 x 38 grid with its arrays in cache (criterion `admm/train` 1.43
+//! -> 1.29 ms; 2 % on 50 x 50; in the tracker, where the features compete
+//! for the cache, about 3 %). So their entry points are written with
+//! [`avx2_dispatch!`]: compiled twice, the AVX2 copy taken when the CPU
+//! has it. Both copies
 //! are the same Rust with the same operations in the same order (Rust
 //! never fuses a multiply and an add on its own), so their results are
 //! identical to the bit. The helpers they call are `#[inline(always)]` so
