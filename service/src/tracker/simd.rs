@@ -9,11 +9,10 @@
 //! -> 1.29 ms; 2 % on 50 x 50; in the tracker, where the features compete
 //! for the cache, about 3 %). So their entry points are written with
 //! [`avx2_dispatch!`]: compiled twice, the AVX2 copy taken when the CPU
-//! has it. Both copies
-//! are the same Rust with the same operations in the same order (Rust
-//! never fuses a multiply and an add on its own), so their results are
-//! identical to the bit. The helpers they call are `#[inline(always)]` so
-//! that the AVX2 copy includes them.
+//! has it. Both copies are the same Rust with the same operations in the
+//! same order (Rust never fuses a multiply and an add on its own), so their
+//! results are identical to the bit. The helpers they call are
+//! `#[inline(always)]` so that the AVX2 copy includes them.
 
 /// A method `$name` that runs `$body`, compiled once more with AVX2 as
 /// `$avx2` and taken when the CPU has AVX2; `$any` is the body itself.
