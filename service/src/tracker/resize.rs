@@ -438,7 +438,7 @@ mod tests {
                 assert_eq!(u64::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
                 // The u32 path holds sums up to 255 times an area below 2^31 / 255.
                 if let (Ok(s), Ok(d)) = (u32::try_from(s), u32::try_from(d)) {
-                    if s <= 255 * d && <u32 as AreaSum>::fits(d as usize) {
+                    if <u32 as AreaSum>::fits(d as usize) && s <= 255 * d {
                         assert_eq!(u32::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
                     }
                 }
