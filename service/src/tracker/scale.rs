@@ -83,6 +83,8 @@ pub(crate) struct ScaleFilter {
     /// Model numerator (`len x count`, row-major) and denominator.
     num: Vec<Complex64>,
     den: Vec<f64>,
+    /// Per scale, the current sample's energy (the denominator's update).
+    energy: Vec<f64>,
     /// Spectrum of the current sample, `len x count`.
     xs: Vec<Complex64>,
     /// The response spectrum zero-padded to `count * interp` bins.
@@ -243,6 +245,7 @@ impl ScaleFilter {
             len,
             num: vec![Complex64::default(); len * count],
             den: vec![0.0; count],
+            energy: vec![0.0; count],
             xs: vec![Complex64::default(); len * count],
             response: vec![Complex64::default(); count * interp],
             interp,
@@ -347,15 +350,23 @@ impl ScaleFilter {
     pub(crate) fn learn(&mut self, rate: f64) {
         let count = self.sides.len();
         let keep = 1.0 - rate;
-        for j in 0..count {
-            let mut d = 0.0;
-            for l in 0..self.len {
-                let x = self.xs[l * count + j];
-                let i = l * count + j;
-                self.num[i] = self.num[i] * keep + self.label[j] * x.conj() * rate;
-                d += x.norm_sqr();
+        // Row by row in memory order; each scale's energy is still summed
+        // over the features in their order.
+        let energy = &mut self.energy;
+        energy.fill(0.0);
+        for (num, xs) in self
+            .num
+            .chunks_exact_mut(count)
+            .zip(self.xs.chunks_exact(count))
+        {
+            for j in 0..count {
+                let x = xs[j];
+                num[j] = num[j] * keep + self.label[j] * x.conj() * rate;
+                energy[j] += x.norm_sqr();
             }
-            self.den[j] = self.den[j] * keep + d * rate;
+        }
+        for (den, &e) in self.den.iter_mut().zip(energy.iter()) {
+            *den = *den * keep + e * rate;
         }
     }
 
