@@ -314,11 +314,16 @@ impl Fhog {
     #[inline(always)]
     fn normalise(&mut self, hb: usize, wb: usize, out: &mut [f32]) {
         let cells = hb * wb;
-        self.r2.clear();
-        self.r2.extend((0..cells * ORIENTS).map(|i| {
-            let (cell, o) = (i / ORIENTS, i % ORIENTS);
-            self.r1[cell * BINS + o] + self.r1[cell * BINS + o + ORIENTS]
-        }));
+        self.r2.resize(cells * ORIENTS, 0.0);
+        for (r2, r1) in self
+            .r2
+            .chunks_exact_mut(ORIENTS)
+            .zip(self.r1.chunks_exact(BINS))
+        {
+            for o in 0..ORIENTS {
+                r2[o] = r1[o] + r1[o + ORIENTS];
+            }
+        }
         // Block normalisers on an (hb+1) x (wb+1) grid, block (y, x) at
         // (y+1, x+1), replicated into the border as the toolbox does.
         let (hb1, wb1) = (hb + 1, wb + 1);
