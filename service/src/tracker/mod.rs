@@ -334,11 +334,11 @@ impl Tracker {
         self.history.start(flat(&self.shifted), q);
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
-        let (number, channels) = (self.frame_index, self.geometry.channels);
-        self.scale.sample(frame, number, self.pos, size, channels);
+        let (index, channels) = (self.frame_index, self.geometry.channels);
+        self.scale.sample(frame, index, self.pos, size, channels);
         self.scale.learn(1.0);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, number, self.pos, size, channels);
+            a.sample(frame, index, self.pos, size, channels);
             a.learn(1.0);
         }
     }
@@ -573,11 +573,11 @@ impl Tracker {
         // Step 4: scale at the new position with the previous scale factor,
         // then the aspect ratio at the new scale.
         let clock = Instant::now();
-        let (number, channels) = (self.frame_index, self.geometry.channels);
+        let (index, channels) = (self.frame_index, self.geometry.channels);
         let prev_aspect = self.aspect;
         self.scale.sample(
             frame,
-            number,
+            index,
             self.pos,
             self.size(prev_csf, prev_aspect),
             channels,
@@ -586,7 +586,7 @@ impl Tracker {
             (prev_csf * self.scale.detect()).clamp(self.scale.min_factor, self.scale.max_factor);
         let size = self.size(self.csf, prev_aspect);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, number, self.pos, size, channels);
+            a.sample(frame, index, self.pos, size, channels);
             let limit = self.params.aspect_limit;
             self.aspect =
                 (prev_aspect * a.detect().powf(self.params.aspect_rate)).clamp(1.0 / limit, limit);
@@ -612,12 +612,12 @@ impl Tracker {
         let rate = self.params.scale_learning_rate;
         let size = self.size(self.csf, self.aspect);
         if self.csf != prev_csf || self.aspect != prev_aspect {
-            self.scale.sample(frame, number, self.pos, size, channels);
+            self.scale.sample(frame, index, self.pos, size, channels);
         }
         self.scale.learn(rate);
         if let Some(a) = &mut self.aspect_filter {
             if self.aspect != prev_aspect {
-                a.sample(frame, number, self.pos, size, channels);
+                a.sample(frame, index, self.pos, size, channels);
             }
             a.learn(rate);
         }

@@ -126,8 +126,8 @@ impl HogCache {
         }
     }
 
-    /// The entry of `key` on frame number `frame`, forgetting the entries
-    /// of any other frame.
+    /// The entry of `key` on frame index `frame`, forgetting the entries of
+    /// any other frame.
     fn find(&mut self, frame: u64, key: [u64; 4]) -> Option<usize> {
         if self.frame != Some(frame) {
             self.frame = Some(frame);
@@ -273,11 +273,11 @@ impl ScaleFilter {
 
     /// Samples the pyramid around the target of size `size` (rows, cols,
     /// pixels: spec 10.2's `base * csf`) at `pos` (1-based, row/col) on
-    /// frame number `frame_number` into `self.xs` (spec 10.2).
+    /// frame `frame_index` (the tracker's count) into `self.xs` (spec 10.2).
     pub(crate) fn sample(
         &mut self,
         frame: &Frame<'_>,
-        frame_number: u64,
+        frame_index: u64,
         pos: [f64; 2],
         size: [f64; 2],
         channels: usize,
@@ -307,7 +307,7 @@ impl ScaleFilter {
                     whole[1] as u64,
                 ]
             };
-            let i = match self.hogs.find(frame_number, key) {
+            let i = match self.hogs.find(frame_index, key) {
                 Some(i) => i,
                 None => {
                     if self.subpixel {
@@ -443,12 +443,12 @@ mod tests {
         let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
         s.sample(&f0, 0, pos, target, 1);
         s.learn(1.0);
-        for (number, steps) in (1..).zip([-8i32, -3, -1, 0, 2, 5, 8]) {
+        for (index, steps) in (1..).zip([-8i32, -3, -1, 0, 2, 5, 8]) {
             let img = textured(axis.sides(step.powi(steps)), cy, cx);
             let f = Frame::packed(&img, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
             let mut estimate = 1.0;
             for round in 0..20 * interp {
-                s.sample(&f, number, pos, size(estimate), 1);
+                s.sample(&f, index, pos, size(estimate), 1);
                 let factor = s.detect();
                 if round == 0 {
                     let first = (factor.ln() / step.ln() * interp as f64).round() as i32;
