@@ -40,10 +40,10 @@ pub(crate) struct Resizer {
     area_x: Vec<AreaTap>,
     area_y: Vec<(usize, u32)>,
     /// Area shrink's sums (one source row's horizontal sums, a
-    /// destination row's totals) in the narrowest type they fit.
+    /// destination row's totals) in the narrowest type they fit; integer
+    /// ratios use the u64 totals.
     sums32: [Vec<u32>; 2],
     sums64: [Vec<u64>; 2],
-    acc: Vec<u64>,
 }
 
 /// Round half to even, OpenCV's `cvRound`.
@@ -207,9 +207,10 @@ impl Resizer {
         let ch = src.channels();
         let width = out_cols * ch;
         let scale = 1.0f32 / (ky * kx) as f32;
-        self.acc.resize(width, 0);
+        let acc = &mut self.sums64[1];
+        acc.resize(width, 0);
         for dy in 0..out_rows {
-            self.acc.fill(0);
+            acc.fill(0);
             for r in dy * ky..(dy + 1) * ky {
                 src.read_row(r, &mut self.src_row);
                 for dx in 0..out_cols {
@@ -218,11 +219,11 @@ impl Resizer {
                         for x in dx * kx..(dx + 1) * kx {
                             s += self.src_row[x * ch + c] as u64;
                         }
-                        self.acc[dx * ch + c] += s;
+                        acc[dx * ch + c] += s;
                     }
                 }
             }
-            for (o, &b) in out[dy * width..][..width].iter_mut().zip(&self.acc) {
+            for (o, &b) in out[dy * width..][..width].iter_mut().zip(acc.iter()) {
                 *o = rne(b as f32 * scale).clamp(0, 255) as u8;
             }
         }
