@@ -179,13 +179,18 @@ fn combine_blocks<const W: usize>(
 ) {
     let (out_re, out_im) = out;
     let len = out_re.len();
-    let terms = a.0.len();
+    debug_assert!(len <= stride && x.0.len() >= a.0.len() * stride);
     for k0 in (0..len - W).step_by(W).chain([len - W]) {
         let (mut sr, mut si) = ([0.0f32; W], [0.0f32; W]);
-        for j in 0..terms {
-            let (ar, ai) = (a.0[j], a.1[j]);
-            let base = j * stride + k0;
-            let (xr, xi) = (&x.0[base..base + W], &x.1[base..base + W]);
+        // Walking x by rows lets the compiler hoist the bounds checks out
+        // of the loop over the terms (indexing at j * stride did not).
+        for (((&ar, &ai), xr), xi) in
+            a.0.iter()
+                .zip(a.1)
+                .zip(x.0.chunks_exact(stride))
+                .zip(x.1.chunks_exact(stride))
+        {
+            let (xr, xi) = (&xr[k0..k0 + W], &xi[k0..k0 + W]);
             for l in 0..W {
                 sr[l] += ar * xr[l] - ai * xi[l];
                 si[l] += ar * xi[l] + ai * xr[l];
