@@ -89,9 +89,11 @@ impl Fft2 {
 }
 
 fn transpose(src: &[Complex32], dst: &mut [Complex32], n: usize) {
-    for r in 0..n {
-        for c in 0..n {
-            dst[c * n + r] = src[r * n + c];
+    // Row c of dst is column c of src; iterators rather than indices keep
+    // the bounds checks out of the loop (they were most of its time).
+    for (c, row) in dst.chunks_exact_mut(n).enumerate() {
+        for (d, &s) in row.iter_mut().zip(src[c..].iter().step_by(n)) {
+            *d = s;
         }
     }
 }

@@ -39,9 +39,9 @@ pub(crate) struct Resizer {
     /// Area shrink: the column terms, in destination order.
     area_x: Vec<AreaTap>,
     area_y: Vec<(usize, u32)>,
-    /// Area shrink's sums (one source row's horizontal sums, a
-    /// destination row's totals) in the narrowest type they fit; integer
-    /// ratios use the u64 totals.
+    /// Area shrink's sums (a destination row's vertical sums over the
+    /// source columns, and its totals) in the narrowest type they fit;
+    /// integer ratios use the u64 totals.
     sums32: [Vec<u32>; 2],
     sums64: [Vec<u64>; 2],
 }
@@ -230,9 +230,11 @@ impl Resizer {
     }
 
     /// AREA shrink with non-integer ratios: exact area averaging, rounded
-    /// half to even (the specified rule; spec 5.3). Separable: each source
-    /// row is summed horizontally once (a row shared by two destination
-    /// rows is kept), then weighted into the destination rows it overlaps.
+    /// half to even (the specified rule; spec 5.3). Separable, and exact in
+    /// integers so the order is free: for each destination row, the source
+    /// rows it overlaps are weighted and summed (whole rows, which
+    /// vectorise), then the columns (per destination row, not per source
+    /// row, so the scalar pass runs fewer times on a shrink).
     #[inline(always)]
     fn area_exact<S: AreaSum>(
         &mut self,
@@ -267,37 +269,32 @@ impl Resizer {
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
-        let [mut hsum, mut acc] = std::mem::take(S::buffers(self));
-        hsum.resize(width, S::default());
+        let [mut vsum, mut acc] = std::mem::take(S::buffers(self));
+        vsum.resize(w * ch, S::default());
         acc.resize(width, S::default());
-        let mut hsum_of = None;
         for dy in 0..out_rows {
-            acc.fill(S::default());
+            vsum.fill(S::default());
             let mut rows = std::mem::take(&mut self.area_y);
             rows.clear();
             overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
             for &(r, oy) in &rows {
-                if hsum_of != Some(r) {
-                    src.read_row(r, &mut self.src_row);
-                    hsum.fill(S::default());
-                    // Literal channel counts let the inlined loop unroll.
-                    let (taps, row) = (&self.area_x, &self.src_row);
-                    match ch {
-                        1 => sum_row(taps, row, &mut hsum, 1),
-                        3 => sum_row(taps, row, &mut hsum, 3),
-                        ch => sum_row(taps, row, &mut hsum, ch),
-                    }
-                    hsum_of = Some(r);
-                }
+                src.read_row(r, &mut self.src_row);
                 let oy = S::weight(oy);
-                for (a, &s) in acc.iter_mut().zip(&hsum) {
-                    *a += oy * s;
+                for (v, &p) in vsum.iter_mut().zip(&self.src_row) {
+                    *v += oy * S::from(p);
                 }
+            }
+            acc.fill(S::default());
+            // Literal channel counts let the inlined loop unroll.
+            match ch {
+                1 => sum_row(&self.area_x, &vsum, &mut acc, 1),
+                3 => sum_row(&self.area_x, &vsum, &mut acc, 3),
+                ch => sum_row(&self.area_x, &vsum, &mut acc, ch),
             }
             S::average(&acc, denom, &mut out[dy * width..][..width]);
             self.area_y = rows;
         }
-        *S::buffers(self) = [hsum, acc];
+        *S::buffers(self) = [vsum, acc];
     }
 }
 
@@ -375,15 +372,15 @@ struct AreaTap {
     weight: u32,
 }
 
-/// `hsum[dst] += weight * row[src]` over the taps, per channel.
+/// `sums[dst] += weight * row[src]` over the taps, per channel.
 #[inline(always)]
-fn sum_row<S: AreaSum>(taps: &[AreaTap], row: &[u8], hsum: &mut [S], ch: usize) {
+fn sum_row<S: AreaSum>(taps: &[AreaTap], row: &[S], sums: &mut [S], ch: usize) {
     for t in taps {
         let p = &row[t.src * ch..][..ch];
-        let s = &mut hsum[t.dst * ch..][..ch];
+        let s = &mut sums[t.dst * ch..][..ch];
         let weight = S::weight(t.weight);
         for (s, &p) in s.iter_mut().zip(p) {
-            *s += weight * S::from(p);
+            *s += weight * p;
         }
     }
 }

@@ -223,9 +223,18 @@ impl Fhog {
         self.index.resize(w, 0);
         let hw = h * w;
         self.planes.resize(c * hw, 0.0);
-        for (ch, plane) in self.planes.chunks_exact_mut(hw).enumerate() {
-            for (v, px) in plane.iter_mut().zip(img.chunks_exact(c)) {
-                *v = px[ch] as f32;
+        if c == 3 {
+            // Colour, the usual case, in one pass the compiler can vectorise.
+            let (r, gb) = self.planes.split_at_mut(hw);
+            let (g, b) = gb.split_at_mut(hw);
+            for (((r, g), b), px) in r.iter_mut().zip(g).zip(b).zip(img.chunks_exact(3)) {
+                (*r, *g, *b) = (px[0] as f32, px[1] as f32, px[2] as f32);
+            }
+        } else {
+            for (ch, plane) in self.planes.chunks_exact_mut(hw).enumerate() {
+                for (v, px) in plane.iter_mut().zip(img.chunks_exact(c)) {
+                    *v = px[ch] as f32;
+                }
             }
         }
         let table = acos_table();
