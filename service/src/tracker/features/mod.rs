@@ -41,6 +41,10 @@ pub struct Extractor {
     set: FeatureSet,
     fhog: Fhog,
     colornames: Option<Arc<ColorNames>>,
+    /// `v / 255 * GRAY_WEIGHTS[c]` for every byte value `v`: the gray
+    /// channel's per-pixel terms, exactly as computed pixel by pixel,
+    /// without three divisions per pixel.
+    gray_terms: [[f32; 256]; 3],
 }
 
 impl Extractor {
@@ -50,6 +54,7 @@ impl Extractor {
             set,
             fhog: Fhog::default(),
             colornames,
+            gray_terms: GRAY_WEIGHTS.map(|w| std::array::from_fn(|v| v as f32 / 255.0 * w)),
         }
     }
 
@@ -68,11 +73,10 @@ impl Extractor {
             assert_eq!(out.len(), self.channels() * plane);
             let mut next = 0;
             if self.set.gray {
+                let t = &self.gray_terms;
                 cell_average(patch, side, channels, &mut out[..plane], 1, |p, o| {
                     let g = if channels == 3 {
-                        let v = p[0] as f32 / 255.0 * GRAY_WEIGHTS[0]
-                            + p[1] as f32 / 255.0 * GRAY_WEIGHTS[1]
-                            + p[2] as f32 / 255.0 * GRAY_WEIGHTS[2];
+                        let v = t[0][p[0] as usize] + t[1][p[1] as usize] + t[2][p[2] as usize];
                         v.clamp(0.0, 1.0)
                     } else {
                         p[0] as f32 / 255.0
