@@ -124,9 +124,8 @@ impl Admm {
         self.projection.load(&mut self.x, x);
         self.projection.load(&mut self.yhat, yhat);
         self.projection.load(&mut self.g, g);
-        self.h.clear();
-        self.l.clear();
-        // L = H = 0: their correlations with X are zero.
+        // L = H = 0 at the start: the first iteration does not read them
+        // (it writes both), and their correlations with X are zero.
         self.slx.clear();
         self.shx.clear();
         self.sxx.fill(0.0);
@@ -153,14 +152,22 @@ impl Admm {
             }
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
-                self.q_step(r.clone(), muf, inv_t);
+                if it == 0 {
+                    self.q_step::<true>(r.clone(), muf, inv_t);
+                } else {
+                    self.q_step::<false>(r.clone(), muf, inv_t);
+                }
                 if last {
                     self.projection.store(&self.qp, &mut self.q[r]);
                     continue;
                 }
                 self.projection
                     .project(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
-                self.multiplier_step(r, muf);
+                if it == 0 {
+                    self.multiplier_step::<true>(r, muf);
+                } else {
+                    self.multiplier_step::<false>(r, muf);
+                }
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
         }
@@ -196,9 +203,10 @@ impl Admm {
 
     /// For the channel at `r`: `Q = (yhat x / T + G x - L + mu H - x
     /// common) / mu` into `qp`, and the w-step's input `mu Q + L` into
-    /// `spatial`.
+    /// `spatial`. `FIRST`: L = H = 0, not read (adding zeros could only
+    /// change the sign of a zero).
     #[inline(always)]
-    fn q_step(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
+    fn q_step<const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
         let t = r.len();
         let inv_mu = 1.0 / muf;
         // Every slice cut to `t` so that the loop runs without bounds checks.
@@ -220,22 +228,32 @@ impl Admm {
             let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
             let gx_r = gr[i] * x_r - gi[i] * x_i;
             let gx_i = gr[i] * x_i + gi[i] * x_r;
-            let v_r = yx_r + gx_r - lr[i] + hr[i] * muf;
-            let v_i = yx_i + gx_i - li[i] + hi[i] * muf;
+            let (v_r, v_i) = if FIRST {
+                (yx_r + gx_r, yx_i + gx_i)
+            } else {
+                (
+                    yx_r + gx_r - lr[i] + hr[i] * muf,
+                    yx_i + gx_i - li[i] + hi[i] * muf,
+                )
+            };
             let xc_r = x_r * cr[i] - x_i * ci[i];
             let xc_i = x_r * ci[i] + x_i * cr[i];
             qr[i] = (v_r - xc_r) * inv_mu;
             qi[i] = (v_i - xc_i) * inv_mu;
-            sr[i] = qr[i] * muf + lr[i];
-            si[i] = qi[i] * muf + li[i];
+            (sr[i], si[i]) = if FIRST {
+                (qr[i] * muf, qi[i] * muf)
+            } else {
+                (qr[i] * muf + lr[i], qi[i] * muf + li[i])
+            };
         }
     }
 
-    /// For the channel at `r`, after its projection: `L += mu (Q - H)`,
-    /// then its terms of `slx = sum_d conj(x_d) L_d` and `shx = sum_d
-    /// conj(x_d) H_d` (summed in channel order).
+    /// For the channel at `r`, after its projection: `L += mu (Q - H)`
+    /// (`FIRST`: L was 0 and is written, not read), then its terms of `slx
+    /// = sum_d conj(x_d) L_d` and `shx = sum_d conj(x_d) H_d` (summed in
+    /// channel order).
     #[inline(always)]
-    fn multiplier_step(&mut self, r: std::ops::Range<usize>, muf: f32) {
+    fn multiplier_step<const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32) {
         let t = r.len();
         let (qr, qi) = (&self.qp.re[..t], &self.qp.im[..t]);
         let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
@@ -244,8 +262,12 @@ impl Admm {
         let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
         let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
         for i in 0..t {
-            lr[i] += (qr[i] - hr[i]) * muf;
-            li[i] += (qi[i] - hi[i]) * muf;
+            let (dr, di) = ((qr[i] - hr[i]) * muf, (qi[i] - hi[i]) * muf);
+            (lr[i], li[i]) = if FIRST {
+                (dr, di)
+            } else {
+                (lr[i] + dr, li[i] + di)
+            };
             // conj(x) * v, as Complex32 computes it.
             let (ar, ai) = (xr[i], -xi[i]);
             slr[i] += ar * lr[i] - ai * li[i];
