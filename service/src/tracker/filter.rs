@@ -153,25 +153,36 @@ impl Admm {
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
                 if it == 0 {
-                    self.q_step::<true>(r.clone(), muf, inv_t);
+                    self.channel_pass::<true>(r, muf, inv_t, w_scale, last);
                 } else {
-                    self.q_step::<false>(r.clone(), muf, inv_t);
-                }
-                if last {
-                    self.projection.store(&self.qp, &mut self.q[r]);
-                    continue;
-                }
-                self.projection
-                    .project(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
-                if it == 0 {
-                    self.multiplier_step::<true>(r, muf);
-                } else {
-                    self.multiplier_step::<false>(r, muf);
+                    self.channel_pass::<false>(r, muf, inv_t, w_scale, last);
                 }
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
         }
     }
+    }
+
+    /// One iteration's steps for the channel at `r`: Q, then (unless it is
+    /// the `last` iteration, whose Q is the filter) the projection into H
+    /// and the multiplier update. `FIRST`: the first iteration, L = H = 0.
+    #[inline(always)]
+    fn channel_pass<const FIRST: bool>(
+        &mut self,
+        r: std::ops::Range<usize>,
+        muf: f32,
+        inv_t: f32,
+        w_scale: f32,
+        last: bool,
+    ) {
+        self.q_step::<FIRST>(r.clone(), muf, inv_t);
+        if last {
+            self.projection.store(&self.qp, &mut self.q[r]);
+            return;
+        }
+        self.projection
+            .project(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
+        self.multiplier_step::<FIRST>(r, muf);
     }
 
     /// `(yhat Sxx / T + G Sxx - Slx + mu Shx) / B`, the Sherman-Morrison
