@@ -272,13 +272,18 @@ impl Resizer {
         let [mut vsum, mut acc] = std::mem::take(S::buffers(self));
         vsum.resize(w * ch, S::default());
         acc.resize(width, S::default());
+        // A source row shared by two destination rows is read once.
+        let mut row_of = None;
         for dy in 0..out_rows {
             vsum.fill(S::default());
             let mut rows = std::mem::take(&mut self.area_y);
             rows.clear();
             overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
             for &(r, oy) in &rows {
-                src.read_row(r, &mut self.src_row);
+                if row_of != Some(r) {
+                    src.read_row(r, &mut self.src_row);
+                    row_of = Some(r);
+                }
                 let oy = S::weight(oy);
                 for (v, &p) in vsum.iter_mut().zip(&self.src_row) {
                     *v += oy * S::from(p);

@@ -41,10 +41,10 @@ pub struct Extractor {
     set: FeatureSet,
     fhog: Fhog,
     colornames: Option<Arc<ColorNames>>,
-    /// `v / 255 * GRAY_WEIGHTS[c]` for every byte value `v`: the gray
-    /// channel's per-pixel terms, exactly as computed pixel by pixel,
-    /// without three divisions per pixel.
-    gray_terms: [[f32; 256]; 3],
+    /// `v / 255` for every byte value `v`, the gray channel's per-pixel
+    /// levels (the same f32 values as dividing, without a division per
+    /// pixel and channel).
+    levels: [f32; 256],
 }
 
 impl Extractor {
@@ -54,7 +54,7 @@ impl Extractor {
             set,
             fhog: Fhog::default(),
             colornames,
-            gray_terms: GRAY_WEIGHTS.map(|w| std::array::from_fn(|v| v as f32 / 255.0 * w)),
+            levels: std::array::from_fn(|v| v as f32 / 255.0),
         }
     }
 
@@ -73,13 +73,15 @@ impl Extractor {
             assert_eq!(out.len(), self.channels() * plane);
             let mut next = 0;
             if self.set.gray {
-                let t = &self.gray_terms;
+                let (l, w) = (&self.levels, GRAY_WEIGHTS);
                 cell_average(patch, side, channels, &mut out[..plane], 1, |p, o| {
                     let g = if channels == 3 {
-                        let v = t[0][p[0] as usize] + t[1][p[1] as usize] + t[2][p[2] as usize];
+                        let v = l[p[0] as usize] * w[0]
+                            + l[p[1] as usize] * w[1]
+                            + l[p[2] as usize] * w[2];
                         v.clamp(0.0, 1.0)
                     } else {
-                        p[0] as f32 / 255.0
+                        l[p[0] as usize]
                     };
                     o[0] += g - 0.5;
                 });
