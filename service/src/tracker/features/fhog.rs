@@ -17,20 +17,38 @@ const CLIP: f32 = 0.2;
 /// The toolbox's `1e-4f/4/bin/bin/bin/bin` for bin = 4.
 const NORM_EPS: f32 = 1e-4f32 / 4.0 / 4.0 / 4.0 / 4.0 / 4.0;
 
-/// The toolbox's arc-cosine table over `k / 10000`, k = -10000..=10000.
-fn acos_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+/// Entries of the toolbox's arc-cosine table, over `k / 10000` for
+/// k = -10000..=10000.
+const ACOS_STEPS: usize = 20001;
+
+/// The orientation bin of each arc-cosine table entry, first for `gy >= 0`
+/// and then for `gy < 0` (the angle plus pi): the toolbox's table lookup and
+/// binning, done once for every possible index, so that per pixel the bin
+/// is one byte load.
+fn bin_table() -> &'static [u8] {
+    static TABLE: OnceLock<Vec<u8>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        (-10000i32..=10000)
-            .map(|i| {
-                let a = ((i as f32 / 10000.0) as f64).acos() as f32;
-                if i >= 10000 {
-                    0.0
-                } else {
-                    a.min(PI - 1e-6)
-                }
-            })
-            .collect()
+        let acos = (-10000i32..=10000).map(|i| {
+            if i >= 10000 {
+                0.0
+            } else {
+                (((i as f32 / 10000.0) as f64).acos() as f32).min(PI - 1e-6)
+            }
+        });
+        let o_mult = BINS as f32 / (2.0 * PI);
+        let bin = |theta: f32| {
+            // theta is in [0, 2 pi], so the signed conversion truncates as
+            // an unsigned one would.
+            let o = (theta * o_mult + 0.5) as i32;
+            if o >= BINS as i32 {
+                0
+            } else {
+                o as u8
+            }
+        };
+        let upper: Vec<u8> = acos.clone().map(bin).collect();
+        let lower = acos.map(|theta| bin(theta + PI));
+        upper.iter().copied().chain(lower).collect()
     })
 }
 
@@ -49,11 +67,11 @@ pub struct Fhog {
     mag: Vec<f32>,
     bin: Vec<u8>,
     /// The image as float planes, and one row's strongest gradients and
-    /// arc-cosine table indices.
+    /// bin table indices.
     planes: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
-    index: Vec<i32>,
+    index: Vec<u32>,
     r1: Vec<f32>,
     r2: Vec<f32>,
     norm: Vec<f32>,
@@ -237,13 +255,12 @@ impl Fhog {
                 }
             }
         }
-        let table = acos_table();
-        let o_mult = BINS as f32 / (2.0 * PI);
+        let bins = bin_table();
         for r in 0..h {
             let (down, up, fy) = neighbours(h, r);
             // One pass per step over the row, each simple enough to
             // vectorise: the strongest channel's gradient, its magnitude
-            // and arc-cosine table index, then the table lookups.
+            // and bin table index, then the table lookups.
             let mag = &mut self.mag[r * w..][..w];
             let bin = &mut self.bin[r * w..][..w];
             let (gx, gy) = (&mut self.gx, &mut self.gy);
@@ -262,18 +279,12 @@ impl Fhog {
                 };
                 let t = gx * minv * 10000.0;
                 let t = if gy < 0.0 { -t } else { t };
-                *k = (t as i32).clamp(-10000, 10000);
+                let lower = if gy < 0.0 { ACOS_STEPS as u32 } else { 0 };
+                *k = ((t as i32).clamp(-10000, 10000) + 10000) as u32 + lower;
                 *m = v * (1.0 / (CELL * CELL) as f32);
             }
-            for ((b, &k), &gy) in bin.iter_mut().zip(&self.index).zip(&self.gy) {
-                let mut theta = table[(k + 10000) as usize];
-                if gy < 0.0 {
-                    theta += PI;
-                }
-                // theta is in [0, 2 pi], so the signed conversion (one
-                // instruction) truncates as an unsigned one would.
-                let o = (theta * o_mult + 0.5) as i32;
-                *b = if o >= BINS as i32 { 0 } else { o as u8 };
+            for (b, &k) in bin.iter_mut().zip(&self.index) {
+                *b = bins[k as usize];
             }
         }
     }
