@@ -74,6 +74,7 @@ pub struct Fhog {
     index: Vec<u32>,
     r1: Vec<f32>,
     r2: Vec<f32>,
+    energy: Vec<f32>,
     norm: Vec<f32>,
     taps_r: Vec<CellTap>,
     taps_c: Vec<CellTap>,
@@ -349,11 +350,14 @@ impl Fhog {
         let (hb1, wb1) = (hb + 1, wb + 1);
         self.norm.clear();
         self.norm.resize(hb1 * wb1, 0.0);
-        let energy = |y: usize, x: usize| -> f32 {
-            self.r2[(y * wb + x) * ORIENTS..][..ORIENTS]
-                .iter()
-                .fold(0.0f32, |a, v| a + v * v)
-        };
+        // Each cell's energy once (every block sums four of them).
+        self.energy.clear();
+        self.energy.extend(
+            self.r2
+                .chunks_exact(ORIENTS)
+                .map(|r2| r2.iter().fold(0.0f32, |a, v| a + v * v)),
+        );
+        let energy = |y: usize, x: usize| self.energy[y * wb + x];
         for y in 0..hb.saturating_sub(1) {
             for x in 0..wb.saturating_sub(1) {
                 let s = energy(y, x) + energy(y + 1, x) + energy(y, x + 1) + energy(y + 1, x + 1);
