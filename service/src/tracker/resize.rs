@@ -178,15 +178,13 @@ impl Resizer {
                 _ => 0,
             }
         };
-        let ch = src.channels();
         src.read_row(r, &mut self.src_row);
-        let buf = &mut self.hrows[slot];
-        for (d, tap) in self.taps_x.iter().enumerate() {
-            let p0 = &self.src_row[tap.s0 * ch..][..ch];
-            let p1 = &self.src_row[tap.s1 * ch..][..ch];
-            for c in 0..ch {
-                buf[d * ch + c] = p0[c] as i32 * tap.w0 + p1[c] as i32 * tap.w1;
-            }
+        let (taps, row, buf) = (&self.taps_x, &self.src_row, &mut self.hrows[slot]);
+        // Literal channel counts let the inlined loop unroll.
+        match src.channels() {
+            1 => interpolate_row(taps, row, buf, 1),
+            3 => interpolate_row(taps, row, buf, 3),
+            ch => interpolate_row(taps, row, buf, ch),
         }
         self.hrow_of[slot] = Some(r);
         slot
@@ -300,6 +298,18 @@ impl Resizer {
             self.area_y = rows;
         }
         *S::buffers(self) = [vsum, acc];
+    }
+}
+
+/// The bilinear horizontal pass of one source row `row` into `out`.
+#[inline(always)]
+fn interpolate_row(taps: &[Tap], row: &[u8], out: &mut [i32], ch: usize) {
+    for (tap, out) in taps.iter().zip(out.chunks_exact_mut(ch)) {
+        let p0 = &row[tap.s0 * ch..][..ch];
+        let p1 = &row[tap.s1 * ch..][..ch];
+        for ((o, &a), &b) in out.iter_mut().zip(p0).zip(p1) {
+            *o = a as i32 * tap.w0 + b as i32 * tap.w1;
+        }
     }
 }
 
