@@ -65,6 +65,9 @@ pub struct Admm {
     g: Planes,
     h: Planes,
     l: Planes,
+    /// The data term `yhat x / T + G x` per channel: the same in every
+    /// iteration, so computed in the first and read in the others.
+    data: Planes,
     sxx: Vec<f32>,
     slx: Planes,
     shx: Planes,
@@ -89,6 +92,7 @@ impl Admm {
             g: Planes::zeros(t),
             h: Planes::zeros(all),
             l: Planes::zeros(all),
+            data: Planes::zeros(all),
             sxx: vec![0.0; t],
             slx: Planes::zeros(t),
             shx: Planes::zeros(t),
@@ -215,7 +219,8 @@ impl Admm {
     /// For the channel at `r`: `Q = (yhat x / T + G x - L + mu H - x
     /// common) / mu` into `qp`, and the w-step's input `mu Q + L` into
     /// `spatial`. `FIRST`: L = H = 0, not read (adding zeros could only
-    /// change the sign of a zero).
+    /// change the sign of a zero), and the data term is computed into
+    /// `data`; the later iterations read it there.
     #[inline(always)]
     fn q_step<const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
         let t = r.len();
@@ -230,22 +235,21 @@ impl Admm {
         let (cr, ci) = (&self.common.re[..t], &self.common.im[..t]);
         let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
         let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
+        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
+        let (dr, di) = (&mut self.data.re[r.clone()], &mut self.data.im[r]);
         let (qr, qi) = (&mut self.qp.re[..t], &mut self.qp.im[..t]);
         let (sr, si) = (&mut self.spatial.re[..t], &mut self.spatial.im[..t]);
         for i in 0..t {
             let (x_r, x_i) = (xr[i], xi[i]);
-            let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
-            let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
-            let gx_r = gr[i] * x_r - gi[i] * x_i;
-            let gx_i = gr[i] * x_i + gi[i] * x_r;
             let (v_r, v_i) = if FIRST {
-                (yx_r + gx_r, yx_i + gx_i)
+                let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
+                let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
+                let gx_r = gr[i] * x_r - gi[i] * x_i;
+                let gx_i = gr[i] * x_i + gi[i] * x_r;
+                (dr[i], di[i]) = (yx_r + gx_r, yx_i + gx_i);
+                (dr[i], di[i])
             } else {
-                (
-                    yx_r + gx_r - lr[i] + hr[i] * muf,
-                    yx_i + gx_i - li[i] + hi[i] * muf,
-                )
+                (dr[i] - lr[i] + hr[i] * muf, di[i] - li[i] + hi[i] * muf)
             };
             let xc_r = x_r * cr[i] - x_i * ci[i];
             let xc_i = x_r * ci[i] + x_i * cr[i];
