@@ -132,8 +132,9 @@ fn cell_average(
             let acc = &mut acc[..k];
             acc.fill(0.0);
             for y in cy * CELL..(cy + 1) * CELL {
-                for x in cx * CELL..(cx + 1) * CELL {
-                    f(&patch[(y * side + x) * channels..][..channels], acc);
+                let row = &patch[(y * side + cx * CELL) * channels..][..CELL * channels];
+                for pixel in row.chunks_exact(channels) {
+                    f(pixel, acc);
                 }
             }
             for (c, v) in acc.iter().enumerate() {
