@@ -113,91 +113,103 @@ impl CropDft {
         let (n, rows, cols) = (self.n, self.crop.rows, self.crop.cols);
         let (partial, support) = (&mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
-        for i in 0..rows {
-            let coeffs = self.inv_rows.range(i * n..(i + 1) * n);
-            combine(partial.range_mut(i * n..(i + 1) * n), coeffs, m, n);
-        }
+        combine(partial.range_mut(0..rows * n), self.inv_rows.all(), m, n);
         // Inverse over v at the support columns, times the w-step scale:
         // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
-        for i in 0..rows {
-            let coeffs = partial.range(i * n..(i + 1) * n);
-            let (re, im) = support.range_mut(i * cols..(i + 1) * cols);
-            combine((&mut *re, &mut *im), coeffs, self.inv_cols.all(), cols);
-            for v in re.iter_mut().chain(im.iter_mut()) {
-                *v *= scale;
-            }
+        combine(support.range_mut(0..rows * cols), partial.all(), self.inv_cols.all(), cols);
+        for v in support.re.iter_mut().chain(support.im.iter_mut()) {
+            *v *= scale;
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        for i in 0..rows {
-            let coeffs = support.range(i * cols..(i + 1) * cols);
-            combine(
-                partial.range_mut(i * n..(i + 1) * n),
-                coeffs,
-                self.fwd_cols.all(),
-                n,
-            );
-        }
+        combine(partial.range_mut(0..rows * n), support.all(), self.fwd_cols.all(), n);
         // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
-        let (out_re, out_im) = out;
-        for (u, (re, im)) in out_re
-            .chunks_exact_mut(n)
-            .zip(out_im.chunks_exact_mut(n))
-            .enumerate()
-        {
-            let coeffs = self.fwd_rows.range(u * rows..(u + 1) * rows);
-            combine((re, im), coeffs, partial.all(), n);
-        }
+        combine(out, self.fwd_rows.all(), partial.all(), n);
     }
     }
 }
 
-/// `out = sum_j a_j x_j`, `x_j` being the row at `j * stride` of `x`: the
-/// complex products spelled out as `Complex32` computes them, summed in
-/// order of j. Blocks of columns are summed in registers so that each term
-/// costs loads only (and the sums of a block are independent chains); a
-/// row that is not a whole number of blocks ends with a block overlapping
-/// the one before (its outputs are computed twice, the same way).
+/// For each row q of `out` (rows of `stride` values, as many as `a` has
+/// rows): `out_q = sum_j a_qj x_j`, `x_j` being the row at `j * stride` of
+/// `x`, the complex products spelled out as `Complex32` computes them and
+/// summed in order of j. Two output rows are computed together, sharing
+/// the loads of x and doubling the independent sums.
 #[inline(always)]
 fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
-    let len = out.0.len();
-    if len >= 8 {
-        combine_blocks::<8>(out, a, x, stride);
-    } else if len >= 4 {
-        combine_blocks::<4>(out, a, x, stride);
-    } else if len > 0 {
-        combine_blocks::<1>(out, a, x, stride);
+    let rows = out.0.len() / stride;
+    let terms = a.0.len() / rows;
+    let (mut out_re, mut out_im) = out;
+    let (mut a_re, mut a_im) = a;
+    while !out_re.is_empty() {
+        let r = if out_re.len() >= 2 * stride { 2 } else { 1 };
+        let (o_re, rest_re) = std::mem::take(&mut out_re).split_at_mut(r * stride);
+        let (o_im, rest_im) = std::mem::take(&mut out_im).split_at_mut(r * stride);
+        let (c_re, c_im) = (&a_re[..r * terms], &a_im[..r * terms]);
+        (out_re, out_im, a_re, a_im) = (rest_re, rest_im, &a_re[r * terms..], &a_im[r * terms..]);
+        if r == 2 {
+            combine_width::<2>((o_re, o_im), (c_re, c_im), x, stride);
+        } else {
+            combine_width::<1>((o_re, o_im), (c_re, c_im), x, stride);
+        }
     }
 }
 
-/// [`combine`] in blocks of `W <= out.len()` columns.
+/// [`combine`] for `R` output rows: in blocks of columns summed in
+/// registers, so that each term costs loads only (and the sums of a block
+/// are independent chains); a row that is not a whole number of blocks ends
+/// with a block overlapping the one before (its outputs are computed twice,
+/// the same way).
 #[inline(always)]
-fn combine_blocks<const W: usize>(
+fn combine_width<const R: usize>(
+    out: (&mut [f32], &mut [f32]),
+    a: (&[f32], &[f32]),
+    x: (&[f32], &[f32]),
+    stride: usize,
+) {
+    if stride >= 8 {
+        combine_blocks::<8, R>(out, a, x, stride);
+    } else if stride >= 4 {
+        combine_blocks::<4, R>(out, a, x, stride);
+    } else if stride > 0 {
+        combine_blocks::<1, R>(out, a, x, stride);
+    }
+}
+
+/// [`combine_width`] in blocks of `W <= stride` columns.
+#[inline(always)]
+fn combine_blocks<const W: usize, const R: usize>(
     out: (&mut [f32], &mut [f32]),
     a: (&[f32], &[f32]),
     x: (&[f32], &[f32]),
     stride: usize,
 ) {
     let (out_re, out_im) = out;
-    let len = out_re.len();
-    debug_assert!(len <= stride && x.0.len() >= a.0.len() * stride);
-    for k0 in (0..len - W).step_by(W).chain([len - W]) {
-        let (mut sr, mut si) = ([0.0f32; W], [0.0f32; W]);
+    let terms = a.0.len() / R;
+    debug_assert!(out_re.len() == R * stride && x.0.len() >= terms * stride);
+    let a_re: [&[f32]; R] = std::array::from_fn(|q| &a.0[q * terms..][..terms]);
+    let a_im: [&[f32]; R] = std::array::from_fn(|q| &a.1[q * terms..][..terms]);
+    for k0 in (0..stride - W).step_by(W).chain([stride - W]) {
+        let (mut sr, mut si) = ([[0.0f32; W]; R], [[0.0f32; W]; R]);
         // Walking x by rows lets the compiler hoist the bounds checks out
         // of the loop over the terms (indexing at j * stride did not).
-        for (((&ar, &ai), xr), xi) in
-            a.0.iter()
-                .zip(a.1)
-                .zip(x.0.chunks_exact(stride))
+        for (j, (xr, xi)) in
+            x.0.chunks_exact(stride)
                 .zip(x.1.chunks_exact(stride))
+                .take(terms)
+                .enumerate()
         {
             let (xr, xi) = (&xr[k0..k0 + W], &xi[k0..k0 + W]);
-            for l in 0..W {
-                sr[l] += ar * xr[l] - ai * xi[l];
-                si[l] += ar * xi[l] + ai * xr[l];
+            for q in 0..R {
+                let (ar, ai) = (a_re[q][j], a_im[q][j]);
+                for l in 0..W {
+                    sr[q][l] += ar * xr[l] - ai * xi[l];
+                    si[q][l] += ar * xi[l] + ai * xr[l];
+                }
             }
         }
-        out_re[k0..k0 + W].copy_from_slice(&sr);
-        out_im[k0..k0 + W].copy_from_slice(&si);
+        for q in 0..R {
+            out_re[q * stride + k0..][..W].copy_from_slice(&sr[q]);
+            out_im[q * stride + k0..][..W].copy_from_slice(&si[q]);
+        }
     }
 }
 
