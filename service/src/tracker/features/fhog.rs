@@ -281,7 +281,8 @@ impl Fhog {
                 let t = gx * minv * 10000.0;
                 let t = if gy < 0.0 { -t } else { t };
                 let lower = if gy < 0.0 { ACOS_STEPS as u32 } else { 0 };
-                *k = ((t as i32).clamp(-10000, 10000) + 10000) as u32 + lower;
+                // Clamped as a float, the conversion needs no saturation.
+                *k = ((t.clamp(-10000.0, 10000.0) as i32) + 10000) as u32 + lower;
                 *m = v * (1.0 / (CELL * CELL) as f32);
             }
             for (b, &k) in bin.iter_mut().zip(&self.index) {
