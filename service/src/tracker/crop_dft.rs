@@ -137,18 +137,17 @@ impl CropDft {
 fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
     let rows = out.0.len() / stride;
     let terms = a.0.len() / rows;
-    let (mut out_re, mut out_im) = out;
-    let (mut a_re, mut a_im) = a;
-    while !out_re.is_empty() {
-        let r = if out_re.len() >= 2 * stride { 2 } else { 1 };
-        let (o_re, rest_re) = std::mem::take(&mut out_re).split_at_mut(r * stride);
-        let (o_im, rest_im) = std::mem::take(&mut out_im).split_at_mut(r * stride);
-        let (c_re, c_im) = (&a_re[..r * terms], &a_im[..r * terms]);
-        (out_re, out_im, a_re, a_im) = (rest_re, rest_im, &a_re[r * terms..], &a_im[r * terms..]);
-        if r == 2 {
-            combine_width::<2>((o_re, o_im), (c_re, c_im), x, stride);
+    let pairs = out
+        .0
+        .chunks_mut(2 * stride)
+        .zip(out.1.chunks_mut(2 * stride))
+        .zip(a.0.chunks(2 * terms).zip(a.1.chunks(2 * terms)));
+    for (o, c) in pairs {
+        // The last chunk has one row when there is an odd number.
+        if o.0.len() == 2 * stride {
+            combine_width::<2>(o, c, x, stride);
         } else {
-            combine_width::<1>((o_re, o_im), (c_re, c_im), x, stride);
+            combine_width::<1>(o, c, x, stride);
         }
     }
 }

@@ -28,13 +28,15 @@ const ACOS_STEPS: usize = 20001;
 fn bin_table() -> &'static [u8] {
     static TABLE: OnceLock<Vec<u8>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        let acos = (-10000i32..=10000).map(|i| {
-            if i >= 10000 {
-                0.0
-            } else {
-                (((i as f32 / 10000.0) as f64).acos() as f32).min(PI - 1e-6)
-            }
-        });
+        let acos: Vec<f32> = (-10000i32..=10000)
+            .map(|i| {
+                if i >= 10000 {
+                    0.0
+                } else {
+                    (((i as f32 / 10000.0) as f64).acos() as f32).min(PI - 1e-6)
+                }
+            })
+            .collect();
         let o_mult = BINS as f32 / (2.0 * PI);
         let bin = |theta: f32| {
             // theta is in [0, 2 pi], so the signed conversion truncates as
@@ -46,9 +48,9 @@ fn bin_table() -> &'static [u8] {
                 o as u8
             }
         };
-        let upper: Vec<u8> = acos.clone().map(bin).collect();
-        let lower = acos.map(|theta| bin(theta + PI));
-        upper.iter().copied().chain(lower).collect()
+        let upper = acos.iter().map(|&theta| bin(theta));
+        let lower = acos.iter().map(|&theta| bin(theta + PI));
+        upper.chain(lower).collect()
     })
 }
 
