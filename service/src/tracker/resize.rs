@@ -273,18 +273,22 @@ impl Resizer {
         // A source row shared by two destination rows is read once.
         let mut row_of = None;
         for dy in 0..out_rows {
-            vsum.fill(S::default());
             let mut rows = std::mem::take(&mut self.area_y);
             rows.clear();
             overlaps(h, out_rows, dy, |s, o| rows.push((s, o)));
-            for &(r, oy) in &rows {
+            for (k, &(r, oy)) in rows.iter().enumerate() {
                 if row_of != Some(r) {
                     src.read_row(r, &mut self.src_row);
                     row_of = Some(r);
                 }
                 let oy = S::weight(oy);
-                for (v, &p) in vsum.iter_mut().zip(&self.src_row) {
-                    *v += oy * S::from(p);
+                // The first row (every destination row overlaps one) starts
+                // the sums, so they need no clearing pass.
+                let terms = vsum.iter_mut().zip(&self.src_row);
+                if k == 0 {
+                    terms.for_each(|(v, &p)| *v = oy * S::from(p));
+                } else {
+                    terms.for_each(|(v, &p)| *v += oy * S::from(p));
                 }
             }
             acc.fill(S::default());
