@@ -27,6 +27,26 @@ struct Tap {
     w1: i32,
 }
 
+/// Evaluates `$body` with the channel count `$ch` rebound to a literal for
+/// the usual counts (3 and 1), so that the inlined per-pixel loops unroll.
+/// A macro, not a function taking a closure: the closure, called from three
+/// arms, was not inlined (sampling took 1.44 times the instructions).
+macro_rules! with_literal_channels {
+    ($ch:ident, $body:expr) => {
+        match $ch {
+            1 => {
+                let $ch = 1;
+                $body
+            }
+            3 => {
+                let $ch = 3;
+                $body
+            }
+            _ => $body,
+        }
+    };
+}
+
 /// Scratch space and tables for [`Resizer::resize`].
 #[derive(Debug, Default)]
 pub(crate) struct Resizer {
@@ -180,12 +200,8 @@ impl Resizer {
         };
         src.read_row(r, &mut self.src_row);
         let (taps, row, buf) = (&self.taps_x, &self.src_row, &mut self.hrows[slot]);
-        // Literal channel counts let the inlined loop unroll.
-        match src.channels() {
-            1 => interpolate_row(taps, row, buf, 1),
-            3 => interpolate_row(taps, row, buf, 3),
-            ch => interpolate_row(taps, row, buf, ch),
-        }
+        let ch = src.channels();
+        with_literal_channels!(ch, interpolate_row(taps, row, buf, ch));
         self.hrow_of[slot] = Some(r);
         slot
     }
@@ -292,12 +308,7 @@ impl Resizer {
                 }
             }
             acc.fill(S::default());
-            // Literal channel counts let the inlined loop unroll.
-            match ch {
-                1 => sum_row(&self.area_x, &vsum, &mut acc, 1),
-                3 => sum_row(&self.area_x, &vsum, &mut acc, 3),
-                ch => sum_row(&self.area_x, &vsum, &mut acc, ch),
-            }
+            with_literal_channels!(ch, sum_row(&self.area_x, &vsum, &mut acc, ch));
             S::average(&acc, denom, &mut out[dy * width..][..width]);
             self.area_y = rows;
         }
