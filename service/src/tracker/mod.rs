@@ -462,21 +462,31 @@ impl Tracker {
             &mut self.newton,
         );
         let step = CELL as f64 * csf;
+        let pos = [
+            centre[0] as f64 + peak.disp[0] * step,
+            centre[1] as f64 + peak.disp[1] * step,
+        ];
+        let [h, w] = self.size(csf, self.aspect);
+        let (r, c) = ((h - 1.0) / 2.0, (w - 1.0) / 2.0);
         let found = Candidate {
-            pos: [
-                centre[0] as f64 + peak.disp[0] * step,
-                centre[1] as f64 + peak.disp[1] * step,
-            ],
+            pos,
             peak: peak.max,
             psr: psr(&self.resp, n, peak.index),
             disruptor: 0.0,
+            in_view: pos[0] - r >= 1.0
+                && pos[0] + r <= frame.height() as f64
+                && pos[1] - c >= 1.0
+                && pos[1] + c <= frame.width() as f64,
         };
         times.detection += clock.elapsed();
         found
     }
 
     /// Searches for a lost target around the prediction `around` with the
-    /// frozen filter; the best window if it passes the recovery thresholds.
+    /// frozen filter: up to `redetect_windows` windows inside the image; the
+    /// one of the highest peak-to-sidelobe ratio if it passes the recovery
+    /// thresholds (the peak alone does not tell clutter from the target: a
+    /// clutter window's peak is as high as the target's as often as not).
     fn search(
         &mut self,
         frame: &Frame<'_>,
@@ -486,8 +496,10 @@ impl Tracker {
         let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
         let (rows, cols) = (frame.height() as f64, frame.width() as f64);
         let mut best: Option<Candidate> = None;
-        for i in self.watch.next_windows(&self.params) {
-            let o = self.watch.window(&self.params, i);
+        let (mut evaluated, mut tried) = (0, 0);
+        while evaluated < self.params.redetect_windows && tried < self.watch.windows(&self.params) {
+            tried += 1;
+            let o = self.watch.next_window(&self.params);
             let at = [
                 around[0] + o[0] as f64 * step,
                 around[1] + o[1] as f64 * step,
@@ -495,8 +507,9 @@ impl Tracker {
             if !(1.0..=rows).contains(&at[0]) || !(1.0..=cols).contains(&at[1]) {
                 continue;
             }
+            evaluated += 1;
             let c = self.detect_at(frame, round_pos(at), self.csf, times);
-            if best.is_none_or(|b| c.peak > b.peak) {
+            if best.is_none_or(|b| c.psr > b.psr) {
                 best = Some(c);
             }
         }

@@ -24,6 +24,10 @@ pub(crate) struct Candidate {
     pub(crate) psr: f32,
     /// Strongest disruptor relative to the peak (0 when not computed).
     pub(crate) disruptor: f32,
+    /// Whether the box it implies lies wholly inside the image. Only such a
+    /// candidate can end a loss: beyond the border the sample repeats the
+    /// edge pixels, whose streaks match the filter now and then.
+    pub(crate) in_view: bool,
 }
 
 /// The loss state of one tracker and its search pattern.
@@ -73,7 +77,7 @@ impl Watch {
 
     /// Whether a lost target is found again at `c`.
     pub(crate) fn recovers(&self, p: &Params, c: &Candidate) -> bool {
-        c.psr as f64 >= p.recover_psr && self.peak_ratio(c) >= p.recover_peak_ratio
+        c.in_view && c.psr as f64 >= p.recover_psr && self.peak_ratio(c) >= p.recover_peak_ratio
     }
 
     /// The state the detection `c` at the expected position implies.
@@ -99,7 +103,8 @@ impl Watch {
     }
 
     /// Records the frame's final state; on a tracking frame, `c` moved the
-    /// target from `from`.
+    /// target from `from` (not motion on the frame that ends a loss, so the
+    /// velocity is kept then).
     pub(crate) fn record(
         &mut self,
         p: &Params,
@@ -116,7 +121,7 @@ impl Watch {
             }
             _ => {}
         }
-        if status == TrackStatus::Tracking {
+        if status == TrackStatus::Tracking && self.status != TrackStatus::Lost {
             for ((v, &to), &at) in self.velocity.iter_mut().zip(&c.pos).zip(&from) {
                 *v = *v * (1.0 - a) + (to - at) * a;
             }
@@ -141,22 +146,18 @@ impl Watch {
         ]
     }
 
-    /// The search windows for this lost frame, as indices for
-    /// [`Watch::window`]: up to `redetect_windows` of the rings searched so
-    /// far, in turn, so that the whole region is covered every few frames.
-    pub(crate) fn next_windows(&mut self, p: &Params) -> std::ops::Range<usize> {
-        let start = self.cursor % self.active(p);
-        self.cursor = start + p.redetect_windows.min(self.active(p));
-        start..self.cursor
-    }
-
-    /// Offset (in window steps) of search window `i` of [`Watch::next_windows`].
-    pub(crate) fn window(&self, p: &Params, i: usize) -> [i32; 2] {
-        self.offsets[i % self.active(p)]
+    /// The next search window, in turn over the rings searched so far: its
+    /// offset in window steps. The caller skips windows outside the image
+    /// (they do not count against `redetect_windows`) and tries at most
+    /// [`Watch::windows`] of them per frame.
+    pub(crate) fn next_window(&mut self, p: &Params) -> [i32; 2] {
+        let i = self.cursor % self.windows(p);
+        self.cursor = i + 1;
+        self.offsets[i]
     }
 
     /// How many windows the rings searched so far hold.
-    fn active(&self, p: &Params) -> usize {
+    pub(crate) fn windows(&self, p: &Params) -> usize {
         let rings =
             (1 + (self.lost_frames / p.redetect_grow_frames) as usize).min(p.redetect_max_rings);
         (2 * rings + 1).pow(2) - 1
@@ -177,6 +178,7 @@ mod tests {
             peak,
             psr,
             disruptor,
+            in_view: true,
         }
     }
 
@@ -203,6 +205,28 @@ mod tests {
         // recovery needs the stricter thresholds.
         assert_eq!(w.judge(&p, &cand(0.9, 11.0, 0.0)), TrackStatus::Lost);
         assert_eq!(w.judge(&p, &cand(0.9, 13.0, 0.0)), TrackStatus::Tracking);
+        // Not when the box would reach beyond the image.
+        let cut = Candidate {
+            in_view: false,
+            ..cand(0.9, 13.0, 0.0)
+        };
+        assert_eq!(w.judge(&p, &cut), TrackStatus::Lost);
+    }
+
+    #[test]
+    fn the_frame_that_ends_a_loss_does_not_move_the_velocity() {
+        let p = params();
+        let mut w = Watch::new(&p);
+        let at = |pos: [f64; 2]| Candidate {
+            pos,
+            ..cand(1.0, 20.0, 0.0)
+        };
+        w.record(&p, TrackStatus::Tracking, [50.0, 50.0], &at([51.0, 50.0]));
+        let v = w.predict([100.0, 100.0], 480, 640);
+        w.record(&p, TrackStatus::Lost, [51.0, 50.0], &cand(0.1, 1.0, 0.0));
+        // Found again 300 px away: a jump, not motion.
+        w.record(&p, TrackStatus::Tracking, [52.0, 50.0], &at([352.0, 50.0]));
+        assert_eq!(w.predict([100.0, 100.0], 480, 640), v);
     }
 
     #[test]
@@ -233,9 +257,8 @@ mod tests {
         for frame in 0..200u32 {
             let rings =
                 (1 + frame / p.redetect_grow_frames).min(p.redetect_max_rings as u32) as i32;
-            let windows: Vec<[i32; 2]> = w.next_windows(&p).map(|i| w.window(&p, i)).collect();
-            assert_eq!(windows.len(), p.redetect_windows);
-            for o in windows {
+            for _ in 0..p.redetect_windows {
+                let o = w.next_window(&p);
                 assert!(o != [0, 0] && o[0].abs().max(o[1].abs()) <= rings, "{o:?}");
                 seen.insert(o);
             }
