@@ -428,10 +428,16 @@ impl Tracker {
 
     /// The current box.
     pub fn rect(&self) -> Rect {
-        let size = self.size(self.csf, self.aspect);
+        self.box_at(self.pos, self.csf)
+    }
+
+    /// The box of the current aspect ratio centred at `pos` (1-based row,
+    /// col) for scale factor `csf`.
+    fn box_at(&self, pos: [f64; 2], csf: f64) -> Rect {
+        let size = self.size(csf, self.aspect);
         Rect {
-            x: self.pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
-            y: self.pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
+            x: pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
+            y: pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
             width: size[1],
             height: size[0],
         }
@@ -466,17 +472,16 @@ impl Tracker {
             centre[0] as f64 + peak.disp[0] * step,
             centre[1] as f64 + peak.disp[1] * step,
         ];
-        let [h, w] = self.size(csf, self.aspect);
-        let (r, c) = ((h - 1.0) / 2.0, (w - 1.0) / 2.0);
+        let b = self.box_at(pos, csf);
         let found = Candidate {
             pos,
             peak: peak.max,
             psr: psr(&self.resp, n, peak.index),
             disruptor: 0.0,
-            in_view: pos[0] - r >= 1.0
-                && pos[0] + r <= frame.height() as f64
-                && pos[1] - c >= 1.0
-                && pos[1] + c <= frame.width() as f64,
+            in_view: b.x >= 0.0
+                && b.y >= 0.0
+                && b.x + b.width <= frame.width() as f64
+                && b.y + b.height <= frame.height() as f64,
         };
         times.detection += clock.elapsed();
         found
