@@ -501,8 +501,9 @@ impl Tracker {
         let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
         let (rows, cols) = (frame.height() as f64, frame.width() as f64);
         let mut best: Option<Candidate> = None;
+        let total = self.watch.windows(&self.params);
         let (mut evaluated, mut tried) = (0, 0);
-        while evaluated < self.params.redetect_windows && tried < self.watch.windows(&self.params) {
+        while evaluated < self.params.redetect_windows && tried < total {
             tried += 1;
             let o = self.watch.next_window(&self.params);
             let at = [
