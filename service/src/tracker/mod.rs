@@ -97,6 +97,9 @@ pub struct Estimate {
     pub scale: f64,
     /// Tracking, uncertain or lost (always tracking without `redetect`).
     pub status: TrackStatus,
+    /// Extra windows the frozen filter was evaluated on while lost (at most
+    /// `redetect_windows`; 0 on other frames): the search's cost.
+    pub searched: usize,
     pub times: StageTimes,
 }
 
@@ -491,13 +494,14 @@ impl Tracker {
     /// frozen filter: up to `redetect_windows` windows inside the image; the
     /// one of the highest peak-to-sidelobe ratio if it passes the recovery
     /// thresholds (the peak alone does not tell clutter from the target: a
-    /// clutter window's peak is as high as the target's as often as not).
+    /// clutter window's peak is as high as the target's as often as not),
+    /// and the number of windows evaluated.
     fn search(
         &mut self,
         frame: &Frame<'_>,
         around: [f64; 2],
         times: &mut StageTimes,
-    ) -> Option<Candidate> {
+    ) -> (Option<Candidate>, usize) {
         let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
         let (rows, cols) = (frame.height() as f64, frame.width() as f64);
         let mut best: Option<Candidate> = None;
@@ -519,7 +523,8 @@ impl Tracker {
                 best = Some(c);
             }
         }
-        best.filter(|c| self.watch.recovers(&self.params, c))
+        let found = best.filter(|c| self.watch.recovers(&self.params, c));
+        (found, evaluated)
     }
 
     /// Tracks the target into the next frame (frame k >= 2 of spec 13).
@@ -554,9 +559,12 @@ impl Tracker {
         } else {
             TrackStatus::Tracking
         };
+        let mut searched = 0;
         if status == TrackStatus::Lost {
             let predicted = self.watch.predict(from, frame.height(), frame.width());
-            match self.search(frame, predicted, &mut times) {
+            let (recovered, evaluated) = self.search(frame, predicted, &mut times);
+            searched = evaluated;
+            match recovered {
                 Some(c) => {
                     found = c;
                     status = TrackStatus::Tracking;
@@ -576,6 +584,7 @@ impl Tracker {
             peak: found.peak as f32,
             confidence: found.psr,
             scale: self.csf / self.initial_csf,
+            searched,
             times,
         }
     }
@@ -737,6 +746,50 @@ mod tests {
                 .extractor
                 .channels(),
             32
+        );
+    }
+
+    #[test]
+    fn a_target_lost_in_a_corner_is_searched_with_the_whole_budget_inside_the_image() {
+        // A textured target in the top-left corner, then a blank scene: the
+        // target is lost where most ring windows fall outside the image.
+        let (w, h) = (320, 240);
+        let scene: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if x < 40 && y < 40 {
+                    ((x * 37 + y * 91) % 251) as u8
+                } else {
+                    128
+                }
+            })
+            .collect();
+        let blank = vec![128u8; w * h];
+        let mut p = params();
+        p.redetect = true;
+        let first = Frame::packed(&scene, w, h, PixelFormat::Gray8).unwrap();
+        let mut t = Tracker::new(&p, None, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
+        t.update(&first);
+        let blank = Frame::packed(&blank, w, h, PixelFormat::Gray8).unwrap();
+        let estimates: Vec<Estimate> = (0..30).map(|_| t.update(&blank)).collect();
+        let lost: Vec<&Estimate> = estimates
+            .iter()
+            .filter(|e| e.status == TrackStatus::Lost)
+            .collect();
+        assert!(lost.len() >= 20, "{} of 30 frames lost", lost.len());
+        for e in &estimates {
+            assert!(e.searched <= p.redetect_windows, "{e:?}");
+            if e.status != TrackStatus::Lost {
+                assert_eq!(e.searched, 0, "{e:?}");
+            }
+        }
+        // Once the rings reach past the corner's first three windows, every
+        // lost frame evaluates the whole budget inside the image.
+        let late = &lost[lost.len() - 10..];
+        assert!(
+            late.iter().all(|e| e.searched == p.redetect_windows),
+            "{:?}",
+            late.iter().map(|e| e.searched).collect::<Vec<_>>()
         );
     }
 
