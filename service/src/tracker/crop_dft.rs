@@ -110,18 +110,19 @@ impl CropDft {
         scale: f32,
         out: (&mut [f32], &mut [f32]),
     ) {
-        let (n, rows, cols) = (self.n, self.crop.rows, self.crop.cols);
+        let (n, cols) = (self.n, self.crop.cols);
         let (partial, support) = (&mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
-        combine(partial.range_mut(0..rows * n), self.inv_rows.all(), m, n);
+        combine(partial.all_mut(), self.inv_rows.all(), m, n);
         // Inverse over v at the support columns, times the w-step scale:
         // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
-        combine(support.range_mut(0..rows * cols), partial.all(), self.inv_cols.all(), cols);
-        for v in support.re.iter_mut().chain(support.im.iter_mut()) {
+        let (re, im) = support.all_mut();
+        combine((&mut *re, &mut *im), partial.all(), self.inv_cols.all(), cols);
+        for v in re.iter_mut().chain(im.iter_mut()) {
             *v *= scale;
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        combine(partial.range_mut(0..rows * n), support.all(), self.fwd_cols.all(), n);
+        combine(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
         // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
         combine(out, self.fwd_rows.all(), partial.all(), n);
     }
@@ -253,7 +254,7 @@ mod tests {
             let mut got = vec![Complex32::default(); n * n];
             let mut out = Planes::zeros(n * n);
             dft.load(&mut input, &m);
-            dft.project(input.all(), scale, out.range_mut(0..n * n));
+            dft.project(input.all(), scale, out.all_mut());
             dft.store(&out, &mut got);
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
             for (g, w) in got.iter().zip(&want) {
@@ -277,9 +278,9 @@ mod tests {
             );
             let mut dft = CropDft::new(n, Crop::centred(n, fh, fw));
             let (mut base, mut avx2) = (Planes::zeros(t), Planes::zeros(t));
-            dft.project_any(m.all(), 0.8, base.range_mut(0..t));
+            dft.project_any(m.all(), 0.8, base.all_mut());
             // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { dft.project_avx2(m.all(), 0.8, avx2.range_mut(0..t)) };
+            unsafe { dft.project_avx2(m.all(), 0.8, avx2.all_mut()) };
             assert_eq!(bits(&base.re), bits(&avx2.re), "n={n}");
             assert_eq!(bits(&base.im), bits(&avx2.im), "n={n}");
         }

@@ -34,8 +34,13 @@ impl Planes {
         (&mut self.re[r.clone()], &mut self.im[r])
     }
 
+    /// Both planes whole.
     pub(crate) fn all(&self) -> (&[f32], &[f32]) {
         (&self.re, &self.im)
+    }
+
+    pub(crate) fn all_mut(&mut self) -> (&mut [f32], &mut [f32]) {
+        (&mut self.re, &mut self.im)
     }
 
     /// Copies interleaved values in.
