@@ -246,8 +246,9 @@ impl Admm {
                 let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
                 let gx_r = gr[i] * x_r - gi[i] * x_i;
                 let gx_i = gr[i] * x_i + gi[i] * x_r;
-                (dr[i], di[i]) = (yx_r + gx_r, yx_i + gx_i);
-                (dr[i], di[i])
+                let data = (yx_r + gx_r, yx_i + gx_i);
+                (dr[i], di[i]) = data;
+                data
             } else {
                 (dr[i] - lr[i] + hr[i] * muf, di[i] - li[i] + hi[i] * muf)
             };
