@@ -150,10 +150,58 @@ impl Camera {
                 dst.len()
             )));
         }
-        for (d, s) in dst.iter_mut().zip(pixels) {
-            d.write(*s);
-        }
+        copy_uncached(dst, &pixels[..dst.len()]);
         loan.publish(capture_ns)
+    }
+}
+
+/// Copies a frame into shared memory without pulling it, or its source,
+/// into the caches. The daemon reads only the few patches its trackers
+/// sample, so a cached copy buys nothing and evicts everything else: a 4K
+/// frame is three times the last-level cache of a small onboard CPU, and
+/// with a plain copy the daemon's wake-up took 50 us longer for a 4K frame
+/// than for a 640x480 one (README "Measured latency").
+fn copy_uncached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
+    debug_assert_eq!(dst.len(), src.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            __m128i, _mm_loadu_si128, _mm_prefetch, _mm_sfence, _mm_stream_si128, _MM_HINT_NTA,
+        };
+        const LINE: usize = 64;
+        // Streaming stores need aligned destinations: copy the unaligned
+        // head and the tail plainly, the cache lines between streaming.
+        let head = dst.as_ptr().align_offset(LINE).min(dst.len());
+        let body = (dst.len() - head) / LINE * LINE;
+        let (d_head, rest) = dst.split_at_mut(head);
+        let (d_body, d_tail) = rest.split_at_mut(body);
+        let (s_head, rest) = src.split_at(head);
+        let (s_body, s_tail) = rest.split_at(body);
+        copy_cached(d_head, s_head);
+        for (d, s) in d_body.chunks_exact_mut(LINE).zip(s_body.chunks_exact(LINE)) {
+            // SAFETY: SSE2 is part of x86-64. `d` is one 64-byte aligned
+            // line of the destination and `s` 64 readable bytes (unaligned
+            // loads); a prefetch never faults, even past the end.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_NTA>(s.as_ptr().wrapping_add(16 * LINE).cast());
+                for k in (0..LINE).step_by(16) {
+                    let v = _mm_loadu_si128(s.as_ptr().add(k).cast::<__m128i>());
+                    _mm_stream_si128(d.as_mut_ptr().add(k).cast::<__m128i>(), v);
+                }
+            }
+        }
+        // SAFETY: SSE2. Orders the streaming stores before the publish that
+        // hands the frame to its readers.
+        unsafe { _mm_sfence() };
+        copy_cached(d_tail, s_tail);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    copy_cached(dst, src);
+}
+
+fn copy_cached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        d.write(*s);
     }
 }
 
@@ -190,5 +238,25 @@ impl FrameLoan<'_> {
             .notify()
             .map_err(|e| ClientError::Transport(format!("notifying on {}: {e:?}", camera.name)))?;
         Ok(header.sequence)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_uncached_copy_is_a_copy_at_every_length_and_alignment() {
+        let src: Vec<u8> = (0..4096u32).map(|i| (i * 7 + i / 251) as u8).collect();
+        let mut buf = vec![MaybeUninit::<u8>::uninit(); 4096 + 64];
+        for offset in [0, 1, 15, 16, 33, 63] {
+            for len in [0, 1, 63, 64, 65, 127, 128, 1000, 4096 - 64] {
+                let dst = &mut buf[offset..offset + len];
+                copy_uncached(dst, &src[..len]);
+                // SAFETY: copy_uncached wrote all `len` bytes.
+                let got: Vec<u8> = dst.iter().map(|b| unsafe { b.assume_init() }).collect();
+                assert_eq!(got, src[..len], "offset {offset}, length {len}");
+            }
+        }
     }
 }
