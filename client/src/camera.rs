@@ -158,9 +158,9 @@ impl Camera {
 /// Copies a frame into shared memory without pulling it, or its source,
 /// into the caches. The daemon reads only the few patches its trackers
 /// sample, so a cached copy buys nothing and evicts everything else: a 4K
-/// frame is three times the last-level cache of a small onboard CPU, and
-/// with a plain copy the daemon's wake-up took 50 us longer for a 4K frame
-/// than for a 640x480 one (README "Measured latency").
+/// frame is three times the 8 MiB last-level cache of the machine this was
+/// measured on, where with a plain copy the daemon's wake-up took 50 us
+/// longer for a 4K frame than for a 640x480 one (README "Measured latency").
 fn copy_uncached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
     debug_assert_eq!(dst.len(), src.len());
     #[cfg(target_arch = "x86_64")]
