@@ -99,13 +99,15 @@ fn neighbours(n: usize, i: usize) -> (usize, usize, f32) {
 /// Per pixel of row `r` (its neighbours `down` and `up`, factor `fy`), the
 /// gradient of the channel with the largest squared magnitude (the first
 /// on ties) into `gx`, `gy`, and that squared magnitude into `m2`.
-/// `planes` holds the image as float planes, channel after channel; rows
-/// have at least 2 pixels (fHOG runs on whole cells).
-#[allow(clippy::too_many_arguments)]
+/// `planes` holds the image as `C` float planes, channel after channel;
+/// rows have at least 2 pixels (fHOG runs on whole cells).
+///
+/// The channels are compared per pixel in registers and each result is
+/// stored once. A pass per channel that keeps the best so far in the output
+/// compiles to masked stores, which cost 10 % of fHOG on AMD Zen.
 #[inline(always)]
-fn strongest(
+fn strongest<const C: usize>(
     planes: &[f32],
-    c: usize,
     [r, down, up]: [usize; 3],
     fy: f32,
     gx: &mut [f32],
@@ -113,35 +115,38 @@ fn strongest(
     m2: &mut [f32],
 ) {
     let w = m2.len();
-    let hw = planes.len() / c;
-    m2.fill(-1.0);
-    for p in planes.chunks_exact(hw) {
-        let (row, row_d, row_u) = (&p[r * w..][..w], &p[down * w..][..w], &p[up * w..][..w]);
-        // The interior, as equal-length slices and selects, so that the
-        // loop has no bounds checks or branches and vectorises.
-        let n = w - 2;
-        let (ahead, behind) = (&row[2..], &row[..n]);
-        let (d, u) = (&row_d[1..][..n], &row_u[1..][..n]);
-        let (bx, by, bm) = (&mut gx[1..][..n], &mut gy[1..][..n], &mut m2[1..][..n]);
-        for i in 0..n {
-            let dx = (ahead[i] - behind[i]) * 0.5;
-            let dy = (d[i] - u[i]) * fy;
+    let hw = planes.len() / C;
+    let row = |y: usize| -> [&[f32]; C] { std::array::from_fn(|k| &planes[k * hw + y * w..][..w]) };
+    let (row, row_d, row_u) = (row(r), row(down), row(up));
+    let best = |dxs: [f32; C], dys: [f32; C]| {
+        let mut b = (0.0, 0.0, -1.0);
+        for (dx, dy) in dxs.into_iter().zip(dys) {
             let m = dx * dx + dy * dy;
-            let take = m > bm[i];
-            bx[i] = if take { dx } else { bx[i] };
-            by[i] = if take { dy } else { by[i] };
-            bm[i] = if take { m } else { bm[i] };
-        }
-        // The two border columns, with one-sided differences.
-        for x in [0, w - 1] {
-            let (right, left, fx) = neighbours(w, x);
-            let dx = (row[right] - row[left]) * fx;
-            let dy = (row_d[x] - row_u[x]) * fy;
-            let m = dx * dx + dy * dy;
-            if m > m2[x] {
-                (gx[x], gy[x], m2[x]) = (dx, dy, m);
+            if m > b.2 {
+                b = (dx, dy, m);
             }
         }
+        b
+    };
+    // The interior, as equal-length slices, so that the loop has no bounds
+    // checks and vectorises.
+    let n = w - 2;
+    let ahead: [&[f32]; C] = std::array::from_fn(|k| &row[k][2..][..n]);
+    let behind: [&[f32]; C] = std::array::from_fn(|k| &row[k][..n]);
+    let d: [&[f32]; C] = std::array::from_fn(|k| &row_d[k][1..][..n]);
+    let u: [&[f32]; C] = std::array::from_fn(|k| &row_u[k][1..][..n]);
+    let (bx, by, bm) = (&mut gx[1..][..n], &mut gy[1..][..n], &mut m2[1..][..n]);
+    for i in 0..n {
+        let dxs = std::array::from_fn(|k| (ahead[k][i] - behind[k][i]) * 0.5);
+        let dys = std::array::from_fn(|k| (d[k][i] - u[k][i]) * fy);
+        (bx[i], by[i], bm[i]) = best(dxs, dys);
+    }
+    // The two border columns, with one-sided differences.
+    for x in [0, w - 1] {
+        let (right, left, fx) = neighbours(w, x);
+        let dxs = std::array::from_fn(|k| (row[k][right] - row[k][left]) * fx);
+        let dys = std::array::from_fn(|k| (row_d[k][x] - row_u[k][x]) * fy);
+        (gx[x], gy[x], m2[x]) = best(dxs, dys);
     }
 }
 
@@ -216,11 +221,13 @@ pub const fn cells(n: usize) -> usize {
 
 impl Fhog {
     avx2_dispatch! {
-        /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved) into
-        /// `out`, channel-major: `out[(k * hb + y) * wb + x]` for channel `k` of
-        /// cell `(y, x)`, `hb = h / 4`, `wb = w / 4`.
+        /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved;
+        /// `c` = 1, gray, or 3, colour) into `out`, channel-major:
+        /// `out[(k * hb + y) * wb + x]` for channel `k` of cell `(y, x)`,
+        /// `hb = h / 4`, `wb = w / 4`.
         pub fn compute / compute_avx2 / compute_any
             (&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
+            assert!(c == 1 || c == 3, "fHOG of {c} channels");
             let (hb, wb) = (cells(h), cells(w));
             assert_eq!(out.len(), HOG_CHANNELS * hb * wb);
             // Without a whole cell there is nothing to write; otherwise every
@@ -267,7 +274,11 @@ impl Fhog {
             let mag = &mut self.mag[r * w..][..w];
             let bin = &mut self.bin[r * w..][..w];
             let (gx, gy) = (&mut self.gx, &mut self.gy);
-            strongest(&self.planes, c, [r, down, up], fy, gx, gy, mag);
+            if c == 3 {
+                strongest::<3>(&self.planes, [r, down, up], fy, gx, gy, mag);
+            } else {
+                strongest::<1>(&self.planes, [r, down, up], fy, gx, gy, mag);
+            }
             for ((m, k), (&gx, &gy)) in mag
                 .iter_mut()
                 .zip(self.index.iter_mut())
