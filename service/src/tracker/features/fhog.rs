@@ -294,8 +294,12 @@ impl Fhog {
                 let t = gx * minv * 10000.0;
                 let t = if gy < 0.0 { -t } else { t };
                 let lower = if gy < 0.0 { ACOS_STEPS as u32 } else { 0 };
-                // Clamped as a float, the conversion needs no saturation.
-                *k = ((t.clamp(-10000.0, 10000.0) as i32) + 10000) as u32 + lower;
+                let t = t.clamp(-10000.0, 10000.0);
+                // SAFETY: `t` is finite (|gx| <= 255, and minv <= 2 where
+                // gx is not 0) and clamped to +-10000, so this is exactly
+                // `t as i32`, whose per-lane saturation code would keep the
+                // loop from vectorising.
+                *k = (unsafe { t.to_int_unchecked::<i32>() } + 10000) as u32 + lower;
                 *m = v * (1.0 / (CELL * CELL) as f32);
             }
             for (b, &k) in bin.iter_mut().zip(&self.index) {
