@@ -365,7 +365,11 @@ macro_rules! area_sum {
             fn divide(s: $t, d: $t, inv_d: f64) -> ($t, $t) {
                 // The estimate is off by at most one either way.
                 let (s, d) = (s as $signed, d as $signed);
-                let q = (s as f64 * inv_d) as $signed;
+                // SAFETY: `0 <= s * inv_d <= s` (to rounding, below the next
+                // integer), a finite value inside the signed range, so this
+                // is exactly `as $signed`, whose per-lane saturation code
+                // would keep the caller's loop from vectorising.
+                let q = unsafe { (s as f64 * inv_d).to_int_unchecked::<$signed>() };
                 let r = s - q * d;
                 let (q, r) = if r < 0 {
                     (q - 1, r + d)
