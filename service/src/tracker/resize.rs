@@ -337,11 +337,14 @@ trait AreaSum: Copy + Default + From<u8> + std::ops::Mul<Output = Self> + std::o
     fn fits(area: usize) -> bool;
     fn weight(w: u32) -> Self;
     fn buffers(r: &mut Resizer) -> &mut [Vec<Self>; 2];
-    /// `(s / d, s % d)` for `s < 2^52` in the signed range, from a float
-    /// estimate of the quotient (`inv_d = 1 / d`) made exact with the
-    /// remainder: a hardware division per output pixel costs more than
-    /// the rest of the resize.
-    fn divide(s: Self, d: Self, inv_d: f64) -> (Self, Self);
+    /// `(s / d, s % d)` from a float estimate of the quotient made exact
+    /// with the remainder: a hardware division per output pixel costs more
+    /// than the rest of the resize.
+    ///
+    /// # Safety
+    /// `d >= 1`, `inv_d = 1 / d` and `s < 2^52` in the signed range, so
+    /// that the estimate converts to an integer without saturating.
+    unsafe fn divide(s: Self, d: Self, inv_d: f64) -> (Self, Self);
     /// `out = round_half_even(sums / denom)`, saturated to 255.
     fn average(sums: &[Self], denom: u64, out: &mut [u8]);
 }
@@ -362,13 +365,14 @@ macro_rules! area_sum {
                 &mut r.$buffers
             }
             #[inline(always)]
-            fn divide(s: $t, d: $t, inv_d: f64) -> ($t, $t) {
+            unsafe fn divide(s: $t, d: $t, inv_d: f64) -> ($t, $t) {
                 // The estimate is off by at most one either way.
                 let (s, d) = (s as $signed, d as $signed);
-                // SAFETY: `0 <= s * inv_d <= s` (to rounding, below the next
-                // integer), a finite value inside the signed range, so this
-                // is exactly `as $signed`, whose per-lane saturation code
-                // would keep the caller's loop from vectorising.
+                // SAFETY: by the caller's contract `0 <= s * inv_d <= s` (to
+                // rounding, below the next integer) is finite and inside the
+                // signed range, so this is exactly `as $signed`, whose
+                // per-lane saturation code would keep the caller's loop
+                // from vectorising.
                 let q = unsafe { (s as f64 * inv_d).to_int_unchecked::<$signed>() };
                 let r = s - q * d;
                 let (q, r) = if r < 0 {
@@ -382,11 +386,17 @@ macro_rules! area_sum {
             }
             #[inline(always)]
             fn average(sums: &[$t], denom: u64, out: &mut [u8]) {
-                // The sums are at most 255 * denom, inside divide's range.
+                // 255 * 2^44 < 2^52: divide's range.
+                assert!(
+                    (1..1 << 44).contains(&denom),
+                    "area shrink of {denom} pixels"
+                );
                 let d = denom as $t;
                 let inv_d = 1.0 / denom as f64;
                 for (o, &s) in out.iter_mut().zip(sums) {
-                    let (q, r) = Self::divide(s, d, inv_d);
+                    // SAFETY: `d >= 1`, and the sums are at most 255 * denom,
+                    // below 2^52 and, by `fits`, in the signed range.
+                    let (q, r) = unsafe { Self::divide(s, d, inv_d) };
                     let up = 2 * r > d || (2 * r == d && q % 2 == 1);
                     *o = (q + up as $t).min(255) as u8;
                 }
@@ -467,11 +477,18 @@ mod tests {
         for d in [1u64, 2, 3, 7, 49, 1000, 59049, 65535 * 65535] {
             let inv = 1.0 / d as f64;
             for s in (0..2000u64).chain((1..300).flat_map(|k| [k * d - 1, k * d, k * d + 1])) {
-                assert_eq!(u64::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
+                // SAFETY: d >= 1 and s < 2^41.
+                assert_eq!(
+                    unsafe { u64::divide(s, d, inv) },
+                    (s / d, s % d),
+                    "{s} / {d}"
+                );
                 // The u32 path holds sums up to 255 times an area below 2^31 / 255.
                 if let (Ok(s), Ok(d)) = (u32::try_from(s), u32::try_from(d)) {
                     if <u32 as AreaSum>::fits(d as usize) && s <= 255 * d {
-                        assert_eq!(u32::divide(s, d, inv), (s / d, s % d), "{s} / {d}");
+                        // SAFETY: d >= 1 and s <= 255 * d, which fits.
+                        let got = unsafe { u32::divide(s, d, inv) };
+                        assert_eq!(got, (s / d, s % d), "{s} / {d}");
                     }
                 }
             }
