@@ -47,6 +47,14 @@ impl Rect {
             && self.x + self.width > 0.0
             && self.y + self.height > 0.0
     }
+
+    /// Whether the box lies wholly inside the `width x height` image.
+    pub fn inside_image(&self, width: usize, height: usize) -> bool {
+        self.x >= 0.0
+            && self.y >= 0.0
+            && self.x + self.width <= width as f64
+            && self.y + self.height <= height as f64
+    }
 }
 
 #[cfg(test)]
@@ -68,6 +76,15 @@ mod properties {
             let ix = (x + w).min(iw as f64) - x.max(0.0);
             let iy = (y + h).min(ih as f64) - y.max(0.0);
             prop_assert_eq!(r.overlaps_image(iw, ih), ix > 0.0 && iy > 0.0);
+            // Inside the image means clamping the box to it changes nothing,
+            // and a box of positive area inside it overlaps it.
+            let (right, bottom) = (x + w, y + h);
+            let clamped = x.max(0.0) == x && y.max(0.0) == y
+                && right.min(iw as f64) == right && bottom.min(ih as f64) == bottom;
+            prop_assert_eq!(r.inside_image(iw, ih), clamped);
+            if r.inside_image(iw, ih) && w > 0.0 && h > 0.0 {
+                prop_assert!(r.overlaps_image(iw, ih));
+            }
         }
     }
 }

@@ -481,10 +481,7 @@ impl Tracker {
             peak: peak.max,
             psr: psr(&self.resp, n, peak.index),
             disruptor: 0.0,
-            in_view: b.x >= 0.0
-                && b.y >= 0.0
-                && b.x + b.width <= frame.width() as f64
-                && b.y + b.height <= frame.height() as f64,
+            in_view: b.inside_image(frame.width(), frame.height()),
         };
         times.detection += clock.elapsed();
         found
