@@ -1,13 +1,23 @@
-//! The ADMM's projection onto the filter support, `H = DFT(s * P(IDFT(M)))`,
+//! The ADMM's projection onto the filter support, `H = DFT(s * P(IDFT(m)))`,
 //! computed as pruned DFTs: only the support's rows and columns of the
 //! spatial array are produced and read, as small matrix products against
 //! precomputed twiddles. With a support of `rows x cols` cells in an
-//! `n x n` grid this costs `2 rows n^2 + 2 rows cols n` complex
-//! multiply-adds instead of four full 2-D transforms, and is exact up to
-//! floating-point rounding. A support taller than wide is handled on
+//! `n x n` grid this costs `2 rows n^2` real-by-complex and `2 rows cols n`
+//! complex multiply-adds instead of four full 2-D transforms, and is exact
+//! up to floating-point rounding. A support taller than wide is handled on
 //! transposed arrays (the 2-D DFT commutes with transposition), so the
 //! `n^2` term always carries the support's shorter side; the caller keeps
 //! its arrays in that layout, converting with `load` and `store`.
+//!
+//! The two `n^2` products (over the frequency rows u) use the twiddles'
+//! symmetry `w(n - u) = conj(w(u))`, which halves their arithmetic: the
+//! inverse sums `c_u (m_u + m_{n-u}) + s_u i (m_u - m_{n-u})` over half
+//! the rows, with real coefficients `w(u) = c_u + i s_u`, and the forward
+//! one computes `A = sum c p` and `B = sum s p` once for the outputs `A +
+//! iB` at u and `A - iB` at `n - u`. Both keep the `folded` layout of `n`
+//! rows: the `c` rows `u = 0 .. n - pairs` first, then the `s` rows `u = 1
+//! ..= pairs`. This sums in another order than the plain products, so the
+//! results differ from theirs in the last bits (boxes by under 1e-5 px).
 
 use rustfft::num_complex::{Complex32, Complex64};
 
@@ -20,17 +30,19 @@ pub(crate) struct CropDft {
     /// The support as it is applied: transposed when `transposed`.
     crop: Crop,
     transposed: bool,
-    /// Twiddles, each as real and imaginary planes: `e^{+2 pi i u r / n} /
-    /// n^2` for the support rows r (`rows x n`), `e^{+2 pi i v c / n}` for
-    /// the support columns c (`n x cols`), `e^{-2 pi i v c / n}` (`cols x
-    /// n`) and `e^{-2 pi i u r / n}` (`n x rows`), each laid out as the
-    /// products read it.
-    inv_rows: Planes,
+    /// Twiddles: `e^{+2 pi i u r / n} / n^2` for the support rows r,
+    /// folded (`rows x n` real), `e^{+2 pi i v c / n}` for the support
+    /// columns c (`n x cols`, real and imaginary planes), `e^{-2 pi i v c /
+    /// n}` (`cols x n`, planes) and `e^{-2 pi i u r / n}` folded (`n x rows`
+    /// real), each laid out as the products read it.
+    inv_rows: Vec<f32>,
     inv_cols: Planes,
     fwd_cols: Planes,
-    fwd_rows: Planes,
-    /// The support rows of the half-transformed array (`rows x n`) and the
-    /// spatial support (`rows x cols`).
+    fwd_rows: Vec<f32>,
+    /// An `n x n` array in the folded layout, the support rows of the
+    /// half-transformed array (`rows x n`) and the spatial support (`rows x
+    /// cols`).
+    folded: Planes,
     partial: Planes,
     support: Planes,
 }
@@ -45,6 +57,16 @@ impl CropDft {
             let z = Complex64::from_polar(scale, angle);
             Complex32::new(z.re as f32, z.im as f32)
         };
+        // The folded row t's coefficient of `w(u r)`: its real part for a
+        // `c` row, its imaginary part for an `s` row.
+        let pairs = (n - 1) / 2;
+        let folded = |t: usize, r: usize, sign: f64, scale: f64| {
+            if t < n - pairs {
+                w(t * r, sign, scale).re
+            } else {
+                w((t + 1 + pairs - n) * r, sign, scale).im
+            }
+        };
         let inv_scale = 1.0 / (n * n) as f64;
         let rows: Vec<usize> = (crop.r0..crop.r0 + crop.rows).collect();
         let cols: Vec<usize> = (crop.c0..crop.c0 + crop.cols).collect();
@@ -52,10 +74,10 @@ impl CropDft {
             n,
             crop,
             transposed,
-            inv_rows: Planes::from_iter(
-                rows.iter()
-                    .flat_map(|&r| (0..n).map(move |u| w(u * r, 1.0, inv_scale))),
-            ),
+            inv_rows: rows
+                .iter()
+                .flat_map(|&r| (0..n).map(move |t| folded(t, r, 1.0, inv_scale)))
+                .collect(),
             inv_cols: Planes::from_iter(
                 (0..n).flat_map(|v| cols.iter().map(move |&c| w(v * c, 1.0, 1.0))),
             ),
@@ -63,9 +85,10 @@ impl CropDft {
                 cols.iter()
                     .flat_map(|&c| (0..n).map(move |v| w(v * c, -1.0, 1.0))),
             ),
-            fwd_rows: Planes::from_iter(
-                (0..n).flat_map(|u| rows.iter().map(move |&r| w(u * r, -1.0, 1.0))),
-            ),
+            fwd_rows: (0..n)
+                .flat_map(|t| rows.iter().map(move |&r| folded(t, r, -1.0, 1.0)))
+                .collect(),
+            folded: Planes::zeros(n * n),
             partial: Planes::zeros(crop.rows * n),
             support: Planes::zeros(crop.rows * crop.cols),
         }
@@ -111,82 +134,235 @@ impl CropDft {
         out: (&mut [f32], &mut [f32]),
     ) {
         let (n, cols) = (self.n, self.crop.cols);
-        let (partial, support) = (&mut self.partial, &mut self.support);
+        let (folded, partial, support) = (&mut self.folded, &mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
-        combine(partial.all_mut(), self.inv_rows.all(), m, n);
+        fold(m, folded.all_mut(), n);
+        combine::<4, _>(partial.all_mut(), &self.inv_rows[..], folded.all(), n);
         // Inverse over v at the support columns, times the w-step scale:
         // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
         let (re, im) = support.all_mut();
-        combine((&mut *re, &mut *im), partial.all(), self.inv_cols.all(), cols);
+        combine::<2, _>((&mut *re, &mut *im), partial.all(), self.inv_cols.all(), cols);
         for v in re.iter_mut().chain(im.iter_mut()) {
             *v *= scale;
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        combine(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
+        combine::<2, _>(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
         // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
-        combine(out, self.fwd_rows.all(), partial.all(), n);
+        combine::<4, _>(folded.all_mut(), &self.fwd_rows[..], partial.all(), n);
+        unfold(folded.all(), out, n);
     }
+    }
+}
+
+/// The `n x n` spectrum `m` (rows u of `n` values) in the folded layout:
+/// `m_u + m_{n-u}` in the `c` rows (`m_u` alone at u = 0 and n/2) and
+/// `i (m_u - m_{n-u})` in the `s` rows.
+#[inline(always)]
+fn fold(m: (&[f32], &[f32]), out: (&mut [f32], &mut [f32]), n: usize) {
+    let pairs = (n - 1) / 2;
+    let (c_re, s_re) = out.0.split_at_mut((n - pairs) * n);
+    let (c_im, s_im) = out.1.split_at_mut((n - pairs) * n);
+    let row = |u: usize| (&m.0[u * n..][..n], &m.1[u * n..][..n]);
+    for u in unpaired(n) {
+        c_re[u * n..][..n].copy_from_slice(row(u).0);
+        c_im[u * n..][..n].copy_from_slice(row(u).1);
+    }
+    for u in 1..=pairs {
+        let ((ar, ai), (br, bi)) = (row(u), row(n - u));
+        let (cr, ci) = (&mut c_re[u * n..][..n], &mut c_im[u * n..][..n]);
+        let (sr, si) = (&mut s_re[(u - 1) * n..][..n], &mut s_im[(u - 1) * n..][..n]);
+        // i (a - b) = (b_im - a_im) + i (a_re - b_re).
+        butterfly(ar, br, cr, si);
+        butterfly(bi, ai, ci, sr);
+    }
+}
+
+/// The spectrum whose rows are `A_u + i B_u` at u and `A_u - i B_u` at
+/// `n - u`, from the sums `A` (`c` rows) and `B` (`s` rows) of the folded
+/// layout.
+#[inline(always)]
+fn unfold(ab: (&[f32], &[f32]), out: (&mut [f32], &mut [f32]), n: usize) {
+    let pairs = (n - 1) / 2;
+    let row = |t: usize| (&ab.0[t * n..][..n], &ab.1[t * n..][..n]);
+    for u in unpaired(n) {
+        out.0[u * n..][..n].copy_from_slice(row(u).0);
+        out.1[u * n..][..n].copy_from_slice(row(u).1);
+    }
+    for u in 1..=pairs {
+        let ((ar, ai), (br, bi)) = (row(u), row(n - pairs + u - 1));
+        let (lo_re, hi_re) = out.0.split_at_mut((n - u) * n);
+        let (lo_im, hi_im) = out.1.split_at_mut((n - u) * n);
+        let (ur, ui) = (&mut lo_re[u * n..][..n], &mut lo_im[u * n..][..n]);
+        let (mr, mi) = (&mut hi_re[..n], &mut hi_im[..n]);
+        // A + iB = (A_re - B_im) + i (A_im + B_re); A - iB the other way.
+        butterfly(ar, bi, mr, ur);
+        butterfly(ai, br, ui, mi);
+    }
+}
+
+/// The rows u that are their own partner `n - u` (mod n): 0, and n/2 for
+/// an even n.
+fn unpaired(n: usize) -> impl Iterator<Item = usize> {
+    [0].into_iter().chain(n.is_multiple_of(2).then_some(n / 2))
+}
+
+/// `plus = a + b` and `minus = a - b`, lane by lane, in blocks of 8 (an
+/// element-wise tail cost as much as the rest).
+#[inline(always)]
+fn butterfly(a: &[f32], b: &[f32], plus: &mut [f32], minus: &mut [f32]) {
+    if a.len() >= 8 {
+        butterfly_blocks::<8>(a, b, plus, minus);
+    } else {
+        butterfly_blocks::<1>(a, b, plus, minus);
+    }
+}
+
+/// [`butterfly`] in blocks of `W <= a.len()` lanes, the last one
+/// overlapping the one before when W does not divide the length (the
+/// outputs are separate from the inputs, so recomputing some is harmless).
+#[inline(always)]
+fn butterfly_blocks<const W: usize>(a: &[f32], b: &[f32], plus: &mut [f32], minus: &mut [f32]) {
+    let len = a.len();
+    for k0 in (0..len - W).step_by(W).chain([len - W]) {
+        let (a, b) = (&a[k0..][..W], &b[k0..][..W]);
+        let (p, m) = (&mut plus[k0..][..W], &mut minus[k0..][..W]);
+        for l in 0..W {
+            (p[l], m[l]) = (a[l] + b[l], a[l] - b[l]);
+        }
+    }
+}
+
+/// The coefficient matrix of a [`combine`], row-major: complex (as real
+/// and imaginary planes) or real.
+trait Coefficients: Copy {
+    /// Values in the whole matrix.
+    fn len(self) -> usize;
+    /// Row q of a matrix with `terms` columns.
+    fn row(self, q: usize, terms: usize) -> Self;
+    /// `sums += a_j x` for the coefficient `a_j` of a row.
+    fn add_term<const W: usize>(
+        self,
+        j: usize,
+        x: (&[f32], &[f32]),
+        sums: (&mut [f32; W], &mut [f32; W]),
+    );
+}
+
+impl Coefficients for (&[f32], &[f32]) {
+    fn len(self) -> usize {
+        self.0.len().min(self.1.len())
+    }
+
+    fn row(self, q: usize, terms: usize) -> Self {
+        (&self.0[q * terms..][..terms], &self.1[q * terms..][..terms])
+    }
+
+    /// The complex product spelled out as `Complex32` computes it.
+    #[inline(always)]
+    fn add_term<const W: usize>(
+        self,
+        j: usize,
+        (xr, xi): (&[f32], &[f32]),
+        (sr, si): (&mut [f32; W], &mut [f32; W]),
+    ) {
+        let (ar, ai) = (self.0[j], self.1[j]);
+        for l in 0..W {
+            sr[l] += ar * xr[l] - ai * xi[l];
+            si[l] += ar * xi[l] + ai * xr[l];
+        }
+    }
+}
+
+impl Coefficients for &[f32] {
+    fn len(self) -> usize {
+        <[f32]>::len(self)
+    }
+
+    fn row(self, q: usize, terms: usize) -> Self {
+        &self[q * terms..][..terms]
+    }
+
+    #[inline(always)]
+    fn add_term<const W: usize>(
+        self,
+        j: usize,
+        (xr, xi): (&[f32], &[f32]),
+        (sr, si): (&mut [f32; W], &mut [f32; W]),
+    ) {
+        let a = self[j];
+        for l in 0..W {
+            sr[l] += a * xr[l];
+            si[l] += a * xi[l];
+        }
     }
 }
 
 /// For each row q of `out` (rows of `stride` values, as many as `a` has
 /// rows): `out_q = sum_j a_qj x_j`, `x_j` being the row at `j * stride` of
-/// `x`, the complex products spelled out as `Complex32` computes them and
-/// summed in order of j. Two output rows are computed together, sharing
-/// the loads of x and doubling the independent sums.
+/// `x`, summed in order of j. `R` output rows are computed together,
+/// sharing the loads of x and multiplying the independent sums.
 #[inline(always)]
-fn combine(out: (&mut [f32], &mut [f32]), a: (&[f32], &[f32]), x: (&[f32], &[f32]), stride: usize) {
+fn combine<const R: usize, A: Coefficients>(
+    out: (&mut [f32], &mut [f32]),
+    a: A,
+    x: (&[f32], &[f32]),
+    stride: usize,
+) {
     let rows = out.0.len() / stride;
-    let terms = a.0.len() / rows;
-    let pairs = out
+    let terms = a.len() / rows;
+    let groups = out
         .0
-        .chunks_mut(2 * stride)
-        .zip(out.1.chunks_mut(2 * stride))
-        .zip(a.0.chunks(2 * terms).zip(a.1.chunks(2 * terms)));
-    for (o, c) in pairs {
-        // The last chunk has one row when there is an odd number.
-        if o.0.len() == 2 * stride {
-            combine_width::<2>(o, c, x, stride);
-        } else {
-            combine_width::<1>(o, c, x, stride);
+        .chunks_mut(R * stride)
+        .zip(out.1.chunks_mut(R * stride));
+    for (g, o) in groups.enumerate() {
+        // The last group has fewer rows when R does not divide them.
+        let q0 = g * R;
+        match o.0.len() / stride {
+            r if r == R => combine_width::<R, A>(o, a, q0, x, stride, terms),
+            3 => combine_width::<3, A>(o, a, q0, x, stride, terms),
+            2 => combine_width::<2, A>(o, a, q0, x, stride, terms),
+            _ => combine_width::<1, A>(o, a, q0, x, stride, terms),
         }
     }
 }
 
-/// [`combine`] for `R` output rows: in blocks of columns summed in
-/// registers, so that each term costs loads only (and the sums of a block
-/// are independent chains); a row that is not a whole number of blocks ends
-/// with a block overlapping the one before (its outputs are computed twice,
-/// the same way).
+/// [`combine`] for the `R` output rows from row `q0` of `a`: in blocks of
+/// columns summed in registers, so that each term costs loads only (and
+/// the sums of a block are independent chains); a row that is not a whole
+/// number of blocks ends with a block overlapping the one before (its
+/// outputs are computed twice, the same way).
 #[inline(always)]
-fn combine_width<const R: usize>(
+fn combine_width<const R: usize, A: Coefficients>(
     out: (&mut [f32], &mut [f32]),
-    a: (&[f32], &[f32]),
+    a: A,
+    q0: usize,
     x: (&[f32], &[f32]),
     stride: usize,
+    terms: usize,
 ) {
+    let a: [A; R] = std::array::from_fn(|q| a.row(q0 + q, terms));
     if stride >= 8 {
-        combine_blocks::<8, R>(out, a, x, stride);
+        combine_blocks::<8, R, A>(out, a, x, stride, terms);
     } else if stride >= 4 {
-        combine_blocks::<4, R>(out, a, x, stride);
+        combine_blocks::<4, R, A>(out, a, x, stride, terms);
     } else if stride > 0 {
-        combine_blocks::<1, R>(out, a, x, stride);
+        combine_blocks::<1, R, A>(out, a, x, stride, terms);
     }
 }
 
 /// [`combine_width`] in blocks of `W <= stride` columns.
 #[inline(always)]
-fn combine_blocks<const W: usize, const R: usize>(
+fn combine_blocks<const W: usize, const R: usize, A: Coefficients>(
     out: (&mut [f32], &mut [f32]),
-    a: (&[f32], &[f32]),
+    a: [A; R],
     x: (&[f32], &[f32]),
     stride: usize,
+    terms: usize,
 ) {
     let (out_re, out_im) = out;
-    let terms = a.0.len() / R;
     debug_assert!(out_re.len() == R * stride && x.0.len() >= terms * stride);
-    let a_re: [&[f32]; R] = std::array::from_fn(|q| &a.0[q * terms..][..terms]);
-    let a_im: [&[f32]; R] = std::array::from_fn(|q| &a.1[q * terms..][..terms]);
+    // Lets the compiler drop the coefficients' bounds checks in the loop.
+    assert!(a.iter().all(|a| a.len() == terms));
     for k0 in (0..stride - W).step_by(W).chain([stride - W]) {
         let (mut sr, mut si) = ([[0.0f32; W]; R], [[0.0f32; W]; R]);
         // Walking x by rows lets the compiler hoist the bounds checks out
@@ -197,13 +373,9 @@ fn combine_blocks<const W: usize, const R: usize>(
                 .take(terms)
                 .enumerate()
         {
-            let (xr, xi) = (&xr[k0..k0 + W], &xi[k0..k0 + W]);
+            let x = (&xr[k0..k0 + W], &xi[k0..k0 + W]);
             for q in 0..R {
-                let (ar, ai) = (a_re[q][j], a_im[q][j]);
-                for l in 0..W {
-                    sr[q][l] += ar * xr[l] - ai * xi[l];
-                    si[q][l] += ar * xi[l] + ai * xr[l];
-                }
+                a[q].add_term(j, x, (&mut sr[q], &mut si[q]));
             }
         }
         for q in 0..R {
