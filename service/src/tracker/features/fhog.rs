@@ -78,6 +78,7 @@ pub struct Fhog {
     r2: Vec<f32>,
     energy: Vec<f32>,
     norm: Vec<f32>,
+    around: Vec<f32>,
     taps_r: Vec<CellTap>,
     taps_c: Vec<CellTap>,
 }
@@ -177,8 +178,9 @@ impl Column {
         let has_left = tc.lo >= 0;
         let has_right = tc.lo < wb_i - 1;
         let xd = tc.d;
-        // Index steps to the next cell down and to the right.
-        let (down, right) = ((wb * BINS) as isize, BINS as isize);
+        // Index steps to the next cell down and to the right, and to the
+        // next bin (the histograms are bin-major).
+        let (down, right, next_bin) = (wb as isize, 1, (hb * wb) as isize);
         for (y, tr) in taps_r.iter().enumerate() {
             // The toolbox stops its two-row branch once the lower row
             // reaches the last cell.
@@ -190,7 +192,7 @@ impl Column {
             let b = bin[y * self.w + self.x] as isize;
             // Index of the (lower row, lower column) cell's bin; negative
             // when that cell lies before the first, and then not used.
-            let at = (lo_r as isize * wb as isize + tc.lo as isize) * right + b;
+            let at = lo_r as isize * down + tc.lo as isize * right + b * next_bin;
             let top = lo_r >= 0;
             let bottom = lo_r < hb_i - 1;
             let mut add = |i: isize, wgt: f32| r1[i as usize] += wgt * m;
@@ -339,7 +341,7 @@ impl Fhog {
         let k = 8.0f32 / 7.0;
         let r1 = &mut self.r1;
         let mut scale = |y: usize, x: usize| {
-            for v in &mut r1[(y * wb + x) * BINS..][..BINS] {
+            for v in r1[y * wb + x..].iter_mut().step_by(hb * wb) {
                 *v *= k;
             }
         };
@@ -349,18 +351,21 @@ impl Fhog {
         (0..wb).for_each(|x| scale(hb - 1, x));
     }
 
-    /// Block normalisation, clipping and the output channels.
+    /// Block normalisation, clipping and the output channels. Everything is
+    /// bin-major, so each step runs across the cells.
     #[inline(always)]
     fn normalise(&mut self, hb: usize, wb: usize, out: &mut [f32]) {
         let cells = hb * wb;
         self.r2.resize(cells * ORIENTS, 0.0);
-        for (r2, r1) in self
+        let (lower, upper) = self.r1.split_at(cells * ORIENTS);
+        for ((r2, a), b) in self
             .r2
-            .chunks_exact_mut(ORIENTS)
-            .zip(self.r1.chunks_exact(BINS))
+            .chunks_exact_mut(cells)
+            .zip(lower.chunks_exact(cells))
+            .zip(upper.chunks_exact(cells))
         {
-            for o in 0..ORIENTS {
-                r2[o] = r1[o] + r1[o + ORIENTS];
+            for ((r2, &a), &b) in r2.iter_mut().zip(a).zip(b) {
+                *r2 = a + b;
             }
         }
         // Block normalisers on an (hb+1) x (wb+1) grid, block (y, x) at
@@ -368,13 +373,15 @@ impl Fhog {
         let (hb1, wb1) = (hb + 1, wb + 1);
         self.norm.clear();
         self.norm.resize(hb1 * wb1, 0.0);
-        // Each cell's energy once (every block sums four of them).
+        // Each cell's energy once (every block sums four of them), summed
+        // over the orientations in order.
         self.energy.clear();
-        self.energy.extend(
-            self.r2
-                .chunks_exact(ORIENTS)
-                .map(|r2| r2.iter().fold(0.0f32, |a, v| a + v * v)),
-        );
+        self.energy.resize(cells, 0.0);
+        for r2 in self.r2.chunks_exact(cells) {
+            for (e, &v) in self.energy.iter_mut().zip(r2) {
+                *e += v * v;
+            }
+        }
         let energy = |y: usize, x: usize| self.energy[y * wb + x];
         for y in 0..hb.saturating_sub(1) {
             for x in 0..wb.saturating_sub(1) {
@@ -396,40 +403,54 @@ impl Fhog {
         (0..wb1).for_each(|x| copy(0, x, 1, 0));
         (0..wb1).for_each(|x| copy(hb1 - 1, x, -1, 0));
 
-        for y in 0..hb {
-            for x in 0..wb {
-                let nrm = [
-                    self.norm[(y + 1) * wb1 + x + 1],
-                    self.norm[y * wb1 + x + 1],
-                    self.norm[(y + 1) * wb1 + x],
-                    self.norm[y * wb1 + x],
-                ];
-                // The cell's channels are summed in a local array, in the
-                // toolbox's order, then stored once each.
-                let cell = y * wb + x;
-                let mut v = [0.0f32; HOG_CHANNELS];
-                let r1 = &self.r1[cell * BINS..][..BINS];
-                let r2 = &self.r2[cell * ORIENTS..][..ORIENTS];
-                for (vo, &r) in v[..BINS].iter_mut().zip(r1) {
-                    for &nj in &nrm {
-                        *vo += (r * nj).min(CLIP) * 0.5;
-                    }
-                }
-                for (vo, &r) in v[BINS..BINS + ORIENTS].iter_mut().zip(r2) {
-                    for &nj in &nrm {
-                        *vo += (r * nj).min(CLIP) * 0.5;
-                    }
-                }
-                for &r in r1 {
-                    for (vj, &nj) in v[BINS + ORIENTS..].iter_mut().zip(&nrm) {
-                        *vj += (r * nj).min(CLIP) * 0.2357;
-                    }
-                }
-                for (ch, &value) in v.iter().enumerate() {
-                    out[ch * cells + cell] = value;
-                }
+        // The four blocks around each cell, in the toolbox's order, as
+        // planes over the cells.
+        self.around.resize(4 * cells, 0.0);
+        let offsets = [wb1 + 1, 1, wb1, 0];
+        for (plane, offset) in self.around.chunks_exact_mut(cells).zip(offsets) {
+            for (y, row) in plane.chunks_exact_mut(wb).enumerate() {
+                row.copy_from_slice(&self.norm[y * wb1 + offset..][..wb]);
             }
         }
+        // Sums start at zero and add the terms in the toolbox's order.
+        let clipped = |v: &mut [f32], r: &[f32], n: &[f32], k: f32| {
+            for ((v, &r), &n) in v.iter_mut().zip(r).zip(n) {
+                *v += clip(r * n) * k;
+            }
+        };
+        // The 27 orientation channels, then the 4 texture channels (one per
+        // block).
+        let (oriented, texture) = out.split_at_mut((BINS + ORIENTS) * cells);
+        let hist = self
+            .r1
+            .chunks_exact(cells)
+            .chain(self.r2.chunks_exact(cells));
+        for (v, r) in oriented.chunks_exact_mut(cells).zip(hist) {
+            v.fill(0.0);
+            for n in self.around.chunks_exact(cells) {
+                clipped(v, r, n, 0.5);
+            }
+        }
+        for (v, n) in texture
+            .chunks_exact_mut(cells)
+            .zip(self.around.chunks_exact(cells))
+        {
+            v.fill(0.0);
+            for r in self.r1.chunks_exact(cells) {
+                clipped(v, r, n, 0.2357);
+            }
+        }
+    }
+}
+
+/// `x.min(CLIP)` for every x, NaN included, written as the comparison one
+/// SIMD minimum computes (`f32::min`'s NaN handling took two more).
+#[inline(always)]
+fn clip(x: f32) -> f32 {
+    if x < CLIP {
+        x
+    } else {
+        CLIP
     }
 }
 
