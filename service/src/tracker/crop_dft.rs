@@ -17,7 +17,7 @@
 //! iB` at u and `A - iB` at `n - u`. Both keep the `folded` layout of `n`
 //! rows: the `c` rows `u = 0 .. n - pairs` first, then the `s` rows `u = 1
 //! ..= pairs`. This sums in another order than the plain products, so the
-//! results differ from theirs in the last bits (boxes by under 1e-5 px).
+//! results differ from theirs in the last bits (README, Speed).
 
 use rustfft::num_complex::{Complex32, Complex64};
 
