@@ -60,7 +60,7 @@ impl CropDft {
         // The folded row t's coefficient of `w(u r)`: its real part for a
         // `c` row, its imaginary part for an `s` row.
         let pairs = (n - 1) / 2;
-        let folded = |t: usize, r: usize, sign: f64, scale: f64| {
+        let folded_twiddle = |t: usize, r: usize, sign: f64, scale: f64| {
             if t < n - pairs {
                 w(t * r, sign, scale).re
             } else {
@@ -76,7 +76,7 @@ impl CropDft {
             transposed,
             inv_rows: rows
                 .iter()
-                .flat_map(|&r| (0..n).map(move |t| folded(t, r, 1.0, inv_scale)))
+                .flat_map(|&r| (0..n).map(move |t| folded_twiddle(t, r, 1.0, inv_scale)))
                 .collect(),
             inv_cols: Planes::from_iter(
                 (0..n).flat_map(|v| cols.iter().map(move |&c| w(v * c, 1.0, 1.0))),
@@ -86,7 +86,7 @@ impl CropDft {
                     .flat_map(|&c| (0..n).map(move |v| w(v * c, -1.0, 1.0))),
             ),
             fwd_rows: (0..n)
-                .flat_map(|t| rows.iter().map(move |&r| folded(t, r, -1.0, 1.0)))
+                .flat_map(|t| rows.iter().map(move |&r| folded_twiddle(t, r, -1.0, 1.0)))
                 .collect(),
             folded: Planes::zeros(n * n),
             partial: Planes::zeros(crop.rows * n),
@@ -308,6 +308,8 @@ fn combine<const R: usize, A: Coefficients>(
     x: (&[f32], &[f32]),
     stride: usize,
 ) {
+    // The last group's rows have an arm below for any R up to 4.
+    const { assert!(R >= 1 && R <= 4) };
     let rows = out.0.len() / stride;
     let terms = a.len() / rows;
     let groups = out
