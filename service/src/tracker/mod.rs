@@ -18,6 +18,7 @@ pub mod params;
 mod bucketing;
 #[cfg(test)]
 mod checkpoints;
+mod combine;
 mod crop_dft;
 pub mod detect;
 pub mod fft;
