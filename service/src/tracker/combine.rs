@@ -4,6 +4,111 @@
 //! imaginary planes. They are `#[inline(always)]`, so that each caller's
 //! AVX2 copy includes them (see `simd`).
 
+/// Where `len` rows of `width` values lie in an array: row k at `(first +
+/// k * step) * width`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Rows {
+    pub first: usize,
+    pub step: usize,
+    pub len: usize,
+    pub width: usize,
+}
+
+impl Rows {
+    /// `len` rows one after the other from the start.
+    pub(crate) fn contiguous(len: usize, width: usize) -> Rows {
+        Rows {
+            first: 0,
+            step: 1,
+            len,
+            width,
+        }
+    }
+
+    fn at(self, k: usize) -> std::ops::Range<usize> {
+        let start = (self.first + k * self.step) * self.width;
+        start..start + self.width
+    }
+}
+
+/// The rows `y_k` of `x` in the folded layout of a length-`len` DFT over
+/// them (`len` rows of `width` values): the `c` rows `t = 0 .. len - pairs`
+/// hold `y_t + y_{len-t}` (`y_t` alone for t = 0 and len/2), the `s` rows
+/// after them `y_k - y_{len-k}` for k = 1 ..= pairs, times i if `TIMES_I`.
+/// With `w(len - k) = conj(w(k))`, a DFT's outputs are then sums of these
+/// rows with real coefficients.
+#[inline(always)]
+pub(crate) fn fold<const TIMES_I: bool>(
+    x: (&[f32], &[f32]),
+    rows: Rows,
+    out: (&mut [f32], &mut [f32]),
+) {
+    let (len, width) = (rows.len, rows.width);
+    let pairs = (len - 1) / 2;
+    let (c_re, s_re) = out.0.split_at_mut((len - pairs) * width);
+    let (c_im, s_im) = out.1.split_at_mut((len - pairs) * width);
+    let row = |k: usize| (&x.0[rows.at(k)], &x.1[rows.at(k)]);
+    for t in unpaired(len) {
+        c_re[t * width..][..width].copy_from_slice(row(t).0);
+        c_im[t * width..][..width].copy_from_slice(row(t).1);
+    }
+    for k in 1..=pairs {
+        let ((ar, ai), (br, bi)) = (row(k), row(len - k));
+        let (cr, ci) = (
+            &mut c_re[k * width..][..width],
+            &mut c_im[k * width..][..width],
+        );
+        let s = (k - 1) * width;
+        let (sr, si) = (&mut s_re[s..][..width], &mut s_im[s..][..width]);
+        if TIMES_I {
+            // i (a - b) = (b_im - a_im) + i (a_re - b_re).
+            butterfly(ar, br, cr, si);
+            butterfly(bi, ai, ci, sr);
+        } else {
+            butterfly(ar, br, cr, sr);
+            butterfly(ai, bi, ci, si);
+        }
+    }
+}
+
+/// The `len` rows (of `width` values) that are `A_k + i B_k` at k and `A_k -
+/// i B_k` at `len - k`, from the sums `A` (`c` rows) and `B` (`s` rows) of
+/// the folded layout.
+#[inline(always)]
+pub(crate) fn unfold(
+    ab: (&[f32], &[f32]),
+    out: (&mut [f32], &mut [f32]),
+    len: usize,
+    width: usize,
+) {
+    let pairs = (len - 1) / 2;
+    let row = |t: usize| (&ab.0[t * width..][..width], &ab.1[t * width..][..width]);
+    for k in unpaired(len) {
+        out.0[k * width..][..width].copy_from_slice(row(k).0);
+        out.1[k * width..][..width].copy_from_slice(row(k).1);
+    }
+    for k in 1..=pairs {
+        let ((ar, ai), (br, bi)) = (row(k), row(len - pairs + k - 1));
+        let (lo_re, hi_re) = out.0.split_at_mut((len - k) * width);
+        let (lo_im, hi_im) = out.1.split_at_mut((len - k) * width);
+        let (kr, ki) = (
+            &mut lo_re[k * width..][..width],
+            &mut lo_im[k * width..][..width],
+        );
+        let (mr, mi) = (&mut hi_re[..width], &mut hi_im[..width]);
+        // A + iB = (A_re - B_im) + i (A_im + B_re); A - iB the other way.
+        butterfly(ar, bi, mr, kr);
+        butterfly(ai, br, ki, mi);
+    }
+}
+
+/// The rows k that are their own partner `len - k` (mod len): 0, and
+/// len/2 for an even len.
+fn unpaired(len: usize) -> impl Iterator<Item = usize> {
+    [0].into_iter()
+        .chain(len.is_multiple_of(2).then_some(len / 2))
+}
+
 /// `plus = a + b` and `minus = a - b`, lane by lane, in blocks of 8 (an
 /// element-wise tail cost as much as the rest).
 #[inline(always)]

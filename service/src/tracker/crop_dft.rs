@@ -21,7 +21,7 @@
 
 use rustfft::num_complex::{Complex32, Complex64};
 
-use super::combine::{butterfly, combine};
+use super::combine::{combine, fold, unfold, Rows};
 use super::filter::Crop;
 use super::planes::Planes;
 
@@ -137,7 +137,7 @@ impl CropDft {
         let (n, cols) = (self.n, self.crop.cols);
         let (folded, partial, support) = (&mut self.folded, &mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
-        fold(m, folded.all_mut(), n);
+        fold::<true>(m, Rows::contiguous(n, n), folded.all_mut());
         combine::<4, _>(partial.all_mut(), &self.inv_rows[..], folded.all(), n);
         // Inverse over v at the support columns, times the w-step scale:
         // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
@@ -150,61 +150,9 @@ impl CropDft {
         combine::<2, _>(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
         // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
         combine::<4, _>(folded.all_mut(), &self.fwd_rows[..], partial.all(), n);
-        unfold(folded.all(), out, n);
+        unfold(folded.all(), out, n, n);
     }
     }
-}
-
-/// The `n x n` spectrum `m` (rows u of `n` values) in the folded layout:
-/// `m_u + m_{n-u}` in the `c` rows (`m_u` alone at u = 0 and n/2) and
-/// `i (m_u - m_{n-u})` in the `s` rows.
-#[inline(always)]
-fn fold(m: (&[f32], &[f32]), out: (&mut [f32], &mut [f32]), n: usize) {
-    let pairs = (n - 1) / 2;
-    let (c_re, s_re) = out.0.split_at_mut((n - pairs) * n);
-    let (c_im, s_im) = out.1.split_at_mut((n - pairs) * n);
-    let row = |u: usize| (&m.0[u * n..][..n], &m.1[u * n..][..n]);
-    for u in unpaired(n) {
-        c_re[u * n..][..n].copy_from_slice(row(u).0);
-        c_im[u * n..][..n].copy_from_slice(row(u).1);
-    }
-    for u in 1..=pairs {
-        let ((ar, ai), (br, bi)) = (row(u), row(n - u));
-        let (cr, ci) = (&mut c_re[u * n..][..n], &mut c_im[u * n..][..n]);
-        let (sr, si) = (&mut s_re[(u - 1) * n..][..n], &mut s_im[(u - 1) * n..][..n]);
-        // i (a - b) = (b_im - a_im) + i (a_re - b_re).
-        butterfly(ar, br, cr, si);
-        butterfly(bi, ai, ci, sr);
-    }
-}
-
-/// The spectrum whose rows are `A_u + i B_u` at u and `A_u - i B_u` at
-/// `n - u`, from the sums `A` (`c` rows) and `B` (`s` rows) of the folded
-/// layout.
-#[inline(always)]
-fn unfold(ab: (&[f32], &[f32]), out: (&mut [f32], &mut [f32]), n: usize) {
-    let pairs = (n - 1) / 2;
-    let row = |t: usize| (&ab.0[t * n..][..n], &ab.1[t * n..][..n]);
-    for u in unpaired(n) {
-        out.0[u * n..][..n].copy_from_slice(row(u).0);
-        out.1[u * n..][..n].copy_from_slice(row(u).1);
-    }
-    for u in 1..=pairs {
-        let ((ar, ai), (br, bi)) = (row(u), row(n - pairs + u - 1));
-        let (lo_re, hi_re) = out.0.split_at_mut((n - u) * n);
-        let (lo_im, hi_im) = out.1.split_at_mut((n - u) * n);
-        let (ur, ui) = (&mut lo_re[u * n..][..n], &mut lo_im[u * n..][..n]);
-        let (mr, mi) = (&mut hi_re[..n], &mut hi_im[..n]);
-        // A + iB = (A_re - B_im) + i (A_im + B_re); A - iB the other way.
-        butterfly(ar, bi, mr, ur);
-        butterfly(ai, br, ui, mi);
-    }
-}
-
-/// The rows u that are their own partner `n - u` (mod n): 0, and n/2 for
-/// an even n.
-fn unpaired(n: usize) -> impl Iterator<Item = usize> {
-    [0].into_iter().chain(n.is_multiple_of(2).then_some(n / 2))
 }
 
 #[cfg(test)]
