@@ -9,6 +9,7 @@ use ibri_service::tracker::detect::{refine_peak, NewtonScratch};
 use ibri_service::tracker::features::fhog::Fhog;
 use ibri_service::tracker::fft::Fft2;
 use ibri_service::tracker::filter::{Admm, Crop};
+use ibri_service::tracker::real_dft::RealDft2;
 use ibri_service::tracker::sample::Sampler;
 use ibri_service::tracker::Frame;
 use rustfft::num_complex::Complex32;
@@ -44,12 +45,14 @@ fn fft(c: &mut Criterion) {
     for (n, _, _) in GRIDS {
         let mut fft = Fft2::new(n);
         let mut a = spectrum(&mut fft, n, 1);
-        let mut b = spectrum(&mut fft, n, 2);
         g.bench_function(BenchmarkId::new("forward", n), |bench| {
             bench.iter(|| fft.forward(&mut a))
         });
+        let (x, y, window) = (noise(n * n, 3), noise(n * n, 4), noise(n * n, 5));
+        let mut dft = RealDft2::new(n);
+        let mut out = vec![Complex32::default(); 2 * n * n];
         g.bench_function(BenchmarkId::new("real_pair", n), |bench| {
-            bench.iter(|| fft.forward_real_pair(&mut a, &mut b))
+            bench.iter(|| dft.forward_pair((&x, &y), &window, &mut out))
         });
     }
 }

@@ -1,5 +1,6 @@
 //! Square 2-D DFTs with plans made once and caller-owned scratch, in the
-//! spec's convention (unnormalised forward, 1/(N*N) inverse).
+//! spec's convention (unnormalised forward, 1/(N*N) inverse). The feature
+//! samples' forward transforms, the bulk of the work, are `real_dft`'s.
 
 use std::sync::Arc;
 
@@ -42,32 +43,6 @@ impl Fft2 {
     pub fn forward(&mut self, a: &mut [Complex32]) {
         let plan = self.forward.clone();
         self.both_axes(&*plan, a);
-    }
-
-    /// Forward DFTs of two real arrays (held in the real parts of `a` and
-    /// `b`) with one complex transform of `a + i b`, separated through the
-    /// symmetry of real spectra: `B[k] = (Z[k] - conj(Z[-k])) / 2i`,
-    /// `A = Z - i B`.
-    pub fn forward_real_pair(&mut self, a: &mut [Complex32], b: &mut [Complex32]) {
-        let n = self.n;
-        for (x, y) in a.iter_mut().zip(b.iter()) {
-            x.im = y.re;
-        }
-        self.forward(a);
-        let minus_half_i = Complex32::new(0.0, -0.5);
-        let neg = |k: usize| if k == 0 { 0 } else { n - k };
-        for u in 0..n {
-            let (row, mirror_row) = (&a[u * n..][..n], &a[neg(u) * n..][..n]);
-            let out = &mut b[u * n..][..n];
-            out[0] = (row[0] - mirror_row[0].conj()) * minus_half_i;
-            for v in 1..n {
-                out[v] = (row[v] - mirror_row[n - v].conj()) * minus_half_i;
-            }
-        }
-        let i = Complex32::new(0.0, 1.0);
-        for (x, y) in a.iter_mut().zip(b.iter()) {
-            *x -= i * y;
-        }
     }
 
     /// In-place inverse DFT of one `n x n` array, including the 1/(n*n).
@@ -120,25 +95,6 @@ mod tests {
             }
         }
         out
-    }
-
-    #[test]
-    fn a_real_pair_transforms_like_two_single_transforms() {
-        let n = 9;
-        let real = |k: f32| -> Vec<Complex32> {
-            (0..n * n)
-                .map(|i| Complex32::new((i as f32 * k).sin(), 0.0))
-                .collect()
-        };
-        let (mut a, mut b) = (real(0.37), real(1.3));
-        let (mut want_a, mut want_b) = (a.clone(), b.clone());
-        let mut fft = Fft2::new(n);
-        fft.forward(&mut want_a);
-        fft.forward(&mut want_b);
-        fft.forward_real_pair(&mut a, &mut b);
-        for (got, want) in a.iter().chain(&b).zip(want_a.iter().chain(&want_b)) {
-            assert!((got - want).norm() < 1e-4, "{got} vs {want}");
-        }
     }
 
     #[test]

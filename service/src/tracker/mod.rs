@@ -25,6 +25,7 @@ pub mod fft;
 pub mod filter;
 mod history;
 mod planes;
+pub mod real_dft;
 mod redetect;
 mod resize;
 pub mod sample;
@@ -33,7 +34,7 @@ mod scale;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use ndarray::{Array2, Array3, Zip};
+use ndarray::{Array2, Array3};
 use rustfft::num_complex::Complex32;
 use thiserror::Error;
 
@@ -48,6 +49,7 @@ use features::Extractor;
 use fft::Fft2;
 use filter::{Admm, Crop};
 use history::History;
+use real_dft::RealDft2;
 use redetect::{Candidate, Watch};
 use sample::Sampler;
 use scale::ScaleFilter;
@@ -152,6 +154,8 @@ pub struct Tracker {
     frame_index: u64,
     sampler: Sampler,
     extractor: Extractor,
+    /// The samples' transforms, and the other ones (label, history).
+    dft: RealDft2,
     fft: Fft2,
     patch: Vec<u8>,
     /// Feature maps of the latest sample, channels x n x n.
@@ -289,6 +293,7 @@ impl Tracker {
             frame_index: 1,
             sampler: Sampler::default(),
             extractor,
+            dft: RealDft2::new(n),
             fft,
             patch: Vec::new(),
             features: Array3::zeros((d, n, n)),
@@ -409,22 +414,14 @@ impl Tracker {
         );
         times.features += clock.elapsed();
         let clock = Instant::now();
-        for (mut spec, feat) in self.sample.outer_iter_mut().zip(self.features.outer_iter()) {
-            Zip::from(&mut spec)
-                .and(&feat)
-                .and(&self.window)
-                .for_each(|s, &f, &w| *s = Complex32::new(f * w, 0.0));
-        }
-        // Features are real: two channels per complex transform.
+        // Features are real: two channels per call.
         let t = g.n * g.n;
-        let mut pairs = flat_mut(&mut self.sample).chunks_exact_mut(2 * t);
-        for pair in &mut pairs {
-            let (a, b) = pair.split_at_mut(t);
-            self.fft.forward_real_pair(a, b);
-        }
-        let odd = pairs.into_remainder();
-        if !odd.is_empty() {
-            self.fft.forward(odd);
+        let features = flat(&self.features).chunks(2 * t);
+        for (pair, out) in features.zip(flat_mut(&mut self.sample).chunks_mut(2 * t)) {
+            let (a, b) = pair.split_at(t.min(pair.len()));
+            // A lone last channel goes in both places; only the first is kept.
+            let b = if b.is_empty() { a } else { b };
+            self.dft.forward_pair((a, b), flat(&self.window), out);
         }
         self.sample_at = Some((centre, csf));
         times.fft += clock.elapsed();
