@@ -16,6 +16,10 @@
 //! whose result is then the spectra's left halves in row-major order; the
 //! right halves follow by symmetry. This sums in another order than an
 //! FFT, so the results differ from rustfft's in the last bits.
+//!
+//! The products grow as `n^3` where an FFT grows as `n^2 log n`: on the
+//! presets' grids (38 to 50 cells a side) they are faster than rustfft
+//! (README, Speed), on a much larger grid they would not be.
 
 use rustfft::num_complex::{Complex32, Complex64};
 
@@ -42,8 +46,8 @@ pub struct RealDft2 {
     /// Scratch: the windowed arrays transposed; one sub-transform's folded
     /// rows; the sub-transforms' sums (radix blocks of `len` rows in the
     /// folded layout); the first axis's result (rows v, the first array's
-    /// then the second's); that transposed for the second axis (rows r by
-    /// sub-transform, the arrays side by side: `2 half` values); the
+    /// then the second's); that transposed for the second axis (rows r,
+    /// the arrays side by side: `2 half` values); the
     /// second axis's sub-spectra and its result (rows u).
     input: Planes,
     folded: Planes,
