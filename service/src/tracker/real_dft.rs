@@ -259,10 +259,9 @@ impl RealDft2 {
                 }
                 // v = half .. n from the mirror row's v = n - half down to 1.
                 let (re, im) = values((n - u) % n);
-                let (re, im) = (&re[1..=n - half], &im[1..=n - half]);
-                let last = n - half - 1;
                 for (j, z) in right.iter_mut().enumerate() {
-                    *z = Complex32::new(re[last - j], -im[last - j]);
+                    let v = n - half - j;
+                    *z = Complex32::new(re[v], -im[v]);
                 }
             }
         }
@@ -284,6 +283,12 @@ fn transposed_product(x: &[f32], window: &[f32], cols: usize, out: &mut [f32]) {
         // those `tiles_avx` requires (asserted above).
         return unsafe { tiles_avx(x, window, rows, cols, out) };
     }
+    elementwise(x, window, rows, cols, out);
+}
+
+/// [`transposed_product`] one element at a time.
+#[inline(always)]
+fn elementwise(x: &[f32], window: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
     for (c, to) in out.chunks_exact_mut(rows).enumerate() {
         for (r, t) in to.iter_mut().enumerate() {
             let w = window.get(r * cols + c).copied().unwrap_or(1.0);
@@ -294,8 +299,8 @@ fn transposed_product(x: &[f32], window: &[f32], cols: usize, out: &mut [f32]) {
 
 /// [`transposed_product`] by 8 x 8 tiles, the last of a row or column of
 /// tiles overlapping the one before when 8 does not divide its length (it
-/// writes the same values again). Requires `rows, cols >= 8`, `out` and a
-/// non-empty `window` as long as `x` (`rows x cols`).
+/// writes the same values again). Requires `rows, cols >= 8`, `x` of `rows
+/// x cols` values, `out` as long and `window` empty or as long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 unsafe fn tiles_avx(x: &[f32], window: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
@@ -431,6 +436,26 @@ mod tests {
                     let g = Complex64::new(g.re as f64, g.im as f64);
                     assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");
                 }
+            }
+        }
+    }
+
+    /// The AVX tiles move the same values as the element loop, with and
+    /// without a window, on sizes 8 does and does not divide.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_tiles_transpose_like_the_element_loop() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        for (rows, cols) in [(38, 38), (40, 38), (8, 8), (9, 8), (8, 13), (52, 50)] {
+            let x = noise(rows * cols, 0.37);
+            for window in [noise(rows * cols, 0.11), Vec::new()] {
+                let (mut want, mut got) = (vec![0.0; rows * cols], vec![1.0; rows * cols]);
+                elementwise(&x, &window, rows, cols, &mut want);
+                // SAFETY: the CPU has AVX (checked above); the sizes fit.
+                unsafe { tiles_avx(&x, &window, rows, cols, &mut got) };
+                assert_eq!(want, got, "{rows} x {cols}");
             }
         }
     }
