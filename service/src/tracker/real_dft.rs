@@ -310,20 +310,18 @@ unsafe fn tiles_avx(x: &[f32], window: &[f32], rows: usize, cols: usize, out: &m
         for c0 in starts(cols) {
             // Row i of the tile, its columns from `half` (0 or 4) in the
             // low 128 bits and row i + 4's in the high ones.
+            let at = |r: usize, half: usize| (r0 + r) * cols + c0 + half;
             let load = |i: usize, half: usize| {
-                let at = |r: usize| (r0 + r) * cols + c0 + half;
-                // SAFETY: r0 + 7 < rows and c0 + 7 < cols, so every read
-                // lies inside `x` (and `window`, as long).
+                let (lo, hi) = (at(i, half), at(i + 4, half));
+                // SAFETY: the CPU has AVX (this function requires it), and
+                // r0 + 7 < rows, c0 + 7 < cols keep the reads inside `x`
+                // (and `window`, as long).
                 unsafe {
-                    let pair = |v: &[f32]| {
-                        let lo = _mm_loadu_ps(v.as_ptr().add(at(i)));
-                        let hi = _mm_loadu_ps(v.as_ptr().add(at(i + 4)));
-                        _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1)
-                    };
+                    let values = row_halves(x, lo, hi);
                     if window.is_empty() {
-                        pair(x)
+                        values
                     } else {
-                        _mm256_mul_ps(pair(x), pair(window))
+                        _mm256_mul_ps(values, row_halves(window, lo, hi))
                     }
                 }
             };
@@ -352,6 +350,28 @@ unsafe fn tiles_avx(x: &[f32], window: &[f32], rows: usize, cols: usize, out: &m
                 }
             }
         }
+    }
+}
+
+/// `v[lo..lo + 4]` in the low 128 bits and `v[hi..hi + 4]` in the high
+/// ones, which must lie inside `v`. A function of its own with the target feature, so that the
+/// intrinsics are compiled with AVX whether or not the compiler lets
+/// closures inherit it (rustc does from 1.86; the workspace allows 1.85).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn row_halves(v: &[f32], lo: usize, hi: usize) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    // Checked by the caller's tile bounds (a check here cost 4 % of the
+    // transform).
+    debug_assert!(lo.max(hi) + 4 <= v.len());
+    // SAFETY: the caller keeps both reads inside `v`.
+    unsafe {
+        let (lo, hi) = (
+            _mm_loadu_ps(v.as_ptr().add(lo)),
+            _mm_loadu_ps(v.as_ptr().add(hi)),
+        );
+        _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1)
     }
 }
 
