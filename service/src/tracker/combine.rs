@@ -2,7 +2,10 @@
 //! features' forward transforms): linear combinations of rows and
 //! sum-and-difference passes, over arrays kept as separate real and
 //! imaginary planes. They are `#[inline(always)]`, so that each caller's
-//! AVX2 copy includes them (see `simd`).
+//! AVX2 copy includes them, and the products' multiply-adds are `M`'s (see
+//! `simd`).
+
+use super::simd::MulAdd;
 
 /// Where `len` rows of `width` values lie in an array: row k at `(first +
 /// k * step) * width`.
@@ -143,7 +146,7 @@ pub(crate) trait Coefficients: Copy {
     /// Row q of a matrix with `terms` columns.
     fn row(self, q: usize, terms: usize) -> Self;
     /// `sums += a_j x` for the coefficient `a_j` of a row.
-    fn add_term<const W: usize>(
+    fn add_term<M: MulAdd, const W: usize>(
         self,
         j: usize,
         x: (&[f32], &[f32]),
@@ -160,9 +163,9 @@ impl Coefficients for (&[f32], &[f32]) {
         (&self.0[q * terms..][..terms], &self.1[q * terms..][..terms])
     }
 
-    /// The complex product spelled out as `Complex32` computes it.
+    /// The complex product in `Complex32`'s order of operations.
     #[inline(always)]
-    fn add_term<const W: usize>(
+    fn add_term<M: MulAdd, const W: usize>(
         self,
         j: usize,
         (xr, xi): (&[f32], &[f32]),
@@ -170,8 +173,8 @@ impl Coefficients for (&[f32], &[f32]) {
     ) {
         let (ar, ai) = (self.0[j], self.1[j]);
         for l in 0..W {
-            sr[l] += ar * xr[l] - ai * xi[l];
-            si[l] += ar * xi[l] + ai * xr[l];
+            sr[l] = M::mul_add(ar, xr[l], M::mul_add(-ai, xi[l], sr[l]));
+            si[l] = M::mul_add(ar, xi[l], M::mul_add(ai, xr[l], si[l]));
         }
     }
 }
@@ -186,7 +189,7 @@ impl Coefficients for &[f32] {
     }
 
     #[inline(always)]
-    fn add_term<const W: usize>(
+    fn add_term<M: MulAdd, const W: usize>(
         self,
         j: usize,
         (xr, xi): (&[f32], &[f32]),
@@ -194,8 +197,8 @@ impl Coefficients for &[f32] {
     ) {
         let a = self[j];
         for l in 0..W {
-            sr[l] += a * xr[l];
-            si[l] += a * xi[l];
+            sr[l] = M::mul_add(a, xr[l], sr[l]);
+            si[l] = M::mul_add(a, xi[l], si[l]);
         }
     }
 }
@@ -205,7 +208,7 @@ impl Coefficients for &[f32] {
 /// `x`, summed in order of j. `R` output rows are computed together,
 /// sharing the loads of x and multiplying the independent sums.
 #[inline(always)]
-pub(crate) fn combine<const R: usize, A: Coefficients>(
+pub(crate) fn combine<const R: usize, M: MulAdd, A: Coefficients>(
     out: (&mut [f32], &mut [f32]),
     a: A,
     x: (&[f32], &[f32]),
@@ -223,10 +226,10 @@ pub(crate) fn combine<const R: usize, A: Coefficients>(
         // The last group has fewer rows when R does not divide them.
         let q0 = g * R;
         match o.0.len() / stride {
-            r if r == R => combine_width::<R, A>(o, a, q0, x, stride, terms),
-            3 => combine_width::<3, A>(o, a, q0, x, stride, terms),
-            2 => combine_width::<2, A>(o, a, q0, x, stride, terms),
-            _ => combine_width::<1, A>(o, a, q0, x, stride, terms),
+            r if r == R => combine_width::<R, M, A>(o, a, q0, x, stride, terms),
+            3 => combine_width::<3, M, A>(o, a, q0, x, stride, terms),
+            2 => combine_width::<2, M, A>(o, a, q0, x, stride, terms),
+            _ => combine_width::<1, M, A>(o, a, q0, x, stride, terms),
         }
     }
 }
@@ -237,7 +240,7 @@ pub(crate) fn combine<const R: usize, A: Coefficients>(
 /// number of blocks ends with a block overlapping the one before (its
 /// outputs are computed twice, the same way).
 #[inline(always)]
-fn combine_width<const R: usize, A: Coefficients>(
+fn combine_width<const R: usize, M: MulAdd, A: Coefficients>(
     out: (&mut [f32], &mut [f32]),
     a: A,
     q0: usize,
@@ -247,17 +250,17 @@ fn combine_width<const R: usize, A: Coefficients>(
 ) {
     let a: [A; R] = std::array::from_fn(|q| a.row(q0 + q, terms));
     if stride >= 8 {
-        combine_blocks::<8, R, A>(out, a, x, stride, terms);
+        combine_blocks::<8, R, M, A>(out, a, x, stride, terms);
     } else if stride >= 4 {
-        combine_blocks::<4, R, A>(out, a, x, stride, terms);
+        combine_blocks::<4, R, M, A>(out, a, x, stride, terms);
     } else if stride > 0 {
-        combine_blocks::<1, R, A>(out, a, x, stride, terms);
+        combine_blocks::<1, R, M, A>(out, a, x, stride, terms);
     }
 }
 
 /// [`combine_width`] in blocks of `W <= stride` columns.
 #[inline(always)]
-fn combine_blocks<const W: usize, const R: usize, A: Coefficients>(
+fn combine_blocks<const W: usize, const R: usize, M: MulAdd, A: Coefficients>(
     out: (&mut [f32], &mut [f32]),
     a: [A; R],
     x: (&[f32], &[f32]),
@@ -280,7 +283,7 @@ fn combine_blocks<const W: usize, const R: usize, A: Coefficients>(
         {
             let x = (&xr[k0..k0 + W], &xi[k0..k0 + W]);
             for q in 0..R {
-                a[q].add_term(j, x, (&mut sr[q], &mut si[q]));
+                a[q].add_term::<M, W>(j, x, (&mut sr[q], &mut si[q]));
             }
         }
         for q in 0..R {

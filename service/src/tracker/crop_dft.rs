@@ -24,6 +24,7 @@ use rustfft::num_complex::{Complex32, Complex64};
 use super::combine::{combine, fold, unfold, Rows};
 use super::filter::Crop;
 use super::planes::Planes;
+use super::simd::MulAdd;
 
 #[derive(Debug)]
 pub(crate) struct CropDft {
@@ -125,10 +126,10 @@ impl CropDft {
         }
     }
 
-    avx2_dispatch! {
     /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both in
-    /// the layout of [`Self::load`].
-    pub(crate) fn project / project_avx2 / project_any(
+    /// the layout of [`Self::load`]. Inlined into the ADMM's copies.
+    #[inline(always)]
+    pub(crate) fn project<M: MulAdd>(
         &mut self,
         m: (&[f32], &[f32]),
         scale: f32,
@@ -138,20 +139,24 @@ impl CropDft {
         let (folded, partial, support) = (&mut self.folded, &mut self.partial, &mut self.support);
         // Inverse over u, only for the support rows: partial[i][v].
         fold::<true>(m, Rows::contiguous(n, n), folded.all_mut());
-        combine::<4, _>(partial.all_mut(), &self.inv_rows[..], folded.all(), n);
+        combine::<4, M, _>(partial.all_mut(), &self.inv_rows[..], folded.all(), n);
         // Inverse over v at the support columns, times the w-step scale:
         // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
         let (re, im) = support.all_mut();
-        combine::<2, _>((&mut *re, &mut *im), partial.all(), self.inv_cols.all(), cols);
+        combine::<2, M, _>(
+            (&mut *re, &mut *im),
+            partial.all(),
+            self.inv_cols.all(),
+            cols,
+        );
         for v in re.iter_mut().chain(im.iter_mut()) {
             *v *= scale;
         }
         // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        combine::<2, _>(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
+        combine::<2, M, _>(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
         // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
-        combine::<4, _>(folded.all_mut(), &self.fwd_rows[..], partial.all(), n);
+        combine::<4, M, _>(folded.all_mut(), &self.fwd_rows[..], partial.all(), n);
         unfold(folded.all(), out, n, n);
-    }
     }
 }
 
@@ -159,8 +164,10 @@ impl CropDft {
 mod tests {
     use super::*;
     use crate::tracker::fft::Fft2;
+    use crate::tracker::simd::{Fused, Separate};
 
-    /// Against the plain definition: full inverse, crop, full forward.
+    /// Against the plain definition (full inverse, crop, full forward),
+    /// with multiply-adds fused and separate.
     #[test]
     fn matches_full_transforms_with_cropping() {
         for (n, fh, fw) in [
@@ -196,35 +203,18 @@ mod tests {
             let mut got = vec![Complex32::default(); n * n];
             let mut out = Planes::zeros(n * n);
             dft.load(&mut input, &m);
-            dft.project(input.all(), scale, out.all_mut());
-            dft.store(&out, &mut got);
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
-            for (g, w) in got.iter().zip(&want) {
-                assert!((g - w).norm() <= 1e-5 * norm, "n={n}: {g} vs {w}");
+            for fused in [false, true] {
+                if fused {
+                    dft.project::<Fused>(input.all(), scale, out.all_mut());
+                } else {
+                    dft.project::<Separate>(input.all(), scale, out.all_mut());
+                }
+                dft.store(&out, &mut got);
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g - w).norm() <= 1e-5 * norm, "n={n}, {fused}: {g} vs {w}");
+                }
             }
-        }
-    }
-
-    /// The AVX2 copy of `project` gives the baseline's bits.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_copy_projects_the_same_bits() {
-        use crate::tracker::simd::{bits, has_avx2};
-        if !has_avx2() {
-            return;
-        }
-        for (n, fh, fw) in [(38, 8, 6), (50, 6, 14), (13, 5, 7), (7, 1, 1)] {
-            let t = n * n;
-            let m = Planes::from_iter(
-                (0..t).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32 * 0.71).cos())),
-            );
-            let mut dft = CropDft::new(n, Crop::centred(n, fh, fw));
-            let (mut base, mut avx2) = (Planes::zeros(t), Planes::zeros(t));
-            dft.project_any(m.all(), 0.8, base.all_mut());
-            // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { dft.project_avx2(m.all(), 0.8, avx2.all_mut()) };
-            assert_eq!(bits(&base.re), bits(&avx2.re), "n={n}");
-            assert_eq!(bits(&base.im), bits(&avx2.im), "n={n}");
         }
     }
 }

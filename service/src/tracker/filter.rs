@@ -8,6 +8,7 @@ use super::crop_dft::CropDft;
 use super::fft::Fft2;
 use super::params::Params;
 use super::planes::Planes;
+use super::simd::MulAdd;
 
 /// The target-sized support of the filter (matrix P of the paper), centred
 /// in the `n x n` grid.
@@ -61,17 +62,18 @@ pub struct Admm {
     /// The learned filter (the last Q of the iterations), `channels x n x n`.
     pub q: Vec<Complex32>,
     x: Planes,
-    yhat: Planes,
     g: Planes,
     h: Planes,
     l: Planes,
-    /// The data term `yhat x / T + G x` per channel: the same in every
-    /// iteration, so computed in the first and read in the others.
-    data: Planes,
+    /// `k = yhat / T + G`: the data term `yhat x / T + G x` is `x k` for
+    /// every channel, so one array serves them all.
+    data_factor: Planes,
     sxx: Vec<f32>,
     slx: Planes,
     shx: Planes,
-    common: Planes,
+    /// `k` minus the Sherman-Morrison term shared by the channels: `Q = (x
+    /// q_factor - L + mu H) / mu`.
+    q_factor: Planes,
     /// One channel's Q and the w-step's input `mu Q + L`, reused by each
     /// channel in turn.
     qp: Planes,
@@ -88,15 +90,14 @@ impl Admm {
             channels,
             q: vec![Complex32::default(); all],
             x: Planes::zeros(all),
-            yhat: Planes::zeros(t),
             g: Planes::zeros(t),
             h: Planes::zeros(all),
             l: Planes::zeros(all),
-            data: Planes::zeros(all),
+            data_factor: Planes::zeros(t),
             sxx: vec![0.0; t],
             slx: Planes::zeros(t),
             shx: Planes::zeros(t),
-            common: Planes::zeros(t),
+            q_factor: Planes::zeros(t),
             qp: Planes::zeros(t),
             spatial: Planes::zeros(t),
             projection: CropDft::new(n, crop),
@@ -112,7 +113,7 @@ impl Admm {
     /// Trains the filter on the model spectrum `x` with label spectrum
     /// `yhat`, history term `g` and `c = 1 + sum gamma`; the result is in
     /// `self.q`.
-    pub fn train / train_avx2 / train_any(
+    pub fn train / train_avx2 / train_any<M>(
         &mut self,
         x: &[Complex32],
         yhat: &[Complex32],
@@ -122,12 +123,17 @@ impl Admm {
     ) {
         let t = self.n * self.n;
         let tf = t as f64;
+        let inv_t = (1.0 / tf) as f32;
         // The iterations are per frequency except for the projection, so
         // they run in the projection's layout (transposed for a support
         // taller than wide), converted once here and back at the end.
         self.projection.load(&mut self.x, x);
-        self.projection.load(&mut self.yhat, yhat);
+        self.projection.load(&mut self.data_factor, yhat);
         self.projection.load(&mut self.g, g);
+        let (kr, ki) = self.data_factor.all_mut();
+        for ((kr, ki), (&gr, &gi)) in kr.iter_mut().zip(ki).zip(self.g.re.iter().zip(&self.g.im)) {
+            (*kr, *ki) = (M::mul_add(*kr, inv_t, gr), M::mul_add(*ki, inv_t, gi));
+        }
         // L = H = 0 at the start: the first iteration does not read them
         // (it writes both), and their correlations with X are zero.
         self.slx.clear();
@@ -135,31 +141,30 @@ impl Admm {
         self.sxx.fill(0.0);
         for (xr, xi) in self.x.re.chunks_exact(t).zip(self.x.im.chunks_exact(t)) {
             for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
-                *s += r * r + i * i;
+                *s = M::mul_add(r, r, M::mul_add(i, i, *s));
             }
         }
-        let inv_t = (1.0 / tf) as f32;
         let mut mu = p.admm_mu0;
         for it in 0..p.admm_iterations {
             let muf = mu as f32;
             let b_add = (tf * mu / c) as f32;
-            self.common_term(t, muf, b_add, inv_t);
+            self.q_factor_step::<M>(t, muf, b_add);
             // The last Q is the filter: the w-step and multiplier update
             // after it would not change it.
             let last = it + 1 == p.admm_iterations;
             let w_scale = (tf / (mu * tf + p.admm_lambda)) as f32;
             if !last {
                 // Accumulated anew, channel by channel, for the next
-                // iteration's common term.
+                // iteration's Sherman-Morrison term.
                 self.slx.clear();
                 self.shx.clear();
             }
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
                 if it == 0 {
-                    self.channel_pass::<true>(r, muf, inv_t, w_scale, last);
+                    self.channel_pass::<M, true>(r, muf, w_scale, last);
                 } else {
-                    self.channel_pass::<false>(r, muf, inv_t, w_scale, last);
+                    self.channel_pass::<M, false>(r, muf, w_scale, last);
                 }
             }
             mu = (p.admm_beta * mu).min(p.admm_mu_max);
@@ -171,34 +176,28 @@ impl Admm {
     /// the `last` iteration, whose Q is the filter) the projection into H
     /// and the multiplier update. `FIRST`: the first iteration, L = H = 0.
     #[inline(always)]
-    fn channel_pass<const FIRST: bool>(
+    fn channel_pass<M: MulAdd, const FIRST: bool>(
         &mut self,
         r: std::ops::Range<usize>,
         muf: f32,
-        inv_t: f32,
         w_scale: f32,
         last: bool,
     ) {
-        self.q_step::<FIRST>(r.clone(), muf, inv_t);
+        self.q_step::<M, FIRST>(r.clone(), muf);
         if last {
             self.projection.store(&self.qp, &mut self.q[r]);
             return;
         }
         self.projection
-            .project(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
-        self.multiplier_step::<FIRST>(r, muf);
+            .project::<M>(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
+        self.multiplier_step::<M, FIRST>(r, muf);
     }
 
-    /// `(yhat Sxx / T + G Sxx - Slx + mu Shx) / B`, the Sherman-Morrison
-    /// term shared by the channels.
+    /// `k - (k Sxx - Slx + mu Shx) / B`: `k` minus the Sherman-Morrison term
+    /// shared by the channels.
     #[inline(always)]
-    fn common_term(&mut self, t: usize, muf: f32, b_add: f32, inv_t: f32) {
-        let (yr, yi, gr, gi) = (
-            &self.yhat.re[..t],
-            &self.yhat.im[..t],
-            &self.g.re[..t],
-            &self.g.im[..t],
-        );
+    fn q_factor_step<M: MulAdd>(&mut self, t: usize, muf: f32, b_add: f32) {
+        let (kr, ki) = (&self.data_factor.re[..t], &self.data_factor.im[..t]);
         let (slr, sli, shr, shi) = (
             &self.slx.re[..t],
             &self.slx.im[..t],
@@ -206,60 +205,43 @@ impl Admm {
             &self.shx.im[..t],
         );
         let sxx = &self.sxx[..t];
-        let (cr, ci) = (&mut self.common.re[..t], &mut self.common.im[..t]);
+        let (fr, fi) = (&mut self.q_factor.re[..t], &mut self.q_factor.im[..t]);
         for i in 0..t {
-            let s = sxx[i];
-            let b = s + b_add;
-            let k = s * inv_t;
-            cr[i] = (yr[i] * k + gr[i] * s - slr[i] + shr[i] * muf) / b;
-            ci[i] = (yi[i] * k + gi[i] * s - sli[i] + shi[i] * muf) / b;
+            let (s, b) = (sxx[i], sxx[i] + b_add);
+            let common_r = M::mul_add(kr[i], s, M::mul_add(shr[i], muf, -slr[i])) / b;
+            let common_i = M::mul_add(ki[i], s, M::mul_add(shi[i], muf, -sli[i])) / b;
+            (fr[i], fi[i]) = (kr[i] - common_r, ki[i] - common_i);
         }
     }
 
-    /// For the channel at `r`: `Q = (yhat x / T + G x - L + mu H - x
-    /// common) / mu` into `qp`, and the w-step's input `mu Q + L` into
-    /// `spatial`. `FIRST`: L = H = 0, not read (adding zeros could only
-    /// change the sign of a zero), and the data term is computed into
-    /// `data`; the later iterations read it there.
+    /// For the channel at `r`: the w-step's input `mu Q + L = x q_factor +
+    /// mu H` into `spatial` and `Q = (x q_factor - L + mu H) / mu` into
+    /// `qp`. `FIRST`: L = H = 0, not read.
     #[inline(always)]
-    fn q_step<const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32, inv_t: f32) {
+    fn q_step<M: MulAdd, const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32) {
         let t = r.len();
         let inv_mu = 1.0 / muf;
         // Every slice cut to `t` so that the loop runs without bounds checks.
-        let (yr, yi, gr, gi) = (
-            &self.yhat.re[..t],
-            &self.yhat.im[..t],
-            &self.g.re[..t],
-            &self.g.im[..t],
-        );
-        let (cr, ci) = (&self.common.re[..t], &self.common.im[..t]);
+        let (fr, fi) = (&self.q_factor.re[..t], &self.q_factor.im[..t]);
         let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
         let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
-        let (dr, di) = (&mut self.data.re[r.clone()], &mut self.data.im[r]);
+        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
         let (qr, qi) = (&mut self.qp.re[..t], &mut self.qp.im[..t]);
         let (sr, si) = (&mut self.spatial.re[..t], &mut self.spatial.im[..t]);
         for i in 0..t {
             let (x_r, x_i) = (xr[i], xi[i]);
-            let (v_r, v_i) = if FIRST {
-                let yx_r = (yr[i] * x_r - yi[i] * x_i) * inv_t;
-                let yx_i = (yr[i] * x_i + yi[i] * x_r) * inv_t;
-                let gx_r = gr[i] * x_r - gi[i] * x_i;
-                let gx_i = gr[i] * x_i + gi[i] * x_r;
-                let data = (yx_r + gx_r, yx_i + gx_i);
-                (dr[i], di[i]) = data;
-                data
+            let (mh_r, mh_i) = if FIRST {
+                (0.0, 0.0)
             } else {
-                (dr[i] - lr[i] + hr[i] * muf, di[i] - li[i] + hi[i] * muf)
+                (hr[i] * muf, hi[i] * muf)
             };
-            let xc_r = x_r * cr[i] - x_i * ci[i];
-            let xc_i = x_r * ci[i] + x_i * cr[i];
-            qr[i] = (v_r - xc_r) * inv_mu;
-            qi[i] = (v_i - xc_i) * inv_mu;
-            (sr[i], si[i]) = if FIRST {
-                (qr[i] * muf, qi[i] * muf)
+            let p_r = M::mul_add(x_r, fr[i], M::mul_add(-x_i, fi[i], mh_r));
+            let p_i = M::mul_add(x_r, fi[i], M::mul_add(x_i, fr[i], mh_i));
+            (sr[i], si[i]) = (p_r, p_i);
+            (qr[i], qi[i]) = if FIRST {
+                (p_r * inv_mu, p_i * inv_mu)
             } else {
-                (qr[i] * muf + lr[i], qi[i] * muf + li[i])
+                ((p_r - lr[i]) * inv_mu, (p_i - li[i]) * inv_mu)
             };
         }
     }
@@ -269,7 +251,11 @@ impl Admm {
     /// = sum_d conj(x_d) L_d` and `shx = sum_d conj(x_d) H_d` (summed in
     /// channel order).
     #[inline(always)]
-    fn multiplier_step<const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32) {
+    fn multiplier_step<M: MulAdd, const FIRST: bool>(
+        &mut self,
+        r: std::ops::Range<usize>,
+        muf: f32,
+    ) {
         let t = r.len();
         let (qr, qi) = (&self.qp.re[..t], &self.qp.im[..t]);
         let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
@@ -278,18 +264,17 @@ impl Admm {
         let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
         let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
         for i in 0..t {
-            let (dr, di) = ((qr[i] - hr[i]) * muf, (qi[i] - hi[i]) * muf);
-            (lr[i], li[i]) = if FIRST {
-                (dr, di)
-            } else {
-                (lr[i] + dr, li[i] + di)
-            };
-            // conj(x) * v, as Complex32 computes it.
-            let (ar, ai) = (xr[i], -xi[i]);
-            slr[i] += ar * lr[i] - ai * li[i];
-            sli[i] += ar * li[i] + ai * lr[i];
-            shr[i] += ar * hr[i] - ai * hi[i];
-            shi[i] += ar * hi[i] + ai * hr[i];
+            let (l0r, l0i) = if FIRST { (0.0, 0.0) } else { (lr[i], li[i]) };
+            (lr[i], li[i]) = (
+                M::mul_add(qr[i] - hr[i], muf, l0r),
+                M::mul_add(qi[i] - hi[i], muf, l0i),
+            );
+            // conj(x) v = (x_r v_r + x_i v_i) + i (x_r v_i - x_i v_r).
+            let (ar, ai) = (xr[i], xi[i]);
+            slr[i] = M::mul_add(ar, lr[i], M::mul_add(ai, li[i], slr[i]));
+            sli[i] = M::mul_add(ar, li[i], M::mul_add(-ai, lr[i], sli[i]));
+            shr[i] = M::mul_add(ar, hr[i], M::mul_add(ai, hi[i], shr[i]));
+            shi[i] = M::mul_add(ar, hi[i], M::mul_add(-ai, hr[i], shi[i]));
         }
     }
 }
@@ -360,12 +345,13 @@ mod tests {
         assert!(r[4] < 1e-3 * r[0], "residual {r:?}");
     }
 
-    /// The AVX2 copy of `train` learns the baseline's filter to the bit, for
+    /// The AVX2 copy of `train` learns the filter of the portable code with
+    /// fused multiply-adds to the bit, and the baseline's up to rounding, for
     /// a wide and a tall (transposed) support, with a history term.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn avx2_copy_trains_the_same_bits() {
-        use crate::tracker::simd::{has_avx2, noise_bytes};
+    fn avx2_copy_trains_as_the_portable_code_with_fused_multiply_adds() {
+        use crate::tracker::simd::{assert_close, bits, has_avx2, noise_bytes, Fused, Separate};
         if !has_avx2() {
             return;
         }
@@ -379,18 +365,17 @@ mod tests {
         };
         let (x, y, g) = (spectrum(d * t, 1), spectrum(t, 2), spectrum(t, 3));
         let p = presets::load("ibri-reference", &[]).unwrap();
+        let flat = |q: &[Complex32]| q.iter().flat_map(|v| [v.re, v.im]).collect::<Vec<_>>();
         for (fh, fw) in [(4, 6), (7, 3)] {
-            let (mut base, mut avx2) = (
-                Admm::new(n, d, Crop::centred(n, fh, fw)),
-                Admm::new(n, d, Crop::centred(n, fh, fw)),
-            );
-            base.train_any(&x, &y, &g, 1.726187307, &p);
-            // SAFETY: the CPU has AVX2 (checked above).
+            let [mut fused, mut separate, mut avx2] =
+                [(); 3].map(|_| Admm::new(n, d, Crop::centred(n, fh, fw)));
+            fused.train_any::<Fused>(&x, &y, &g, 1.726187307, &p);
+            separate.train_any::<Separate>(&x, &y, &g, 1.726187307, &p);
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
             unsafe { avx2.train_avx2(&x, &y, &g, 1.726187307, &p) };
-            let bits = |q: &[Complex32]| -> Vec<(u32, u32)> {
-                q.iter().map(|v| (v.re.to_bits(), v.im.to_bits())).collect()
-            };
-            assert_eq!(bits(&base.q), bits(&avx2.q), "support {fh} x {fw}");
+            let what = format!("support {fh} x {fw}");
+            assert_eq!(bits(&flat(&fused.q)), bits(&flat(&avx2.q)), "{what}");
+            assert_close(&flat(&avx2.q), &flat(&separate.q), 1e-4, &what);
         }
     }
 }

@@ -25,6 +25,7 @@ use rustfft::num_complex::{Complex32, Complex64};
 
 use super::combine::{combine, fold, unfold, Rows};
 use super::planes::Planes;
+use super::simd::MulAdd;
 
 #[derive(Debug)]
 pub struct RealDft2 {
@@ -104,7 +105,7 @@ impl RealDft2 {
     /// arrays, row-major, the product element-wise) into `out` (`n x n`
     /// interleaved, the first's then the second's), unnormalised as
     /// `Fft2::forward`. An `out` of one spectrum takes the first only.
-    pub fn forward_pair / forward_pair_avx2 / forward_pair_any(
+    pub fn forward_pair / forward_pair_avx2 / forward_pair_any<M>(
         &mut self,
         x: (&[f32], &[f32]),
         window: &[f32],
@@ -122,9 +123,9 @@ impl RealDft2 {
             let block = p * len * n..(p + 1) * len * n;
             let twiddles = (&self.cos[..], &self.sin[..]);
             let sums = self.sums.range_mut(block);
-            sub_dft(self.input.all(), rows, twiddles, self.folded.all_mut(), sums);
+            sub_dft::<M>(self.input.all(), rows, twiddles, self.folded.all_mut(), sums);
         }
-        self.first_radix_step();
+        self.first_radix_step::<M>();
         // Column r of `first` is row r of `columns`.
         transposed_product(&self.first.re, &[], n, &mut self.columns.re);
         transposed_product(&self.first.im, &[], n, &mut self.columns.im);
@@ -134,13 +135,13 @@ impl RealDft2 {
             let block = p * len * wide..(p + 1) * len * wide;
             let twiddles = (&self.cos[..], &self.sin[..]);
             let sums = self.sums.range_mut(block.clone());
-            sub_dft(self.columns.all(), rows, twiddles, self.folded.all_mut(), sums);
+            sub_dft::<M>(self.columns.all(), rows, twiddles, self.folded.all_mut(), sums);
             let sums = (&self.sums.re[block.clone()], &self.sums.im[block.clone()]);
             let spectra = if radix == 1 { &mut self.rows } else { &mut self.spectra };
             unfold(sums, spectra.range_mut(block), len, wide);
         }
         if radix == 2 {
-            self.second_radix_step();
+            self.second_radix_step::<M>();
         }
         self.write_out(out);
     }
@@ -150,7 +151,7 @@ impl RealDft2 {
     /// (the first array's, then the second's), from its sub-transforms'
     /// sums.
     #[inline(always)]
-    fn first_radix_step(&mut self) {
+    fn first_radix_step<M: MulAdd>(&mut self) {
         let (n, radix, len, half) = (self.n, self.radix, self.len, self.half);
         let pairs = (len - 1) / 2;
         let sums = &self.sums;
@@ -199,13 +200,13 @@ impl RealDft2 {
                     None => (&self.zeros[..], &self.zeros[..]),
                 };
                 for c in 0..n {
-                    // E_0 + w E_1, with Complex32's operations.
+                    // E_0 + w E_1.
                     let (xr, xi) = (xa[c], sign * ya[c]);
-                    ra[c] += w.re * xr - w.im * xi;
-                    ia[c] += w.re * xi + w.im * xr;
+                    ra[c] = M::mul_add(w.re, xr, M::mul_add(-w.im, xi, ra[c]));
+                    ia[c] = M::mul_add(w.re, xi, M::mul_add(w.im, xr, ia[c]));
                     let (xr, xi) = (xb[c], sign * yb[c]);
-                    rb[c] += w.re * xr - w.im * xi;
-                    ib[c] += w.re * xi + w.im * xr;
+                    rb[c] = M::mul_add(w.re, xr, M::mul_add(-w.im, xi, rb[c]));
+                    ib[c] = M::mul_add(w.re, xi, M::mul_add(w.im, xr, ib[c]));
                 }
             }
         }
@@ -214,7 +215,7 @@ impl RealDft2 {
     /// The second axis's radix-2 step: rows u and `u + len` of `self.rows`
     /// from the two sub-spectra's rows u.
     #[inline(always)]
-    fn second_radix_step(&mut self) {
+    fn second_radix_step<M: MulAdd>(&mut self) {
         let (len, wide) = (self.len, 2 * self.half);
         let (spectra, rows) = (&self.spectra, &mut self.rows);
         let (lo_re, hi_re) = rows.re.split_at_mut(len * wide);
@@ -228,8 +229,8 @@ impl RealDft2 {
             let (lr, li) = (&mut lo_re[row.clone()], &mut lo_im[row.clone()]);
             let (hr, hi) = (&mut hi_re[row.clone()], &mut hi_im[row]);
             for l in 0..wide {
-                // The same operations as Complex32's product.
-                let (tr, ti) = (w.re * or[l] - w.im * oi[l], w.re * oi[l] + w.im * or[l]);
+                let tr = M::mul_add(w.re, or[l], -(w.im * oi[l]));
+                let ti = M::mul_add(w.re, oi[l], w.im * or[l]);
                 (lr[l], hr[l]) = (er[l] + tr, er[l] - tr);
                 (li[l], hi[l]) = (ei[l] + ti, ei[l] - ti);
             }
@@ -380,7 +381,7 @@ unsafe fn row_halves(v: &[f32], lo: usize, hi: usize) -> std::arch::x86_64::__m2
 /// parts of a real input's spectrum, or `A`; `s` rows: the imaginary parts,
 /// or `B`, of `A + iB`, see `unfold`).
 #[inline(always)]
-fn sub_dft(
+fn sub_dft<M: MulAdd>(
     x: (&[f32], &[f32]),
     rows: Rows,
     (cos, sin): (&[f32], &[f32]),
@@ -395,14 +396,14 @@ fn sub_dft(
     let split = (len - pairs) * width;
     let (c_re, s_re) = sums.0.split_at_mut(split);
     let (c_im, s_im) = sums.1.split_at_mut(split);
-    combine::<4, _>(
+    combine::<4, M, _>(
         (c_re, c_im),
         cos,
         (&folded.0[..split], &folded.1[..split]),
         width,
     );
     if pairs > 0 {
-        combine::<4, _>(
+        combine::<4, M, _>(
             (s_re, s_im),
             sin,
             (&folded.0[split..], &folded.1[split..]),
@@ -480,11 +481,13 @@ mod tests {
         }
     }
 
-    /// The AVX2 copy gives the baseline's bits.
+    /// The AVX2 copy gives the bits of the portable code with fused
+    /// multiply-adds (`f32::mul_add`, a software `fmaf` there), and the
+    /// baseline's results up to rounding.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn avx2_copy_transforms_to_the_same_bits() {
-        use crate::tracker::simd::{bits, has_avx2};
+    fn avx2_copy_transforms_as_the_portable_code_with_fused_multiply_adds() {
+        use crate::tracker::simd::{assert_close, bits, has_avx2, Fused, Separate};
         if !has_avx2() {
             return;
         }
@@ -492,13 +495,15 @@ mod tests {
             let (a, b) = (noise(n * n, 0.37), noise(n * n, 1.3));
             let window = noise(n * n, 0.11);
             let mut dft = RealDft2::new(n);
-            let mut base = vec![Complex32::default(); 2 * n * n];
-            let mut avx2 = base.clone();
-            dft.forward_pair_any((&a, &b), &window, &mut base);
-            // SAFETY: the CPU has AVX2 (checked above).
+            let mut fused = vec![Complex32::default(); 2 * n * n];
+            let (mut separate, mut avx2) = (fused.clone(), fused.clone());
+            dft.forward_pair_any::<Fused>((&a, &b), &window, &mut fused);
+            dft.forward_pair_any::<Separate>((&a, &b), &window, &mut separate);
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
             unsafe { dft.forward_pair_avx2((&a, &b), &window, &mut avx2) };
             let flat = |v: &[Complex32]| v.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<_>>();
-            assert_eq!(bits(&flat(&base)), bits(&flat(&avx2)), "n={n}");
+            assert_eq!(bits(&flat(&fused)), bits(&flat(&avx2)), "n={n}");
+            assert_close(&flat(&avx2), &flat(&separate), 1e-6, &format!("n={n}"));
         }
     }
 }
