@@ -1,7 +1,9 @@
-//! The ADMM's projection onto the filter support, `H = DFT(s * P(IDFT(m)))`,
-//! computed as pruned DFTs: only the support's rows and columns of the
-//! spatial array are produced and read, as small matrix products against
-//! precomputed twiddles. With a support of `rows x cols` cells in an
+//! The ADMM's two transforms between spectra and the filter support: the
+//! support's values of an inverse DFT, and the forward DFT of an array that
+//! is zero outside the support (the projection `H = DFT(P(IDFT(m)))` is
+//! the one after the other). They are pruned DFTs: only the support's rows
+//! and columns of the spatial array are produced and read, as small matrix
+//! products against precomputed twiddles. With a support of `rows x cols` cells in an
 //! `n x n` grid this costs `2 rows n^2` real-by-complex and `2 rows cols n`
 //! complex multiply-adds instead of four full 2-D transforms, and is exact
 //! up to floating-point rounding. A support taller than wide is handled on
@@ -126,35 +128,40 @@ impl CropDft {
         }
     }
 
-    /// `out = DFT(scale * P(IDFT(m)))` for one `n x n` spectrum, both in
-    /// the layout of [`Self::load`]. Inlined into the ADMM's copies.
+    /// Values in the support, `rows x cols` in the layout of [`Self::load`].
+    pub(crate) fn support_len(&self) -> usize {
+        self.crop.rows * self.crop.cols
+    }
+
+    /// The support's values of `IDFT(m)` for one `n x n` spectrum `m` in
+    /// the layout of [`Self::load`]: row-major, `rows x cols`.
     #[inline(always)]
-    pub(crate) fn project<M: MulAdd>(
-        &mut self,
-        m: (&[f32], &[f32]),
-        scale: f32,
-        out: (&mut [f32], &mut [f32]),
-    ) {
+    pub(crate) fn inverse<M: MulAdd>(&mut self, m: (&[f32], &[f32])) -> (&[f32], &[f32]) {
         let (n, cols) = (self.n, self.crop.cols);
-        let (folded, partial, support) = (&mut self.folded, &mut self.partial, &mut self.support);
-        // Inverse over u, only for the support rows: partial[i][v].
+        let (folded, partial) = (&mut self.folded, &mut self.partial);
+        // Over u, only for the support rows: partial[i][v].
         fold::<true>(m, Rows::contiguous(n, n), folded.all_mut());
         combine::<4, M, _>(partial.all_mut(), &self.inv_rows[..], folded.all(), n);
-        // Inverse over v at the support columns, times the w-step scale:
-        // support[i][j] = scale sum_v partial[i][v] e^{+i v c_j}.
-        let (re, im) = support.all_mut();
-        combine::<2, M, _>(
-            (&mut *re, &mut *im),
-            partial.all(),
-            self.inv_cols.all(),
-            cols,
-        );
-        for v in re.iter_mut().chain(im.iter_mut()) {
-            *v *= scale;
-        }
-        // Forward over c: partial[i][v] = sum_j support[i][j] e^{-i v c_j}.
-        combine::<2, M, _>(partial.all_mut(), support.all(), self.fwd_cols.all(), n);
-        // Forward over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
+        // Over v at the support columns: sum_v partial[i][v] e^{+i v c_j}.
+        let support = self.support.all_mut();
+        combine::<2, M, _>(support, partial.all(), self.inv_cols.all(), cols);
+        self.support.all()
+    }
+
+    /// `out = DFT(s)` of the `n x n` array that is `s` (from
+    /// [`Self::inverse`]'s layout) on the support and 0 elsewhere, in the
+    /// layout of [`Self::load`].
+    #[inline(always)]
+    pub(crate) fn forward<M: MulAdd>(
+        &mut self,
+        s: (&[f32], &[f32]),
+        out: (&mut [f32], &mut [f32]),
+    ) {
+        let n = self.n;
+        let (folded, partial) = (&mut self.folded, &mut self.partial);
+        // Over c: partial[i][v] = sum_j s[i][j] e^{-i v c_j}.
+        combine::<2, M, _>(partial.all_mut(), s, self.fwd_cols.all(), n);
+        // Over r: out[u][v] = sum_i e^{-i u r_i} partial[i][v].
         combine::<4, M, _>(folded.all_mut(), &self.fwd_rows[..], partial.all(), n);
         unfold(folded.all(), out, n, n);
     }
@@ -166,8 +173,25 @@ mod tests {
     use crate::tracker::fft::Fft2;
     use crate::tracker::simd::{Fused, Separate};
 
-    /// Against the plain definition (full inverse, crop, full forward),
-    /// with multiply-adds fused and separate.
+    /// `out = DFT(scale P(IDFT(m)))`.
+    fn project<M: MulAdd>(
+        dft: &mut CropDft,
+        m: (&[f32], &[f32]),
+        scale: f32,
+        out: (&mut [f32], &mut [f32]),
+    ) {
+        let (re, im) = dft.inverse::<M>(m);
+        let scaled = Planes {
+            re: re.iter().map(|v| v * scale).collect(),
+            im: im.iter().map(|v| v * scale).collect(),
+        };
+        assert_eq!(scaled.re.len(), dft.support_len());
+        dft.forward::<M>(scaled.all(), out);
+    }
+
+    /// The inverse then the forward transform against the plain definition
+    /// (full inverse, crop, full forward), with multiply-adds fused and
+    /// separate.
     #[test]
     fn matches_full_transforms_with_cropping() {
         for (n, fh, fw) in [
@@ -206,9 +230,9 @@ mod tests {
             let norm = want.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
             for fused in [false, true] {
                 if fused {
-                    dft.project::<Fused>(input.all(), scale, out.all_mut());
+                    project::<Fused>(&mut dft, input.all(), scale, out.all_mut());
                 } else {
-                    dft.project::<Separate>(input.all(), scale, out.all_mut());
+                    project::<Separate>(&mut dft, input.all(), scale, out.all_mut());
                 }
                 dft.store(&out, &mut got);
                 for (g, w) in got.iter().zip(&want) {

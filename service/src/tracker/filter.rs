@@ -51,10 +51,28 @@ impl Crop {
 
 /// ADMM state and buffers, sized once per tracker. The iterations run on
 /// [`Planes`]; the inputs and the filter are interleaved like every other
-/// spectrum of the tracker. Each iteration is one pass over the channels
-/// that does every per-channel step on one channel before the next, so the
-/// working set of a pass is one channel's arrays (a few tens of KiB) rather
-/// than all of them (MiBs for 42 channels).
+/// spectrum of the tracker.
+///
+/// The iterations of spec 8.4 are rewritten so that no spectrum but the
+/// model's is carried from one iteration to the next. With `k = yhat / T +
+/// G`, the Sherman-Morrison term `c` and `f = k - c`, iteration i's steps
+/// are, per channel, `p = x f + mu H` (the w-step's input `mu Q + L`),
+/// `Q = (p - L) / mu`, `H' = DFT(P(w IDFT(p)))` and `L' = L + mu (Q - H')`,
+/// which is `p - mu H'`. So
+/// - the w-step needs only the support of `IDFT(p)`, which is that of
+///   `IDFT(x f)` plus `mu h`, `h` being the support's values of the last
+///   H (H is their DFT, so its inverse is exactly them);
+/// - the next iteration (penalty `mu'`) reads L and H only as
+///   `E = mu' H' - L' = DFT(P((mu' + mu) h' - mu h)) - x f`: in the
+///   correlation `sum_d conj(x_d) E_d` of its Sherman-Morrison term and, in
+///   the last iteration, in `Q = (x f + E) / mu`.
+///
+/// An iteration is then one pass over the channels, each one transformed
+/// to its support and back, that reads the model and keeps per channel only
+/// the support's values (a few hundred bytes); E is kept for the last
+/// iteration only. The plain iterations stream five spectra per channel
+/// from memory in each pass (Q, H, L and their inputs: MiBs for 42
+/// channels), and were bound by that.
 #[derive(Debug)]
 pub struct Admm {
     n: usize,
@@ -63,21 +81,23 @@ pub struct Admm {
     pub q: Vec<Complex32>,
     x: Planes,
     g: Planes,
-    h: Planes,
-    l: Planes,
     /// `k = yhat / T + G`: the data term `yhat x / T + G x` is `x k` for
     /// every channel, so one array serves them all.
     data_factor: Planes,
     sxx: Vec<f32>,
-    slx: Planes,
-    shx: Planes,
-    /// `k` minus the Sherman-Morrison term shared by the channels: `Q = (x
-    /// q_factor - L + mu H) / mu`.
+    /// `sum_d conj(x_d) E_d` of the last iteration.
+    sxe: Planes,
+    /// `f = k - c`, c the Sherman-Morrison term shared by the channels.
     q_factor: Planes,
-    /// One channel's Q and the w-step's input `mu Q + L`, reused by each
-    /// channel in turn.
-    qp: Planes,
-    spatial: Planes,
+    /// E of the iteration before the last, `channels x n x n`.
+    e: Planes,
+    /// The support's values of the last H per channel, `channels x rows x
+    /// cols`, and one channel's `(mu' + mu) h' - mu h`.
+    h: Planes,
+    combined: Planes,
+    /// One channel's `x f`, and the DFT of its `combined`.
+    xf: Planes,
+    spectrum: Planes,
     projection: CropDft,
 }
 
@@ -85,22 +105,24 @@ impl Admm {
     pub fn new(n: usize, channels: usize, crop: Crop) -> Admm {
         let t = n * n;
         let all = channels * t;
+        let projection = CropDft::new(n, crop);
+        let support = projection.support_len();
         Admm {
             n,
             channels,
             q: vec![Complex32::default(); all],
             x: Planes::zeros(all),
             g: Planes::zeros(t),
-            h: Planes::zeros(all),
-            l: Planes::zeros(all),
             data_factor: Planes::zeros(t),
             sxx: vec![0.0; t],
-            slx: Planes::zeros(t),
-            shx: Planes::zeros(t),
+            sxe: Planes::zeros(t),
             q_factor: Planes::zeros(t),
-            qp: Planes::zeros(t),
-            spatial: Planes::zeros(t),
-            projection: CropDft::new(n, crop),
+            e: Planes::zeros(all),
+            h: Planes::zeros(channels * support),
+            combined: Planes::zeros(support),
+            xf: Planes::zeros(t),
+            spectrum: Planes::zeros(t),
+            projection,
         }
     }
 
@@ -124,9 +146,9 @@ impl Admm {
         let t = self.n * self.n;
         let tf = t as f64;
         let inv_t = (1.0 / tf) as f32;
-        // The iterations are per frequency except for the projection, so
-        // they run in the projection's layout (transposed for a support
-        // taller than wide), converted once here and back at the end.
+        // The iterations are per frequency except for the transforms to the
+        // support, so they run in those transforms' layout (transposed for a
+        // support taller than wide), converted once here and back at the end.
         self.projection.load(&mut self.x, x);
         self.projection.load(&mut self.data_factor, yhat);
         self.projection.load(&mut self.g, g);
@@ -134,155 +156,158 @@ impl Admm {
         for ((kr, ki), (&gr, &gi)) in kr.iter_mut().zip(ki).zip(self.g.re.iter().zip(&self.g.im)) {
             (*kr, *ki) = (M::mul_add(*kr, inv_t, gr), M::mul_add(*ki, inv_t, gi));
         }
-        // L = H = 0 at the start: the first iteration does not read them
-        // (it writes both), and their correlations with X are zero.
-        self.slx.clear();
-        self.shx.clear();
         self.sxx.fill(0.0);
         for (xr, xi) in self.x.re.chunks_exact(t).zip(self.x.im.chunks_exact(t)) {
             for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
                 *s = M::mul_add(r, r, M::mul_add(i, i, *s));
             }
         }
+        // L = H = 0 before the first iteration.
+        self.sxe.clear();
+        let support = self.projection.support_len();
         let mut mu = p.admm_mu0;
         for it in 0..p.admm_iterations {
-            let muf = mu as f32;
             let b_add = (tf * mu / c) as f32;
-            self.q_factor_step::<M>(t, muf, b_add);
-            // The last Q is the filter: the w-step and multiplier update
-            // after it would not change it.
-            let last = it + 1 == p.admm_iterations;
-            let w_scale = (tf / (mu * tf + p.admm_lambda)) as f32;
-            if !last {
-                // Accumulated anew, channel by channel, for the next
-                // iteration's Sherman-Morrison term.
-                self.slx.clear();
-                self.shx.clear();
+            self.q_factor_step::<M>(t, b_add);
+            let next_mu = (p.admm_beta * mu).min(p.admm_mu_max);
+            if it + 1 == p.admm_iterations {
+                // The last Q is the filter.
+                let e_read = it > 0;
+                for d in 0..self.channels {
+                    self.filter_step::<M>(d * t..(d + 1) * t, mu as f32, e_read);
+                }
+                break;
             }
+            let step = Step {
+                mu: mu as f32,
+                next_mu: next_mu as f32,
+                w: (tf / (mu * tf + p.admm_lambda)) as f32,
+                keep_e: it + 2 == p.admm_iterations,
+            };
+            self.sxe.clear();
             for d in 0..self.channels {
-                let r = d * t..(d + 1) * t;
+                let (r, h) = (d * t..(d + 1) * t, d * support..(d + 1) * support);
                 if it == 0 {
-                    self.channel_pass::<M, true>(r, muf, w_scale, last);
+                    self.channel_pass::<M, true>(r, h, step);
                 } else {
-                    self.channel_pass::<M, false>(r, muf, w_scale, last);
+                    self.channel_pass::<M, false>(r, h, step);
                 }
             }
-            mu = (p.admm_beta * mu).min(p.admm_mu_max);
+            mu = next_mu;
         }
     }
     }
 
-    /// One iteration's steps for the channel at `r`: Q, then (unless it is
-    /// the `last` iteration, whose Q is the filter) the projection into H
-    /// and the multiplier update. `FIRST`: the first iteration, L = H = 0.
+    /// `f = k - (k Sxx + sum_d conj(x_d) E_d) / B`, B = Sxx + `b_add`.
     #[inline(always)]
-    fn channel_pass<M: MulAdd, const FIRST: bool>(
-        &mut self,
-        r: std::ops::Range<usize>,
-        muf: f32,
-        w_scale: f32,
-        last: bool,
-    ) {
-        self.q_step::<M, FIRST>(r.clone(), muf);
-        if last {
-            self.projection.store(&self.qp, &mut self.q[r]);
-            return;
-        }
-        self.projection
-            .project::<M>(self.spatial.all(), w_scale, self.h.range_mut(r.clone()));
-        self.multiplier_step::<M, FIRST>(r, muf);
-    }
-
-    /// `k - (k Sxx - Slx + mu Shx) / B`: `k` minus the Sherman-Morrison term
-    /// shared by the channels.
-    #[inline(always)]
-    fn q_factor_step<M: MulAdd>(&mut self, t: usize, muf: f32, b_add: f32) {
+    fn q_factor_step<M: MulAdd>(&mut self, t: usize, b_add: f32) {
         let (kr, ki) = (&self.data_factor.re[..t], &self.data_factor.im[..t]);
-        let (slr, sli, shr, shi) = (
-            &self.slx.re[..t],
-            &self.slx.im[..t],
-            &self.shx.re[..t],
-            &self.shx.im[..t],
-        );
+        let (er, ei) = (&self.sxe.re[..t], &self.sxe.im[..t]);
         let sxx = &self.sxx[..t];
         let (fr, fi) = (&mut self.q_factor.re[..t], &mut self.q_factor.im[..t]);
         for i in 0..t {
             let (s, b) = (sxx[i], sxx[i] + b_add);
-            let common_r = M::mul_add(kr[i], s, M::mul_add(shr[i], muf, -slr[i])) / b;
-            let common_i = M::mul_add(ki[i], s, M::mul_add(shi[i], muf, -sli[i])) / b;
+            let common_r = M::mul_add(kr[i], s, er[i]) / b;
+            let common_i = M::mul_add(ki[i], s, ei[i]) / b;
             (fr[i], fi[i]) = (kr[i] - common_r, ki[i] - common_i);
         }
     }
 
-    /// For the channel at `r`: the w-step's input `mu Q + L = x q_factor +
-    /// mu H` into `spatial` and `Q = (x q_factor - L + mu H) / mu` into
-    /// `qp`. `FIRST`: L = H = 0, not read.
+    /// `x f` for the channel at `r` into `self.xf`.
     #[inline(always)]
-    fn q_step<M: MulAdd, const FIRST: bool>(&mut self, r: std::ops::Range<usize>, muf: f32) {
+    fn data_step<M: MulAdd>(&mut self, r: std::ops::Range<usize>) {
         let t = r.len();
-        let inv_mu = 1.0 / muf;
-        // Every slice cut to `t` so that the loop runs without bounds checks.
         let (fr, fi) = (&self.q_factor.re[..t], &self.q_factor.im[..t]);
-        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
-        let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r]);
-        let (qr, qi) = (&mut self.qp.re[..t], &mut self.qp.im[..t]);
-        let (sr, si) = (&mut self.spatial.re[..t], &mut self.spatial.im[..t]);
+        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r]);
+        let (pr, pi) = (&mut self.xf.re[..t], &mut self.xf.im[..t]);
         for i in 0..t {
-            let (x_r, x_i) = (xr[i], xi[i]);
-            let (mh_r, mh_i) = if FIRST {
-                (0.0, 0.0)
-            } else {
-                (hr[i] * muf, hi[i] * muf)
-            };
-            let p_r = M::mul_add(x_r, fr[i], M::mul_add(-x_i, fi[i], mh_r));
-            let p_i = M::mul_add(x_r, fi[i], M::mul_add(x_i, fr[i], mh_i));
-            (sr[i], si[i]) = (p_r, p_i);
-            (qr[i], qi[i]) = if FIRST {
-                (p_r * inv_mu, p_i * inv_mu)
-            } else {
-                ((p_r - lr[i]) * inv_mu, (p_i - li[i]) * inv_mu)
-            };
+            pr[i] = M::mul_add(xr[i], fr[i], -(xi[i] * fi[i]));
+            pi[i] = M::mul_add(xr[i], fi[i], xi[i] * fr[i]);
         }
     }
 
-    /// For the channel at `r`, after its projection: `L += mu (Q - H)`
-    /// (`FIRST`: L was 0 and is written, not read), then its terms of `slx
-    /// = sum_d conj(x_d) L_d` and `shx = sum_d conj(x_d) H_d` (summed in
-    /// channel order).
+    /// One iteration but the last for the channel at `r` (its support
+    /// values at `h`): the w-step, then its E and E's term of the next
+    /// Sherman-Morrison correlation. `FIRST`: H = 0, not read.
     #[inline(always)]
-    fn multiplier_step<M: MulAdd, const FIRST: bool>(
+    fn channel_pass<M: MulAdd, const FIRST: bool>(
         &mut self,
         r: std::ops::Range<usize>,
-        muf: f32,
+        h: std::ops::Range<usize>,
+        step: Step,
     ) {
+        self.data_step::<M>(r.clone());
+        let (ar, ai) = self.projection.inverse::<M>(self.xf.all());
+        let (hr, hi) = self.h.range_mut(h);
+        let (cr, ci) = self.combined.all_mut();
+        let both = step.next_mu + step.mu;
+        for j in 0..ar.len() {
+            let (old_r, old_i) = if FIRST { (0.0, 0.0) } else { (hr[j], hi[j]) };
+            let new_r = M::mul_add(step.mu, old_r, ar[j]) * step.w;
+            let new_i = M::mul_add(step.mu, old_i, ai[j]) * step.w;
+            cr[j] = M::mul_add(both, new_r, -(step.mu * old_r));
+            ci[j] = M::mul_add(both, new_i, -(step.mu * old_i));
+            (hr[j], hi[j]) = (new_r, new_i);
+        }
+        self.projection
+            .forward::<M>(self.combined.all(), self.spectrum.all_mut());
         let t = r.len();
-        let (qr, qi) = (&self.qp.re[..t], &self.qp.im[..t]);
+        let (pr, pi) = (&self.xf.re[..t], &self.xf.im[..t]);
         let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
-        let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
-        let (lr, li) = (&mut self.l.re[r.clone()], &mut self.l.im[r]);
-        let (slr, sli) = (&mut self.slx.re[..t], &mut self.slx.im[..t]);
-        let (shr, shi) = (&mut self.shx.re[..t], &mut self.shx.im[..t]);
+        let (er, ei) = self.spectrum.all_mut();
+        let (er, ei) = (&mut er[..t], &mut ei[..t]);
+        let (sr, si) = (&mut self.sxe.re[..t], &mut self.sxe.im[..t]);
         for i in 0..t {
-            let (l0r, l0i) = if FIRST { (0.0, 0.0) } else { (lr[i], li[i]) };
-            (lr[i], li[i]) = (
-                M::mul_add(qr[i] - hr[i], muf, l0r),
-                M::mul_add(qi[i] - hi[i], muf, l0i),
-            );
-            // conj(x) v = (x_r v_r + x_i v_i) + i (x_r v_i - x_i v_r).
-            let (ar, ai) = (xr[i], xi[i]);
-            slr[i] = M::mul_add(ar, lr[i], M::mul_add(ai, li[i], slr[i]));
-            sli[i] = M::mul_add(ar, li[i], M::mul_add(-ai, lr[i], sli[i]));
-            shr[i] = M::mul_add(ar, hr[i], M::mul_add(ai, hi[i], shr[i]));
-            shi[i] = M::mul_add(ar, hi[i], M::mul_add(-ai, hr[i], shi[i]));
+            (er[i], ei[i]) = (er[i] - pr[i], ei[i] - pi[i]);
+            // conj(x) E = (x_r E_r + x_i E_i) + i (x_r E_i - x_i E_r).
+            sr[i] = M::mul_add(xr[i], er[i], M::mul_add(xi[i], ei[i], sr[i]));
+            si[i] = M::mul_add(xr[i], ei[i], M::mul_add(-xi[i], er[i], si[i]));
+        }
+        if step.keep_e {
+            let (kr, ki) = self.e.range_mut(r);
+            kr.copy_from_slice(er);
+            ki.copy_from_slice(ei);
         }
     }
+
+    /// The last iteration's `Q = (x f + E) / mu` for the channel at `r`
+    /// into `self.q` (E = 0 unless `e_read`: a single iteration).
+    #[inline(always)]
+    fn filter_step<M: MulAdd>(&mut self, r: std::ops::Range<usize>, muf: f32, e_read: bool) {
+        self.data_step::<M>(r.clone());
+        let t = r.len();
+        let inv_mu = 1.0 / muf;
+        let (pr, pi) = self.xf.all_mut();
+        let (pr, pi) = (&mut pr[..t], &mut pi[..t]);
+        if e_read {
+            let (er, ei) = (&self.e.re[r.clone()], &self.e.im[r.clone()]);
+            for i in 0..t {
+                (pr[i], pi[i]) = ((pr[i] + er[i]) * inv_mu, (pi[i] + ei[i]) * inv_mu);
+            }
+        } else {
+            for i in 0..t {
+                (pr[i], pi[i]) = (pr[i] * inv_mu, pi[i] * inv_mu);
+            }
+        }
+        self.projection.store(&self.xf, &mut self.q[r]);
+    }
+}
+
+/// The constants of one iteration but the last: its penalty `mu`, the
+/// next one's, the w-step's scale and whether its E is kept for the last.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    mu: f32,
+    next_mu: f32,
+    w: f32,
+    keep_e: bool,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::presets;
+    use rustfft::num_complex::Complex64;
 
     /// The ADMM objective the iterations minimise (spec 8.4, the augmented
     /// Lagrangian's primal part): data term with label and history plus the
@@ -345,25 +370,153 @@ mod tests {
         assert!(r[4] < 1e-3 * r[0], "residual {r:?}");
     }
 
+    /// Complex values with parts in [-2, 2).
+    fn noise_spectrum(len: usize, seed: u32) -> Vec<Complex32> {
+        let b = crate::tracker::simd::noise_bytes(2 * len, seed);
+        b.chunks_exact(2)
+            .map(|p| Complex32::new(p[0] as f32 / 64.0 - 2.0, p[1] as f32 / 64.0 - 2.0))
+            .collect()
+    }
+
+    /// Spec 8.4 step by step, with full transforms, in f64.
+    fn plain_admm(
+        n: usize,
+        crop: Crop,
+        x: &[Complex32],
+        y: &[Complex32],
+        g: &[Complex32],
+        c: f64,
+        p: &Params,
+    ) -> Vec<Complex64> {
+        let t = n * n;
+        let tf = t as f64;
+        let z = |v: Complex32| Complex64::new(v.re as f64, v.im as f64);
+        let (x, y, g): (Vec<_>, Vec<_>, Vec<_>) = (
+            x.iter().map(|&v| z(v)).collect(),
+            y.iter().map(|&v| z(v)).collect(),
+            g.iter().map(|&v| z(v)).collect(),
+        );
+        let d = x.len() / t;
+        let mut planner = rustfft::FftPlanner::<f64>::new();
+        let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+        let dft2 = |a: &mut Vec<Complex64>, plan: &dyn rustfft::Fft<f64>| {
+            for row in a.chunks_exact_mut(n) {
+                plan.process(row);
+            }
+            let mut tr = vec![Complex64::default(); t];
+            for r in 0..n {
+                for col in 0..n {
+                    tr[col * n + r] = a[r * n + col];
+                }
+            }
+            for row in tr.chunks_exact_mut(n) {
+                plan.process(row);
+            }
+            for r in 0..n {
+                for col in 0..n {
+                    a[r * n + col] = tr[col * n + r];
+                }
+            }
+        };
+        let sxx: Vec<f64> = (0..t)
+            .map(|i| (0..d).map(|k| x[k * t + i].norm_sqr()).sum())
+            .collect();
+        let (mut q, mut h, mut l) = (
+            vec![Complex64::default(); d * t],
+            vec![Complex64::default(); d * t],
+            vec![Complex64::default(); d * t],
+        );
+        let mut mu = p.admm_mu0;
+        for _ in 0..p.admm_iterations {
+            for i in 0..t {
+                let b = sxx[i] + tf * mu / c;
+                let (mut slx, mut shx) = (Complex64::default(), Complex64::default());
+                for k in 0..d {
+                    slx += x[k * t + i].conj() * l[k * t + i];
+                    shx += x[k * t + i].conj() * h[k * t + i];
+                }
+                let common = (y[i] * sxx[i] / tf + g[i] * sxx[i] - slx + shx * mu) / b;
+                for k in 0..d {
+                    let j = k * t + i;
+                    let v = y[i] * x[j] / tf + g[i] * x[j] - l[j] + h[j] * mu;
+                    q[j] = (v - x[j] * common) / mu;
+                }
+            }
+            for k in 0..d {
+                let r = k * t..(k + 1) * t;
+                let mut s: Vec<Complex64> = (r.clone()).map(|j| q[j] * mu + l[j]).collect();
+                dft2(&mut s, &*inv);
+                let w = tf / (mu * tf + p.admm_lambda) / tf;
+                for rr in 0..n {
+                    for col in 0..n {
+                        s[rr * n + col] *= if crop.contains(rr, col) { w } else { 0.0 };
+                    }
+                }
+                dft2(&mut s, &*fwd);
+                h[r.clone()].copy_from_slice(&s);
+                for j in r {
+                    l[j] += (q[j] - h[j]) * mu;
+                }
+            }
+            mu = (p.admm_beta * mu).min(p.admm_mu_max);
+        }
+        q
+    }
+
+    /// The rewritten iterations learn the filter of the plain ones, for a
+    /// wide and a tall support, one to five iterations, with a history term
+    /// that is not Hermitian (the reference code's spatial maps).
+    #[test]
+    fn trains_the_filter_of_the_plain_iterations() {
+        let (n, d) = (13, 4);
+        let t = n * n;
+        let (x, y) = (noise_spectrum(d * t, 4), noise_spectrum(t, 5));
+        let g: Vec<Complex32> = noise_spectrum(t, 6)
+            .iter()
+            .map(|v| Complex32::new(v.re, 0.0))
+            .collect();
+        let base = presets::load("ibri-reference", &[]).unwrap();
+        for (fh, fw) in [(4, 6), (7, 3)] {
+            let crop = Crop::centred(n, fh, fw);
+            for iters in 1..=5 {
+                let p = Params {
+                    admm_iterations: iters,
+                    ..base.clone()
+                };
+                let want = plain_admm(n, crop, &x, &y, &g, 1.726187307, &p);
+                let mut admm = Admm::new(n, d, crop);
+                admm.train(&x, &y, &g, 1.726187307, &p);
+                let scale = want.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+                for (got, want) in admm.q.iter().zip(&want) {
+                    let err = ((got.re as f64 - want.re).powi(2)
+                        + (got.im as f64 - want.im).powi(2))
+                    .sqrt();
+                    assert!(
+                        err <= 1e-5 * scale,
+                        "{fh} x {fw}, {iters} iterations: {got} against {want}"
+                    );
+                }
+            }
+        }
+    }
+
     /// The AVX2 copy of `train` learns the filter of the portable code with
     /// fused multiply-adds to the bit, and the baseline's up to rounding, for
     /// a wide and a tall (transposed) support, with a history term.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx2_copy_trains_as_the_portable_code_with_fused_multiply_adds() {
-        use crate::tracker::simd::{assert_close, bits, has_avx2, noise_bytes, Fused, Separate};
+        use crate::tracker::simd::{assert_close, bits, has_avx2, Fused, Separate};
         if !has_avx2() {
             return;
         }
         let (n, d) = (13, 5);
         let t = n * n;
-        let spectrum = |len: usize, seed: u32| -> Vec<Complex32> {
-            let b = noise_bytes(2 * len, seed);
-            b.chunks_exact(2)
-                .map(|p| Complex32::new(p[0] as f32 / 64.0 - 2.0, p[1] as f32 / 64.0 - 2.0))
-                .collect()
-        };
-        let (x, y, g) = (spectrum(d * t, 1), spectrum(t, 2), spectrum(t, 3));
+        let (x, y, g) = (
+            noise_spectrum(d * t, 1),
+            noise_spectrum(t, 2),
+            noise_spectrum(t, 3),
+        );
         let p = presets::load("ibri-reference", &[]).unwrap();
         let flat = |q: &[Complex32]| q.iter().flat_map(|v| [v.re, v.im]).collect::<Vec<_>>();
         for (fh, fw) in [(4, 6), (7, 3)] {
