@@ -27,6 +27,7 @@ use super::combine::{combine, fold, unfold, Rows};
 use super::filter::Crop;
 use super::planes::Planes;
 use super::simd::MulAdd;
+use super::transpose::transposed_product;
 
 #[derive(Debug)]
 pub(crate) struct CropDft {
@@ -99,22 +100,36 @@ impl CropDft {
     }
 
     /// Copies interleaved `n x n` spectra into `planes` in the layout
-    /// [`Self::project`] works in (transposed for a tall support).
-    pub(crate) fn load(&self, planes: &mut Planes, values: &[Complex32]) {
-        if self.transposed {
-            planes.load_transposed(values, self.n);
-        } else {
-            planes.load(values);
+    /// [`Self::inverse`] and [`Self::forward`] work in (transposed for a
+    /// tall support).
+    pub(crate) fn load(&mut self, planes: &mut Planes, values: &[Complex32]) {
+        if !self.transposed {
+            return planes.load(values);
+        }
+        let t = self.n * self.n;
+        let blocks = planes
+            .re
+            .chunks_exact_mut(t)
+            .zip(planes.im.chunks_exact_mut(t));
+        for ((re, im), block) in blocks.zip(values.chunks_exact(t)) {
+            self.folded.load(block);
+            transposed_product(&self.folded.re, &[], self.n, re);
+            transposed_product(&self.folded.im, &[], self.n, im);
         }
     }
 
-    /// Copies `planes`, in the layout of [`Self::project`], out as
+    /// Copies `planes`, in the layout of [`Self::load`], out as
     /// interleaved `n x n` spectra.
-    pub(crate) fn store(&self, planes: &Planes, out: &mut [Complex32]) {
-        if self.transposed {
-            planes.store_transposed(out, self.n);
-        } else {
-            planes.store(out);
+    pub(crate) fn store(&mut self, planes: &Planes, out: &mut [Complex32]) {
+        if !self.transposed {
+            return planes.store(out);
+        }
+        let t = self.n * self.n;
+        let blocks = planes.re.chunks_exact(t).zip(planes.im.chunks_exact(t));
+        for ((re, im), block) in blocks.zip(out.chunks_exact_mut(t)) {
+            transposed_product(re, &[], self.n, &mut self.folded.re);
+            transposed_product(im, &[], self.n, &mut self.folded.im);
+            self.folded.store(block);
         }
     }
 

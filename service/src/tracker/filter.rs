@@ -249,12 +249,17 @@ impl Admm {
             ci[j] = M::mul_add(both, new_i, -(step.mu * old_i));
             (hr[j], hi[j]) = (new_r, new_i);
         }
+        // E goes where the last iteration reads it, if it does.
+        let (er, ei) = if step.keep_e {
+            self.e.range_mut(r.clone())
+        } else {
+            self.spectrum.all_mut()
+        };
         self.projection
-            .forward::<M>(self.combined.all(), self.spectrum.all_mut());
+            .forward::<M>(self.combined.all(), (&mut *er, &mut *ei));
         let t = r.len();
         let (pr, pi) = (&self.xf.re[..t], &self.xf.im[..t]);
-        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
-        let (er, ei) = self.spectrum.all_mut();
+        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r]);
         let (er, ei) = (&mut er[..t], &mut ei[..t]);
         let (sr, si) = (&mut self.sxe.re[..t], &mut self.sxe.im[..t]);
         for i in 0..t {
@@ -262,11 +267,6 @@ impl Admm {
             // conj(x) E = (x_r E_r + x_i E_i) + i (x_r E_i - x_i E_r).
             sr[i] = M::mul_add(xr[i], er[i], M::mul_add(xi[i], ei[i], sr[i]));
             si[i] = M::mul_add(xr[i], ei[i], M::mul_add(-xi[i], er[i], si[i]));
-        }
-        if step.keep_e {
-            let (kr, ki) = self.e.range_mut(r);
-            kr.copy_from_slice(er);
-            ki.copy_from_slice(ei);
         }
     }
 

@@ -30,6 +30,7 @@ mod redetect;
 mod resize;
 pub mod sample;
 mod scale;
+mod transpose;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};

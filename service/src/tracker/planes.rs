@@ -50,45 +50,6 @@ impl Planes {
         }
     }
 
-    /// Copies interleaved `n x n` blocks in, each transposed.
-    pub(crate) fn load_transposed(&mut self, values: &[Complex32], n: usize) {
-        let t = n * n;
-        let blocks = self.re.chunks_exact_mut(t).zip(self.im.chunks_exact_mut(t));
-        for ((re, im), block) in blocks.zip(values.chunks_exact(t)) {
-            // Written row by row, read down the columns.
-            for (c, (re, im)) in re
-                .chunks_exact_mut(n)
-                .zip(im.chunks_exact_mut(n))
-                .enumerate()
-            {
-                for ((r, i), z) in re
-                    .iter_mut()
-                    .zip(im.iter_mut())
-                    .zip(block[c..].iter().step_by(n))
-                {
-                    (*r, *i) = (z.re, z.im);
-                }
-            }
-        }
-    }
-
-    /// Copies `n x n` blocks out, interleaved, each transposed.
-    pub(crate) fn store_transposed(&self, out: &mut [Complex32], n: usize) {
-        let t = n * n;
-        let blocks = self.re.chunks_exact(t).zip(self.im.chunks_exact(t));
-        for ((re, im), block) in blocks.zip(out.chunks_exact_mut(t)) {
-            for (r, row) in block.chunks_exact_mut(n).enumerate() {
-                for ((z, &x), &y) in row
-                    .iter_mut()
-                    .zip(re[r..].iter().step_by(n))
-                    .zip(im[r..].iter().step_by(n))
-                {
-                    *z = Complex32::new(x, y);
-                }
-            }
-        }
-    }
-
     /// Copies the values out, interleaved.
     pub(crate) fn store(&self, out: &mut [Complex32]) {
         for ((&r, &i), z) in self.re.iter().zip(&self.im).zip(out) {
