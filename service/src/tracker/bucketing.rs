@@ -85,44 +85,68 @@ impl Buckets {
     }
 
     /// MATLAB's `imregionalmax` with 8-connectivity: plateaus of equal value
-    /// with no larger 8-neighbour.
+    /// with no larger 8-neighbour. A cell without an equal neighbour (nearly
+    /// every cell of a response) is a plateau of its own, judged by its
+    /// neighbours alone; only real plateaus are flooded.
     fn regional_maxima(&mut self, m: &[f32]) {
-        let n = self.n as isize;
+        let n = self.n;
         self.visited.fill(false);
         self.regional.fill(false);
-        for start in 0..m.len() {
+        for (r, c) in (0..n).flat_map(|r| (0..n).map(move |c| (r, c))) {
+            let start = r * n + c;
             if self.visited[start] {
                 continue;
             }
             let v = m[start];
-            let mut is_max = true;
-            self.stack.clear();
-            self.plateau.clear();
-            self.stack.push(start);
-            self.visited[start] = true;
-            while let Some(i) = self.stack.pop() {
-                self.plateau.push(i);
-                let (r, c) = ((i as isize) / n, (i as isize) % n);
-                for dr in -1..=1 {
-                    for dc in -1..=1 {
-                        let (rr, cc) = (r + dr, c + dc);
-                        if (dr, dc) == (0, 0) || rr < 0 || cc < 0 || rr >= n || cc >= n {
-                            continue;
-                        }
-                        let j = (rr * n + cc) as usize;
-                        if m[j] > v {
-                            is_max = false;
-                        } else if m[j] == v && !self.visited[j] {
-                            self.visited[j] = true;
-                            self.stack.push(j);
-                        }
+            let (mut larger, mut equal) = (false, false);
+            for rr in r.saturating_sub(1)..(r + 2).min(n) {
+                for cc in c.saturating_sub(1)..(c + 2).min(n) {
+                    let w = m[rr * n + cc];
+                    if (rr, cc) != (r, c) {
+                        (larger, equal) = (larger || w > v, equal || w == v);
                     }
                 }
             }
-            if is_max {
-                for &i in &self.plateau {
-                    self.regional[i] = true;
+            if equal {
+                self.flood_plateau(m, start);
+            } else {
+                self.regional[start] = !larger;
+            }
+        }
+    }
+
+    /// The plateau of `m[start]`'s value around `start`: all of it marked
+    /// visited, and regional maxima if no 8-neighbour is larger.
+    fn flood_plateau(&mut self, m: &[f32], start: usize) {
+        let n = self.n as isize;
+        let v = m[start];
+        let mut is_max = true;
+        self.stack.clear();
+        self.plateau.clear();
+        self.stack.push(start);
+        self.visited[start] = true;
+        while let Some(i) = self.stack.pop() {
+            self.plateau.push(i);
+            let (r, c) = ((i as isize) / n, (i as isize) % n);
+            for dr in -1..=1 {
+                for dc in -1..=1 {
+                    let (rr, cc) = (r + dr, c + dc);
+                    if (dr, dc) == (0, 0) || rr < 0 || cc < 0 || rr >= n || cc >= n {
+                        continue;
+                    }
+                    let j = (rr * n + cc) as usize;
+                    if m[j] > v {
+                        is_max = false;
+                    } else if m[j] == v && !self.visited[j] {
+                        self.visited[j] = true;
+                        self.stack.push(j);
+                    }
                 }
+            }
+        }
+        if is_max {
+            for &i in &self.plateau {
+                self.regional[i] = true;
             }
         }
     }
@@ -191,5 +215,29 @@ mod tests {
         let mut neg = vec![-1.0f32; n * n];
         neg[3] = -0.5;
         assert_eq!(b.apply(&mut neg), 0.0);
+    }
+
+    /// Judging cells without an equal neighbour on their own marks the
+    /// cells that flooding every plateau marks, on maps with many ties.
+    #[test]
+    fn single_cells_are_judged_as_their_flooded_plateaus() {
+        for (n, levels, seed) in [(38, 4, 1), (13, 2, 2), (50, 20, 3), (7, 1000, 4)] {
+            let bytes = crate::tracker::simd::noise_bytes(n * n, seed);
+            let m: Vec<f32> = bytes
+                .iter()
+                .map(|&b| (b as usize % levels) as f32)
+                .collect();
+            let mut b = Buckets::new(n, 11, 0.47, 2.94);
+            b.regional_maxima(&m);
+            let fast = b.regional.clone();
+            b.visited.fill(false);
+            b.regional.fill(false);
+            for start in 0..n * n {
+                if !b.visited[start] {
+                    b.flood_plateau(&m, start);
+                }
+            }
+            assert_eq!(fast, b.regional, "n = {n}, {levels} levels");
+        }
     }
 }
