@@ -44,7 +44,8 @@ pub(crate) struct CropDft {
     inv_cols: Planes,
     fwd_cols: Planes,
     fwd_rows: Vec<f32>,
-    /// An `n x n` array in the folded layout, the support rows of the
+    /// An `n x n` array in the folded layout (also the scratch of the
+    /// transposed `load` and `store`), the support rows of the
     /// half-transformed array (`rows x n`) and the spatial support (`rows x
     /// cols`).
     folded: Planes,

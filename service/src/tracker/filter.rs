@@ -271,7 +271,8 @@ impl Admm {
     }
 
     /// The last iteration's `Q = (x f + E) / mu` for the channel at `r`
-    /// into `self.q` (E = 0 unless `e_read`: a single iteration).
+    /// into `self.q`; without `e_read` (a single iteration, no E yet) `Q =
+    /// x f / mu`.
     #[inline(always)]
     fn filter_step<M: MulAdd>(&mut self, r: std::ops::Range<usize>, muf: f32, e_read: bool) {
         self.data_step::<M>(r.clone());
