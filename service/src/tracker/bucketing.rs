@@ -3,6 +3,8 @@
 //! comes close to the global maximum is attenuated, so that distractors are
 //! not learnt as part of the interval history.
 
+use std::ops::Range;
+
 /// Bucket layout and scratch for one map size.
 #[derive(Debug)]
 pub(crate) struct Buckets {
@@ -99,12 +101,11 @@ impl Buckets {
             }
             let v = m[start];
             let (mut larger, mut equal) = (false, false);
-            for rr in r.saturating_sub(1)..(r + 2).min(n) {
-                for cc in c.saturating_sub(1)..(c + 2).min(n) {
-                    let w = m[rr * n + cc];
-                    if (rr, cc) != (r, c) {
-                        (larger, equal) = (larger || w > v, equal || w == v);
-                    }
+            let (rows, cols) = block(n, r, c);
+            for (rr, cc) in rows.flat_map(|rr| cols.clone().map(move |cc| (rr, cc))) {
+                let w = m[rr * n + cc];
+                if (rr, cc) != (r, c) {
+                    (larger, equal) = (larger || w > v, equal || w == v);
                 }
             }
             if equal {
@@ -118,7 +119,7 @@ impl Buckets {
     /// The plateau of `m[start]`'s value around `start`: all of it marked
     /// visited, and regional maxima if no 8-neighbour is larger.
     fn flood_plateau(&mut self, m: &[f32], start: usize) {
-        let n = self.n as isize;
+        let n = self.n;
         let v = m[start];
         let mut is_max = true;
         self.stack.clear();
@@ -127,20 +128,18 @@ impl Buckets {
         self.visited[start] = true;
         while let Some(i) = self.stack.pop() {
             self.plateau.push(i);
-            let (r, c) = ((i as isize) / n, (i as isize) % n);
-            for dr in -1..=1 {
-                for dc in -1..=1 {
-                    let (rr, cc) = (r + dr, c + dc);
-                    if (dr, dc) == (0, 0) || rr < 0 || cc < 0 || rr >= n || cc >= n {
-                        continue;
-                    }
-                    let j = (rr * n + cc) as usize;
-                    if m[j] > v {
-                        is_max = false;
-                    } else if m[j] == v && !self.visited[j] {
-                        self.visited[j] = true;
-                        self.stack.push(j);
-                    }
+            let (r, c) = (i / n, i % n);
+            let (rows, cols) = block(n, r, c);
+            for (rr, cc) in rows.flat_map(|rr| cols.clone().map(move |cc| (rr, cc))) {
+                let j = rr * n + cc;
+                if (rr, cc) == (r, c) {
+                    continue;
+                }
+                if m[j] > v {
+                    is_max = false;
+                } else if m[j] == v && !self.visited[j] {
+                    self.visited[j] = true;
+                    self.stack.push(j);
                 }
             }
         }
@@ -150,6 +149,15 @@ impl Buckets {
             }
         }
     }
+}
+
+/// The rows and the columns of the 3 x 3 block around cell `(r, c)` that
+/// lie inside an `n x n` grid.
+fn block(n: usize, r: usize, c: usize) -> (Range<usize>, Range<usize>) {
+    (
+        r.saturating_sub(1)..(r + 2).min(n),
+        c.saturating_sub(1)..(c + 2).min(n),
+    )
 }
 
 #[cfg(test)]

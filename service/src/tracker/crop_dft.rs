@@ -3,10 +3,10 @@
 //! is zero outside the support (the projection `H = DFT(P(IDFT(m)))` is
 //! the one after the other). They are pruned DFTs: only the support's rows
 //! and columns of the spatial array are produced and read, as small matrix
-//! products against precomputed twiddles. With a support of `rows x cols` cells in an
-//! `n x n` grid this costs `2 rows n^2` real-by-complex and `2 rows cols n`
-//! complex multiply-adds instead of four full 2-D transforms, and is exact
-//! up to floating-point rounding. A support taller than wide is handled on
+//! products against precomputed twiddles. With a support of `rows x cols`
+//! cells in an `n x n` grid the pair costs `2 rows n^2` real-by-complex and
+//! `2 rows cols n` complex multiply-adds instead of two full 2-D
+//! transforms, and is exact up to floating-point rounding. A support taller than wide is handled on
 //! transposed arrays (the 2-D DFT commutes with transposition), so the
 //! `n^2` term always carries the support's shorter side; the caller keeps
 //! its arrays in that layout, converting with `load` and `store`.
