@@ -120,6 +120,17 @@ fn features(c: &mut Criterion) {
             bench.iter(|| fhog.compute(&patch, side, side, 3, &mut out))
         });
     }
+    // One of the scale filter's 33 samples per frame: a small target's
+    // scale model (23 x 20 pixels, 5 x 5 cells).
+    let (mh, mw) = (23, 20);
+    let mut sampler = Sampler::default();
+    let mut patch = Vec::new();
+    sampler.sample(&frame, [360, 640], [mh, mw], [mh, mw], 3, &mut patch);
+    let mut fhog = Fhog::default();
+    let mut out = vec![0.0f32; 31 * (mh / 4) * (mw / 4)];
+    g.bench_function(BenchmarkId::new("fhog", format!("{mh}x{mw}")), |bench| {
+        bench.iter(|| fhog.compute(&patch, mh, mw, 3, &mut out))
+    });
 }
 
 criterion_group!(stages, fft, admm, newton, features);

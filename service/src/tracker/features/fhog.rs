@@ -412,10 +412,12 @@ impl Fhog {
                 row.copy_from_slice(&self.norm[y * wb1 + offset..][..wb]);
             }
         }
-        // Sums start at zero and add the terms in the toolbox's order.
-        let clipped = |v: &mut [f32], r: &[f32], n: &[f32], k: f32| {
-            for ((v, &r), &n) in v.iter_mut().zip(r).zip(n) {
-                *v += clip(r * n) * k;
+        // Each output sums its terms from zero in the toolbox's order, in a
+        // register: a pass per term through the output costs twice as much.
+        let around: [&[f32]; 4] = std::array::from_fn(|k| &self.around[k * cells..][..cells]);
+        let sum = |v: &mut [f32], terms: &[&[f32]], other: &[f32], k: f32| {
+            for (i, v) in v[..cells].iter_mut().enumerate() {
+                *v = terms.iter().fold(0.0, |s, t| s + clip(t[i] * other[i]) * k);
             }
         };
         // The 27 orientation channels, then the 4 texture channels (one per
@@ -426,19 +428,11 @@ impl Fhog {
             .chunks_exact(cells)
             .chain(self.r2.chunks_exact(cells));
         for (v, r) in oriented.chunks_exact_mut(cells).zip(hist) {
-            v.fill(0.0);
-            for n in self.around.chunks_exact(cells) {
-                clipped(v, r, n, 0.5);
-            }
+            sum(v, &around, r, 0.5);
         }
-        for (v, n) in texture
-            .chunks_exact_mut(cells)
-            .zip(self.around.chunks_exact(cells))
-        {
-            v.fill(0.0);
-            for r in self.r1.chunks_exact(cells) {
-                clipped(v, r, n, 0.2357);
-            }
+        let r1: [&[f32]; BINS] = std::array::from_fn(|b| &self.r1[b * cells..][..cells]);
+        for (v, n) in texture.chunks_exact_mut(cells).zip(around) {
+            sum(v, &r1, n, 0.2357);
         }
     }
 }
