@@ -7,6 +7,10 @@
 //! (spec 17.5: small targets otherwise round neighbouring scales to the same
 //! patch), a minimum model area, and the response interpolated to a finer
 //! grid (as fDSST does) instead of an argmax over the bins.
+//!
+//! The samples are real, so their spectra over the scales are Hermitian:
+//! the filter keeps the bins `0 ..= count / 2` only, transforms two
+//! features in one complex FFT, and mirrors the response's other half.
 
 use std::sync::Arc;
 
@@ -71,6 +75,8 @@ pub(crate) struct ScaleFilter {
     /// Patch size multipliers (rows, cols) of each sample.
     sides: Vec<[f64; 2]>,
     window: Vec<f64>,
+    /// The label's spectrum, bins `0 ..= count / 2` (as every spectrum
+    /// the filter keeps).
     label: Vec<Complex64>,
     /// Scale model size (rows, cols) in pixels.
     model: [usize; 2],
@@ -80,13 +86,17 @@ pub(crate) struct ScaleFilter {
     subpixel: bool,
     /// Feature length per scale.
     len: usize,
-    /// Model numerator (`len x count`, row-major) and denominator.
+    /// Model numerator (`len x kept`, row-major, `kept = count / 2 + 1`)
+    /// and denominator.
     num: Vec<Complex64>,
     den: Vec<f64>,
-    /// Per scale, the current sample's energy (the denominator's update).
+    /// Per bin, the current sample's energy (the denominator's update).
     energy: Vec<f64>,
-    /// Spectrum of the current sample, `len x count`.
+    /// Spectrum of the current sample, `len x kept`.
     xs: Vec<Complex64>,
+    /// The current sample's features in pairs, one as the real and one as
+    /// the imaginary part (`len.div_ceil(2) x count`), transformed in place.
+    pairs: Vec<Complex64>,
     /// The response spectrum zero-padded to `count * interp` bins.
     response: Vec<Complex64>,
     interp: usize,
@@ -218,6 +228,8 @@ impl ScaleFilter {
                 .max(inverse.get_inplace_scratch_len())
         ];
         forward.process_with_scratch(&mut label, &mut scratch);
+        let kept = count / 2 + 1;
+        label.truncate(kept);
         let area = target[0] * target[1];
         let model_factor = if area > p.scale_model_max_area {
             (p.scale_model_max_area / area).sqrt()
@@ -243,10 +255,11 @@ impl ScaleFilter {
             lambda: p.scale_lambda,
             subpixel: p.scale_subpixel,
             len,
-            num: vec![Complex64::default(); len * count],
-            den: vec![0.0; count],
-            energy: vec![0.0; count],
-            xs: vec![Complex64::default(); len * count],
+            num: vec![Complex64::default(); len * kept],
+            den: vec![0.0; kept],
+            energy: vec![0.0; kept],
+            xs: vec![Complex64::default(); len * kept],
+            pairs: vec![Complex64::default(); len.div_ceil(2) * count],
             response: vec![Complex64::default(); count * interp],
             interp,
             forward,
@@ -288,8 +301,8 @@ impl ScaleFilter {
             let w = self.window[j];
             if w == 0.0 {
                 // The window zeroes the extreme scales: their features never count.
-                for l in 0..self.len {
-                    self.xs[l * count + j] = Complex64::default();
+                for pair in self.pairs.chunks_exact_mut(count) {
+                    pair[j] = Complex64::default();
                 }
                 continue;
             }
@@ -336,19 +349,37 @@ impl ScaleFilter {
                     i
                 }
             };
-            for (l, &v) in self.hogs.features(i).iter().enumerate() {
-                self.xs[l * count + j] = Complex64::new(v as f64 * w, 0.0);
+            let hog = self.hogs.features(i);
+            for (pair, v) in self.pairs.chunks_exact_mut(count).zip(hog.chunks(2)) {
+                let im = v.get(1).map_or(0.0, |&v| v as f64 * w);
+                pair[j] = Complex64::new(v[0] as f64 * w, im);
             }
         }
-        // One call transforms every row (rustfft takes a whole number of
+        // One call transforms every pair (rustfft takes a whole number of
         // transforms), without a call per feature.
         self.forward
-            .process_with_scratch(&mut self.xs, &mut self.scratch);
+            .process_with_scratch(&mut self.pairs, &mut self.scratch);
+        // The pair z = a + ib has Z(k) = A(k) + iB(k), and A, B are
+        // Hermitian: A(k) = (Z(k) + conj Z(-k)) / 2, B(k) = (Z(k) - conj
+        // Z(-k)) / 2i.
+        let kept = self.den.len();
+        // The last pair of an odd length has no second feature.
+        let spectra = self.xs.chunks_mut(2 * kept);
+        for (z, spectra) in self.pairs.chunks_exact(count).zip(spectra) {
+            let (a, b) = spectra.split_at_mut(kept);
+            for k in 0..kept {
+                let (zk, zc) = (z[k], z[(count - k) % count].conj());
+                a[k] = (zk + zc) * 0.5;
+                if let Some(b) = b.get_mut(k) {
+                    *b = Complex64::new(0.0, -0.5) * (zk - zc);
+                }
+            }
+        }
     }
 
     /// Blends the current sample into the model (rate 1 replaces it).
     pub(crate) fn learn(&mut self, rate: f64) {
-        let count = self.sides.len();
+        let kept = self.den.len();
         let keep = 1.0 - rate;
         // Row by row in memory order; each scale's energy is still summed
         // over the features in their order.
@@ -356,10 +387,10 @@ impl ScaleFilter {
         energy.fill(0.0);
         for (num, xs) in self
             .num
-            .chunks_exact_mut(count)
-            .zip(self.xs.chunks_exact(count))
+            .chunks_exact_mut(kept)
+            .zip(self.xs.chunks_exact(kept))
         {
-            for j in 0..count {
+            for j in 0..kept {
                 let x = xs[j];
                 num[j] = num[j] * keep + self.label[j] * x.conj() * rate;
                 energy[j] += x.norm_sqr();
@@ -374,23 +405,27 @@ impl ScaleFilter {
     /// of the response; with interpolation, on the finer grid).
     pub(crate) fn detect(&mut self) -> f64 {
         let count = self.sides.len();
+        let kept = self.den.len();
         let bins = self.response.len();
         self.response.fill(Complex64::default());
-        // Zero-padding the spectrum between its positive and negative
-        // frequencies interpolates the response (identity for interp 1).
-        let half = (count - 1) / 2;
-        let bin = |j: usize| if j <= half { j } else { bins - count + j };
-        for (num, xs) in self
-            .num
-            .chunks_exact(count)
-            .zip(self.xs.chunks_exact(count))
-        {
-            for j in 0..count {
-                self.response[bin(j)] += num[j] * xs[j];
+        for (num, xs) in self.num.chunks_exact(kept).zip(self.xs.chunks_exact(kept)) {
+            for j in 0..kept {
+                self.response[j] += num[j] * xs[j];
             }
         }
-        for j in 0..count {
-            self.response[bin(j)] /= self.den[j] + self.lambda;
+        for j in 0..kept {
+            self.response[j] /= self.den[j] + self.lambda;
+        }
+        // Zero-padding the spectrum between its positive and negative
+        // frequencies interpolates the response (identity for interp 1):
+        // an even count's middle bin goes with the negative ones, which
+        // mirror the positive ones.
+        if count.is_multiple_of(2) {
+            let middle = std::mem::take(&mut self.response[count / 2]);
+            self.response[bins - count / 2] = middle;
+        }
+        for j in count - (count - 1) / 2..count {
+            self.response[bins - count + j] = self.response[count - j].conj();
         }
         self.inverse
             .process_with_scratch(&mut self.response, &mut self.scratch);
