@@ -168,6 +168,25 @@ impl HogCache {
     }
 }
 
+/// The spectra (`len x kept`, bins `0 .. kept`) of the real rows packed in
+/// pairs into the transformed `pairs` (`len.div_ceil(2) x count`): the
+/// pair z = a + ib has Z(k) = A(k) + iB(k) with A and B Hermitian, so
+/// A(k) = (Z(k) + conj Z(-k)) / 2 and B(k) = (Z(k) - conj Z(-k)) / 2i.
+fn split_pairs(pairs: &[Complex64], count: usize, xs: &mut [Complex64]) {
+    let kept = count / 2 + 1;
+    // The last pair of an odd length has no second row.
+    for (z, spectra) in pairs.chunks_exact(count).zip(xs.chunks_mut(2 * kept)) {
+        let (a, b) = spectra.split_at_mut(kept);
+        for k in 0..kept {
+            let (zk, zc) = (z[k], z[(count - k) % count].conj());
+            a[k] = (zk + zc) * 0.5;
+            if let Some(b) = b.get_mut(k) {
+                *b = Complex64::new(0.0, -0.5) * (zk - zc);
+            }
+        }
+    }
+}
+
 impl std::fmt::Debug for ScaleFilter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ScaleFilter")
@@ -359,22 +378,7 @@ impl ScaleFilter {
         // transforms), without a call per feature.
         self.forward
             .process_with_scratch(&mut self.pairs, &mut self.scratch);
-        // The pair z = a + ib has Z(k) = A(k) + iB(k), and A, B are
-        // Hermitian: A(k) = (Z(k) + conj Z(-k)) / 2, B(k) = (Z(k) - conj
-        // Z(-k)) / 2i.
-        let kept = self.den.len();
-        // The last pair of an odd length has no second feature.
-        let spectra = self.xs.chunks_mut(2 * kept);
-        for (z, spectra) in self.pairs.chunks_exact(count).zip(spectra) {
-            let (a, b) = spectra.split_at_mut(kept);
-            for k in 0..kept {
-                let (zk, zc) = (z[k], z[(count - k) % count].conj());
-                a[k] = (zk + zc) * 0.5;
-                if let Some(b) = b.get_mut(k) {
-                    *b = Complex64::new(0.0, -0.5) * (zk - zc);
-                }
-            }
-        }
+        split_pairs(&self.pairs, count, &mut self.xs);
     }
 
     /// Blends the current sample into the model (rate 1 replaces it).
@@ -503,6 +507,42 @@ mod tests {
                 (found - steps as f64).abs() <= 1.0 + 1e-9,
                 "{axis:?} 1.03^{steps}: converged to 1.03^{found:.2}"
             );
+        }
+    }
+
+    /// Pairs of real rows through one complex FFT give each row's own
+    /// spectrum, for odd and even lengths and an odd number of rows.
+    #[test]
+    fn split_pairs_gives_each_rows_spectrum() {
+        for (count, rows) in [(33usize, 5usize), (8, 4), (1, 3)] {
+            let row = |l: usize| -> Vec<f64> {
+                (0..count)
+                    .map(|j| ((l * 7 + j * 3) as f64 * 0.37).sin())
+                    .collect()
+            };
+            let fft = FftPlanner::new().plan_fft_forward(count);
+            let mut pairs: Vec<Complex64> = (0..rows.div_ceil(2))
+                .flat_map(|p| {
+                    let (a, b) = (row(2 * p), row(2 * p + 1));
+                    let second = 2 * p + 1 < rows;
+                    (0..count).map(move |j| Complex64::new(a[j], if second { b[j] } else { 0.0 }))
+                })
+                .collect();
+            fft.process(&mut pairs);
+            let kept = count / 2 + 1;
+            let mut xs = vec![Complex64::default(); rows * kept];
+            split_pairs(&pairs, count, &mut xs);
+            for l in 0..rows {
+                let mut want: Vec<Complex64> = row(l).into_iter().map(Complex64::from).collect();
+                fft.process(&mut want);
+                for k in 0..kept {
+                    let got = xs[l * kept + k];
+                    assert!(
+                        (got - want[k]).norm() < 1e-12,
+                        "{count} {l} {k}: {got} {want:?}"
+                    );
+                }
+            }
         }
     }
 
