@@ -168,12 +168,35 @@ impl HogCache {
     }
 }
 
+/// The bins a spectrum of `count` real samples is kept as, `0 ..= count /
+/// 2`: the others are their conjugates.
+const fn kept_bins(count: usize) -> usize {
+    count / 2 + 1
+}
+
+/// Completes the kept bins at the start of `response` (zero after them)
+/// into the spectrum of `count` bins zero-padded between its positive and
+/// negative frequencies, which interpolates the response to
+/// `response.len()` bins (identity for as many): the negative frequencies
+/// mirror the positive ones, and an even count's middle bin goes with
+/// them.
+fn pad_spectrum(response: &mut [Complex64], count: usize) {
+    let bins = response.len();
+    if count.is_multiple_of(2) {
+        let middle = std::mem::take(&mut response[count / 2]);
+        response[bins - count / 2] = middle;
+    }
+    for j in count - (count - 1) / 2..count {
+        response[bins - count + j] = response[count - j].conj();
+    }
+}
+
 /// The spectra (`len x kept`, bins `0 .. kept`) of the real rows packed in
 /// pairs into the transformed `pairs` (`len.div_ceil(2) x count`): the
 /// pair z = a + ib has Z(k) = A(k) + iB(k) with A and B Hermitian, so
 /// A(k) = (Z(k) + conj Z(-k)) / 2 and B(k) = (Z(k) - conj Z(-k)) / 2i.
 fn split_pairs(pairs: &[Complex64], count: usize, xs: &mut [Complex64]) {
-    let kept = count / 2 + 1;
+    let kept = kept_bins(count);
     // The last pair of an odd length has no second row.
     for (z, spectra) in pairs.chunks_exact(count).zip(xs.chunks_mut(2 * kept)) {
         let (a, b) = spectra.split_at_mut(kept);
@@ -247,7 +270,7 @@ impl ScaleFilter {
                 .max(inverse.get_inplace_scratch_len())
         ];
         forward.process_with_scratch(&mut label, &mut scratch);
-        let kept = count / 2 + 1;
+        let kept = kept_bins(count);
         label.truncate(kept);
         let area = target[0] * target[1];
         let model_factor = if area > p.scale_model_max_area {
@@ -420,17 +443,7 @@ impl ScaleFilter {
         for j in 0..kept {
             self.response[j] /= self.den[j] + self.lambda;
         }
-        // Zero-padding the spectrum between its positive and negative
-        // frequencies interpolates the response (identity for interp 1):
-        // an even count's middle bin goes with the negative ones, which
-        // mirror the positive ones.
-        if count.is_multiple_of(2) {
-            let middle = std::mem::take(&mut self.response[count / 2]);
-            self.response[bins - count / 2] = middle;
-        }
-        for j in count - (count - 1) / 2..count {
-            self.response[bins - count + j] = self.response[count - j].conj();
-        }
+        pad_spectrum(&mut self.response, count);
         self.inverse
             .process_with_scratch(&mut self.response, &mut self.scratch);
         let mut best = 0;
@@ -529,7 +542,7 @@ mod tests {
                 })
                 .collect();
             fft.process(&mut pairs);
-            let kept = count / 2 + 1;
+            let kept = kept_bins(count);
             let mut xs = vec![Complex64::default(); rows * kept];
             split_pairs(&pairs, count, &mut xs);
             for l in 0..rows {
@@ -550,6 +563,54 @@ mod tests {
     fn picks_the_scale_of_a_zoomed_target() {
         for preset in ["ibri-reference", "ibri-shape"] {
             let p = crate::presets::load(preset, &[]).unwrap();
+            let s = ScaleFilter::scale(&p, [40.0, 40.0], [40.0, 40.0], 200, [200, 200]);
+            follows(s, Axis::Scale, p.scale_step, p.scale_interp_factor);
+        }
+    }
+
+    /// The padded spectrum from the kept bins against the full spectrum
+    /// placed bin by bin (positive frequencies `0 ..= (count - 1) / 2` at
+    /// the start, the others at the end), for odd and even counts.
+    #[test]
+    fn padded_spectrum_places_every_bin_of_the_full_one() {
+        for (count, interp) in [(33usize, 1usize), (33, 3), (32, 1), (32, 3), (2, 2)] {
+            let bins = count * interp;
+            let full: Vec<Complex64> = (0..count)
+                .map(|j| {
+                    let k = j.min(count - j) as f64;
+                    let im = if j == 0 || 2 * j == count {
+                        0.0
+                    } else {
+                        k.cos()
+                    };
+                    Complex64::new(k.sin() + 2.0, if j > count / 2 { -im } else { im })
+                })
+                .collect();
+            let mut want = vec![Complex64::default(); bins];
+            for (j, &v) in full.iter().enumerate() {
+                want[if j <= (count - 1) / 2 {
+                    j
+                } else {
+                    bins - count + j
+                }] = v;
+            }
+            let mut got = vec![Complex64::default(); bins];
+            got[..kept_bins(count)].copy_from_slice(&full[..kept_bins(count)]);
+            pad_spectrum(&mut got, count);
+            assert_eq!(got, want, "count {count}, interp {interp}");
+        }
+    }
+
+    /// An even number of scales, whose middle bin has no partner, with and
+    /// without interpolation.
+    #[test]
+    fn picks_the_scale_with_an_even_count() {
+        for interp in [1, 3] {
+            let set = [
+                "scale_count=32".to_string(),
+                format!("scale_interp_factor={interp}"),
+            ];
+            let p = crate::presets::load("ibri-reference", &set).unwrap();
             let s = ScaleFilter::scale(&p, [40.0, 40.0], [40.0, 40.0], 200, [200, 200]);
             follows(s, Axis::Scale, p.scale_step, p.scale_interp_factor);
         }
