@@ -408,7 +408,7 @@ impl ScaleFilter {
     pub(crate) fn learn(&mut self, rate: f64) {
         let kept = self.den.len();
         let keep = 1.0 - rate;
-        // Row by row in memory order; each scale's energy is still summed
+        // Row by row in memory order; each bin's energy is still summed
         // over the features in their order.
         let energy = &mut self.energy;
         energy.fill(0.0);
