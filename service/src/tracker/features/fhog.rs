@@ -413,7 +413,8 @@ impl Fhog {
             }
         }
         // Each output sums its terms from zero in the toolbox's order, in a
-        // register: a pass per term through the output costs twice as much.
+        // register: with a pass per term through the output, fHOG took 1.25
+        // (152 px) to 1.44 (200 px) times as long.
         let around: [&[f32]; 4] = std::array::from_fn(|k| &self.around[k * cells..][..cells]);
         let sum = |v: &mut [f32], terms: &[&[f32]], other: &[f32], k: f32| {
             for (i, v) in v[..cells].iter_mut().enumerate() {
