@@ -6,10 +6,11 @@
 //! products against precomputed twiddles. With a support of `rows x cols`
 //! cells in an `n x n` grid the pair costs `2 rows n^2` real-by-complex and
 //! `2 rows cols n` complex multiply-adds instead of two full 2-D
-//! transforms, and is exact up to floating-point rounding. A support taller than wide is handled on
-//! transposed arrays (the 2-D DFT commutes with transposition), so the
-//! `n^2` term always carries the support's shorter side; the caller keeps
-//! its arrays in that layout, converting with `load` and `store`.
+//! transforms, and is exact up to floating-point rounding. A support
+//! taller than wide is handled on transposed arrays (the 2-D DFT commutes
+//! with transposition), so the `n^2` term always carries the support's
+//! shorter side; the caller keeps its arrays in that layout, converting
+//! with `load` and `store`.
 //!
 //! The two `n^2` products (over the frequency rows u) use the twiddles'
 //! symmetry `w(n - u) = conj(w(u))`, which halves their arithmetic: the

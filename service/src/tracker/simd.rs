@@ -18,12 +18,11 @@
 //! multiply-adds as [`MulAdd::mul_add`] instead: fused in the AVX2 copy,
 //! where one instruction does both with one rounding (criterion
 //! `admm/train` 1.67 -> 1.48 ms on 38 x 38 on the AMD host with the matrix
-//! DFTs' products fused), and two
-//! operations in the baseline, where a fused one would be a call to a
-//! software `fmaf`. So on CPUs with and without FMA these kernels differ in
-//! the last bits, as rustfft's transforms already do (its planner picks AVX
-//! code where it can, whose bins differ from its scalar code's in the last
-//! bit). The other copies give the baseline's bits.
+//! DFTs' products fused), and two operations in the baseline, where a
+//! fused one would be a call to a software `fmaf`. So on CPUs with and
+//! without FMA these kernels differ in the last bits, as rustfft's
+//! transforms already do (its planner picks AVX code where it can, whose
+//! bins differ from its scalar code's in the last bit). The other copies give the baseline's bits.
 
 /// How a kernel computes `a * b + c`.
 pub(crate) trait MulAdd {
