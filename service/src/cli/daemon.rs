@@ -17,6 +17,10 @@ pub(crate) struct DaemonArgs {
     /// Worker threads, 0 = one per core (overrides the file).
     #[arg(long)]
     workers: Option<usize>,
+    /// Microseconds a worker stays awake around each camera's next frame,
+    /// 0 = sleep until the frame's event (overrides the file).
+    #[arg(long)]
+    frame_spin_us: Option<u64>,
     /// Color Names table (overrides the file).
     #[arg(long)]
     colornames: Option<PathBuf>,
@@ -47,6 +51,9 @@ pub(crate) fn run(a: DaemonArgs) -> anyhow::Result<()> {
     }
     if let Some(w) = a.workers {
         config.workers = w;
+    }
+    if let Some(us) = a.frame_spin_us {
+        config.frame_spin_us = us;
     }
     if a.colornames.is_some() {
         config.colornames = a.colornames;

@@ -40,6 +40,12 @@ pub struct DaemonConfig {
     pub cleanup_interval_ms: u64,
     /// A camera silent this long has its targets reported `source-lost` (ms).
     pub source_lost_ms: u64,
+    /// A worker stays awake this long before and after a camera's next frame
+    /// is due (at most a quarter of the camera's period), so that it takes
+    /// the frame without waiting for an idle core to wake (us; 0: it sleeps
+    /// until the frame's event). Awake, it yields the core to any other
+    /// thread that wants it.
+    pub frame_spin_us: u64,
     /// Log format.
     pub log_format: LogFormat,
     /// The only user (name or uid) allowed to run the daemon. iceoryx2 makes
@@ -60,6 +66,7 @@ impl Default for DaemonConfig {
             start_timeout_ms: 3000,
             cleanup_interval_ms: 1000,
             source_lost_ms: 500,
+            frame_spin_us: 1000,
             log_format: LogFormat::Text,
             user: None,
         }

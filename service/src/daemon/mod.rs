@@ -5,6 +5,7 @@
 //! workers' completions, a cleanup interval, and SIGINT/SIGTERM), so it uses
 //! no CPU while idle and shuts down cleanly, releasing its shared memory.
 
+mod cadence;
 pub mod config;
 mod registry;
 mod worker;
@@ -149,6 +150,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
             colornames: colornames.clone(),
             max_frame_bytes: config.max_frame_bytes,
             source_lost_after: Duration::from_millis(config.source_lost_ms),
+            frame_spin_ns: config.frame_spin_us * 1_000,
         };
         let thread = std::thread::Builder::new()
             .name(format!("ibri-worker-{index}"))

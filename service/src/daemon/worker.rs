@@ -25,6 +25,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use tracing::{info, warn};
 
+use super::cadence::{soonest, Cadence};
 use super::registry::Registry;
 use crate::tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
 
@@ -32,6 +33,10 @@ use crate::tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
 const STALE_CAPTURE_NS: u64 = 60_000_000_000;
 /// How often an idle worker looks at its command queue anyway.
 const TICK: Duration = Duration::from_millis(100);
+/// The wait set rounds its timeout up to whole milliseconds (epoll), so a
+/// worker that must be awake at a given time waits until this much before
+/// it, then sleeps the rest precisely.
+const WAIT_GRAIN: Duration = Duration::from_millis(1);
 
 /// Work for a worker.
 #[derive(Debug)]
@@ -70,6 +75,9 @@ pub(crate) struct WorkerSetup {
     pub max_frame_bytes: u64,
     /// A camera silent this long has its targets reported `source-lost`.
     pub source_lost_after: Duration,
+    /// Half the width of the window around a camera's next due frame in
+    /// which the worker stays awake (ns; 0: it sleeps until the event).
+    pub frame_spin_ns: u64,
 }
 
 struct CameraPorts {
@@ -84,6 +92,8 @@ struct CameraPorts {
     origin: Cell<Option<UniquePublisherId>>,
     /// Sequence number of the last frame taken.
     last_sequence: Cell<Option<u64>>,
+    /// When its next frame is due.
+    cadence: Cell<Cadence>,
 }
 
 struct Target {
@@ -168,6 +178,7 @@ fn open_camera(
         lost: Cell::new(false),
         origin: Cell::new(None),
         last_sequence: Cell::new(None),
+        cadence: Cell::new(Cadence::default()),
     })
 }
 
@@ -250,7 +261,7 @@ impl Worker {
             .map(|c| ws.attach_notification(&c.listener))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        loop {
+        let wait = |timeout: Duration| -> anyhow::Result<()> {
             ws.wait_and_process_once_with_timeout(
                 |id| {
                     // Drain what woke us, or the wait set would spin.
@@ -264,9 +275,32 @@ impl Worker {
                     }
                     CallbackProgression::Continue
                 },
-                TICK,
+                timeout,
             )
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            .map(|_| ())
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+        };
+        loop {
+            let now = clock::monotonic_ns();
+            let window = (self.setup.frame_spin_ns > 0)
+                .then(|| {
+                    let half = self.setup.frame_spin_ns;
+                    let windows = cameras.iter().filter_map(|c| c.cadence.get().window(half));
+                    soonest(windows, now)
+                })
+                .flatten();
+            match window {
+                Some((start, end)) => {
+                    let ahead = Duration::from_nanos(start.saturating_sub(now));
+                    if ahead > WAIT_GRAIN {
+                        wait((ahead - WAIT_GRAIN).min(TICK))?;
+                    } else {
+                        std::thread::sleep(ahead);
+                        spin_until_frame(cameras, end);
+                    }
+                }
+                None => wait(TICK)?,
+            }
             let mut changed = self.commands();
             for cam in cameras {
                 self.frames(cam);
@@ -414,6 +448,8 @@ impl Worker {
             // A new camera process numbers its frames afresh.
             info!(camera = %cam.name, "camera restarted");
             cam.last_sequence.set(None);
+            // It keeps its own rate and phase.
+            cam.cadence.set(Cadence::default());
             for t in self.targets.iter_mut().filter(|t| t.camera == cam.name) {
                 t.last_sequence = None;
             }
@@ -459,6 +495,9 @@ impl Worker {
             return;
         }
         cam.last_sequence.set(Some(header.sequence));
+        let mut cadence = cam.cadence.get();
+        cadence.observe(header.sequence, header.publish_ns);
+        cam.cadence.set(cadence);
         let frame = match Frame::new(
             payload,
             layout.width,
@@ -601,6 +640,24 @@ impl Worker {
             scale,
             telemetry,
         })
+    }
+}
+
+/// Stays awake until a frame waits on one of the cameras or the clock
+/// reaches `end_ns` (see `cadence`). It yields rather than spins: on a
+/// 2-core machine the camera may need this core to publish the very frame
+/// waited for (a pure spin measured p99 up to 419 us against 61-84 us
+/// yielding). Frames found here still raise their event; the next wait
+/// drains it and finds nothing more to take.
+fn spin_until_frame(cameras: &[CameraPorts], end_ns: u64) {
+    while clock::monotonic_ns() < end_ns {
+        if cameras
+            .iter()
+            .any(|c| c.subscriber.has_samples().unwrap_or(false))
+        {
+            return;
+        }
+        std::thread::yield_now();
     }
 }
 

@@ -46,6 +46,10 @@ struct Args {
     /// Daemon worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     workers: usize,
+    /// Microseconds the daemon's workers stay awake around each camera's
+    /// next frame, 0 = sleep until the frame's event (default: the daemon's).
+    #[arg(long)]
+    frame_spin_us: Option<u64>,
     /// Seconds per timeline window.
     #[arg(long, default_value_t = 1.0)]
     window: f64,
@@ -150,6 +154,10 @@ fn main() -> anyhow::Result<()> {
     let workers = a.workers.to_string();
     if a.workers > 0 {
         daemon_args.extend(["--workers", &workers]);
+    }
+    let frame_spin = a.frame_spin_us.map(|us| us.to_string());
+    if let Some(us) = &frame_spin {
+        daemon_args.extend(["--frame-spin-us", us]);
     }
     let daemon = Process::spawn(&daemon_args);
     wait_for_daemon(&instance, Duration::from_secs(20));
