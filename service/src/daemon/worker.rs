@@ -646,9 +646,9 @@ impl Worker {
 /// Stays awake until a frame waits on one of the cameras or the clock
 /// reaches `end_ns` (see `cadence`). It yields rather than spins: on a
 /// 2-core machine the camera may need this core to publish the very frame
-/// waited for (a pure spin measured p99 up to 419 us against 61-84 us
-/// yielding). Frames found here still raise their event; the next wait
-/// drains it and finds nothing more to take.
+/// waited for (README "Measured latency": a pure spin's p99 was 277-419 us
+/// with most window widths). Frames found here still raise their event;
+/// the next wait drains it and finds nothing more to take.
 fn spin_until_frame(cameras: &[CameraPorts], end_ns: u64) {
     while clock::monotonic_ns() < end_ns {
         if cameras
