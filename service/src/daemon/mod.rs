@@ -150,7 +150,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
             colornames: colornames.clone(),
             max_frame_bytes: config.max_frame_bytes,
             source_lost_after: Duration::from_millis(config.source_lost_ms),
-            frame_spin_ns: config.frame_spin_us * 1_000,
+            frame_spin_ns: config.frame_spin_us.saturating_mul(1_000),
         };
         let thread = std::thread::Builder::new()
             .name(format!("ibri-worker-{index}"))
