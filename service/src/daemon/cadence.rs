@@ -13,6 +13,11 @@
 /// follow a rate change, one late frame moves it little).
 const SMOOTHING: f64 = 0.125;
 
+/// An interval longer than this many periods is a pause (the camera stopped,
+/// or its rate dropped), not jitter: folding it into the mean would put the
+/// windows far off for tens of frames, so the mean restarts instead.
+const PAUSE_PERIODS: f64 = 4.0;
+
 /// The frames a camera has sent so far, as far as the due time needs.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Cadence {
@@ -25,15 +30,17 @@ pub(crate) struct Cadence {
 impl Cadence {
     /// Notes a frame taken from the camera. Frames skipped in between (the
     /// worker was busy) count through the sequence numbers, so the period
-    /// stays the camera's, not the worker's.
+    /// stays the camera's, not the worker's. After a pause the next interval
+    /// sets the period afresh.
     pub(crate) fn observe(&mut self, sequence: u64, publish_ns: u64) {
         if let Some((last_sequence, last_ns)) = self.last {
             if sequence > last_sequence && publish_ns > last_ns {
                 let interval = (publish_ns - last_ns) as f64 / (sequence - last_sequence) as f64;
-                self.period_ns = Some(match self.period_ns {
-                    Some(p) => p + SMOOTHING * (interval - p),
-                    None => interval,
-                });
+                self.period_ns = match self.period_ns {
+                    Some(p) if interval > PAUSE_PERIODS * p => None,
+                    Some(p) => Some(p + SMOOTHING * (interval - p)),
+                    None => Some(interval),
+                };
             }
         }
         self.last = Some((sequence, publish_ns));
@@ -88,6 +95,24 @@ mod tests {
         c.observe(11, 10_000 + 800);
         // Period 1000 + (1800 - 1000) / 8 = 1100.
         assert_eq!(c.window(0), Some((11_900, 11_900)));
+    }
+
+    #[test]
+    fn a_pause_restarts_the_period_instead_of_inflating_it() {
+        let mut c = Cadence::default();
+        for k in 0..10 {
+            c.observe(k + 1, k * 1_000);
+        }
+        // The camera stops for 50 periods, then goes on at its old rate.
+        c.observe(11, 59_000);
+        assert_eq!(c.window(0), None, "no window right after a pause");
+        c.observe(12, 60_000);
+        assert_eq!(c.window(0), Some((61_000, 61_000)));
+        // A rate that really dropped is taken up from its second interval.
+        c.observe(13, 70_000);
+        assert_eq!(c.window(0), None);
+        c.observe(14, 80_000);
+        assert_eq!(c.window(0), Some((90_000, 90_000)));
     }
 
     #[test]
