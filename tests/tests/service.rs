@@ -145,7 +145,9 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
 #[test]
 fn targets_on_two_cameras_are_independent() {
     let t = TestInstance::new("indep");
-    let _d = daemon(&t, &["--workers", "2"]);
+    // Event-only waits here (the other tests run the default window), so
+    // that both ways of taking a frame are held to the same boxes.
+    let _d = daemon(&t, &["--workers", "2", "--frame-spin-us", "0"]);
     let (a, b) = (sequence("S0601"), sequence("wakeboard7"));
     let (sa, sb) = (Sequence::open(&a).unwrap(), Sequence::open(&b).unwrap());
     let a1 = sa.initial_box();
