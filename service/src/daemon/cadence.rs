@@ -32,6 +32,9 @@ pub(crate) struct Cadence {
     /// `len` frames taken, oldest first.
     recent: [(u64, u64); RECENT],
     len: usize,
+    /// The period (ns) and the next frame's due time (ns), once two frames
+    /// were seen: computed once per frame, read on every wait.
+    next: Option<(f64, u64)>,
 }
 
 impl Cadence {
@@ -45,10 +48,7 @@ impl Cadence {
                 return;
             }
             let interval = (publish_ns - last_ns) as f64 / (sequence - last_sequence) as f64;
-            if self
-                .period_ns()
-                .is_some_and(|p| interval > PAUSE_PERIODS * p)
-            {
+            if self.next.is_some_and(|(p, _)| interval > PAUSE_PERIODS * p) {
                 self.len = 0;
             }
         }
@@ -58,6 +58,7 @@ impl Cadence {
         }
         self.recent[self.len] = (sequence, publish_ns);
         self.len += 1;
+        self.next = self.period_ns().and_then(|p| Some((p, self.due_ns(p)?)));
     }
 
     fn frames(&self) -> &[(u64, u64)] {
@@ -66,7 +67,7 @@ impl Cadence {
 
     /// The median time between frames (ns), once two frames were seen. Of
     /// an even count, the upper middle: a late frame makes one interval
-    /// short and the next long, and the startup's first frame is late, so
+    /// long and the next short, and the startup's first frame is late, so
     /// short intervals are the likelier outliers.
     fn period_ns(&self) -> Option<f64> {
         let mut intervals = [0f64; RECENT];
@@ -79,18 +80,22 @@ impl Cadence {
         Some(intervals[n / 2])
     }
 
+    /// The next frame's publish time, extrapolated from each recent frame
+    /// by `period`: the earliest, from the frame that came most on time.
+    fn due_ns(&self, period: f64) -> Option<u64> {
+        let &(last, _) = self.frames().last()?;
+        self.frames()
+            .iter()
+            .map(|&(sequence, ns)| ns + (period * (last + 1 - sequence) as f64) as u64)
+            .min()
+    }
+
     /// The window `[due - half, due + half]` (ns) around the next frame's
     /// publish time, once two frames were seen. `half` is `half_width_ns`,
     /// but at most a quarter of the period, so that a fast camera still
     /// leaves the worker asleep for half of each frame.
     pub(crate) fn window(&self, half_width_ns: u64) -> Option<(u64, u64)> {
-        let period = self.period_ns()?;
-        let &(next, _) = self.frames().last()?;
-        let due = self
-            .frames()
-            .iter()
-            .map(|&(sequence, ns)| ns + (period * (next + 1 - sequence) as f64) as u64)
-            .min()?;
+        let (period, due) = self.next?;
         let half = half_width_ns.min((period / 4.0) as u64);
         Some((due.saturating_sub(half), due + half))
     }
