@@ -131,16 +131,18 @@ impl Camera {
         })
     }
 
-    /// Publishes a frame held elsewhere, copying it once into shared memory.
-    pub fn publish_copy(
+    /// Loans a buffer and copies a frame held elsewhere into it, once;
+    /// [`FrameLoan::publish`] then hands it over. Copying ahead of the
+    /// frame's due time keeps the copy away from the moment its readers
+    /// wake (see `ibri camera`).
+    pub fn loan_copy(
         &mut self,
         pixels: &[u8],
         width: u32,
         height: u32,
         stride: u32,
         format: PixelFormat,
-        capture_ns: u64,
-    ) -> Result<u64, ClientError> {
+    ) -> Result<FrameLoan<'_>, ClientError> {
         let mut loan = self.loan(width, height, stride, format)?;
         let dst = loan.pixels_mut();
         if pixels.len() < dst.len() {
@@ -151,7 +153,7 @@ impl Camera {
             )));
         }
         copy_uncached(dst, &pixels[..dst.len()]);
-        loan.publish(capture_ns)
+        Ok(loan)
     }
 }
 

@@ -60,6 +60,12 @@ fn wait_until(
     Ok(())
 }
 
+fn sleep_until(t: Instant) {
+    if let Some(wait) = t.checked_duration_since(Instant::now()) {
+        std::thread::sleep(wait);
+    }
+}
+
 /// Publishes every frame of `seq` as camera `name`; returns the number of
 /// frames published.
 pub fn replay(
@@ -119,13 +125,13 @@ pub fn replay(
         if opts.duration.is_none() && k == seq.frames.len() {
             break;
         }
-        // Wait first, then read the frame, as a camera exposes then reads
-        // out: decoding the next frame right after a publish would compete
-        // with the daemon for the CPU just when it wakes for that frame.
+        // Read the frame out into shared memory half a period ahead, then
+        // publish it at its due time, as a camera's readout fills its buffer
+        // before the frame is handed over: the copy (0.75 ms for a 4K frame
+        // here) then never competes with the daemon's wake-up for a core,
+        // and right after a publish the daemon has the machine to itself.
         let due = start + period * k as u32;
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
+        sleep_until(due.checked_sub(period / 2).unwrap_or(due));
         let img = match opts.duration {
             Some(d) if start.elapsed() >= d => break,
             Some(_) => std::borrow::Cow::Borrowed(&looped[k % looped.len()]),
@@ -133,16 +139,20 @@ pub fn replay(
             None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
         };
         let stride = (img.width * img.format.bytes_per_pixel()) as u32;
-        let capture_ns = clock::monotonic_ns();
-        let sequence = camera
-            .publish_copy(
+        let loan = camera
+            .loan_copy(
                 &img.data,
                 img.width as u32,
                 img.height as u32,
                 stride,
                 img.format,
-                capture_ns,
             )
+            .with_context(|| format!("writing frame {}", k + 1))?;
+        sleep_until(due);
+        // A replayed frame is captured when it is published: its pixels
+        // are already in memory, as after a camera's readout.
+        let sequence = loan
+            .publish(clock::monotonic_ns())
             .with_context(|| format!("publishing frame {}", k + 1))?;
         published += 1;
         if let Some(u) = &mut updates {
