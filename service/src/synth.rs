@@ -40,6 +40,9 @@ pub struct SynthConfig {
     pub occlusion: Option<(usize, usize)>,
     /// A look-alike vehicle in the next lane.
     pub distractor: bool,
+    /// Three-channel RGB frames (the gray scene in every channel) instead
+    /// of gray ones: a colour camera's bytes per frame.
+    pub rgb: bool,
 }
 
 impl Default for SynthConfig {
@@ -54,6 +57,7 @@ impl Default for SynthConfig {
             aspect_change: 1.0,
             occlusion: None,
             distractor: true,
+            rgb: false,
         }
     }
 }
@@ -241,6 +245,13 @@ pub fn render(cfg: &SynthConfig) -> Scene {
         let hidden = cfg
             .occlusion
             .is_some_and(|(start, len)| (start..start + len).contains(&k));
+        if cfg.rgb {
+            img = Image {
+                data: img.data.iter().flat_map(|&v| [v; 3]).collect(),
+                format: PixelFormat::Rgb8,
+                ..img
+            };
+        }
         frames.push(img);
         truth.push((!hidden).then_some(target));
     }
@@ -291,6 +302,21 @@ mod tests {
         assert_eq!(a.truth, b.truth);
         let c = render(&SynthConfig { seed: 2, ..cfg });
         assert_ne!(a.frames[0].data, c.frames[0].data);
+    }
+
+    #[test]
+    fn rgb_scenes_are_the_gray_scene_in_every_channel() {
+        let cfg = SynthConfig {
+            frames: 3,
+            ..SynthConfig::default()
+        };
+        let (gray, rgb) = (render(&cfg), render(&SynthConfig { rgb: true, ..cfg }));
+        for (g, c) in gray.frames.iter().zip(&rgb.frames) {
+            assert_eq!(c.format, PixelFormat::Rgb8);
+            assert_eq!(c.data.len(), 3 * g.data.len());
+            assert!(c.data.chunks(3).zip(&g.data).all(|(px, &v)| px == [v; 3]));
+        }
+        assert_eq!(gray.truth, rgb.truth);
     }
 
     #[test]

@@ -197,16 +197,18 @@ pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
 
 /// Writes an `ibri synth` scene of `frames` frames into `dir/name`.
 pub fn synth(dir: &std::path::Path, name: &str, frames: usize, seed: u64) -> PathBuf {
-    synth_sized(dir, name, frames, seed, None).expect("ibri synth")
+    synth_sized(dir, name, frames, seed, None, false).expect("ibri synth")
 }
 
-/// [`synth`] at a chosen frame size (width, height), as an error on failure.
+/// [`synth`] at a chosen frame size (width, height), in RGB or gray, as
+/// an error on failure.
 pub fn synth_sized(
     dir: &std::path::Path,
     name: &str,
     frames: usize,
     seed: u64,
     size: Option<(usize, usize)>,
+    rgb: bool,
 ) -> anyhow::Result<PathBuf> {
     let seq = dir.join(name);
     let mut cmd = Command::new(ibri_bin());
@@ -215,6 +217,9 @@ pub fn synth_sized(
         .args(["--frames", &frames.to_string(), "--seed", &seed.to_string()]);
     if let Some((w, h)) = size {
         cmd.args(["--width", &w.to_string(), "--height", &h.to_string()]);
+    }
+    if rgb {
+        cmd.arg("--rgb");
     }
     let ok = cmd
         .stdout(Stdio::null())

@@ -19,6 +19,9 @@ pub(crate) struct SceneArgs {
     /// Frame height in pixels.
     #[arg(long, default_value_t = SynthConfig::default().height)]
     height: usize,
+    /// Write RGB frames (the gray scene in every channel) instead of gray.
+    #[arg(long)]
+    rgb: bool,
 }
 
 impl SceneArgs {
@@ -34,6 +37,7 @@ impl SceneArgs {
             seed: self.seed,
             width: self.width,
             height: self.height,
+            rgb: self.rgb,
             ..SynthConfig::default()
         })
     }

@@ -20,7 +20,7 @@ use ibri_service::dataset::Sequence;
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
 use ibri_service::live::latency::{Latency, STAGES};
 use ibri_tests::{
-    cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
+    colornames, cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
 };
 use serde::Serialize;
 
@@ -40,6 +40,9 @@ struct Args {
     width: u32,
     #[arg(long, default_value_t = 480)]
     height: u32,
+    /// Publish gray frames (one byte per pixel) instead of RGB ones.
+    #[arg(long)]
+    gray: bool,
     /// Seconds the cameras publish.
     #[arg(long, default_value_t = 30.0)]
     duration: f64,
@@ -102,6 +105,8 @@ struct Report {
     fps: f64,
     width: u32,
     height: u32,
+    rgb: bool,
+    scene_frames: usize,
     duration_s: f64,
     latency: BTreeMap<String, Quantiles>,
     targets: BTreeMap<String, TargetReport>,
@@ -123,6 +128,17 @@ fn quantiles(h: &Histogram<u64>) -> Quantiles {
     }
 }
 
+/// The decoded frames a camera loops: 60 (2 s at 30 fps), or fewer at
+/// large frame sizes so that they stay within 256 MiB. A camera holds a few
+/// frame buffers, not gigabytes (60 RGB 4K frames would be 1.5 GB per
+/// camera), and streaming frames out of a large store loads the machine
+/// the service is measured on (README "Measured latency").
+fn scene_frames(width: u32, height: u32, bytes_per_pixel: usize) -> usize {
+    const SCENE_BYTES: usize = 256 << 20;
+    let frame = width as usize * height as usize * bytes_per_pixel;
+    (SCENE_BYTES / frame.max(1)).clamp(8, 60)
+}
+
 fn mib(kib: u64) -> f64 {
     kib as f64 / 1024.0
 }
@@ -141,16 +157,28 @@ fn main() -> anyhow::Result<()> {
     let dir = tempfile::tempdir()?;
     let bin = ibri_bin();
 
-    // One synthetic scene per camera; 60 frames looped keep memory small.
+    // One synthetic scene per camera, looped.
+    let bytes_per_pixel = if a.gray { 1 } else { 3 };
+    let scene_frames = scene_frames(a.width, a.height, bytes_per_pixel);
     let mut scenes = Vec::new();
     for k in 0..a.cameras {
         let name = format!("cam{k}");
         let size = Some((a.width as usize, a.height as usize));
-        let seq = synth_sized(dir.path(), &name, 60, k as u64 + 1, size)?;
+        let seq = synth_sized(dir.path(), &name, scene_frames, k as u64 + 1, size, !a.gray)?;
         scenes.push(Sequence::open(&seq)?);
     }
 
     let mut daemon_args = vec!["daemon", "--instance", instance.as_str()];
+    // Colour frames need the Color Names table of the default preset.
+    let table = colornames();
+    if !a.gray {
+        ensure!(
+            table.is_file(),
+            "RGB frames need the Color Names table, not found at {}: set IBRI_COLORNAMES or IBRI_DATA, or pass --gray",
+            table.display()
+        );
+        daemon_args.extend(["--colornames", table.to_str().context("table path")?]);
+    }
     let workers = a.workers.to_string();
     if a.workers > 0 {
         daemon_args.extend(["--workers", &workers]);
@@ -198,13 +226,15 @@ fn main() -> anyhow::Result<()> {
         }
     }
     println!(
-        "soak: {} camera(s) x {} target(s), {}x{} at {} fps for {} s (instance {})",
+        "soak: {} camera(s) x {} target(s), {}x{} {} at {} fps for {} s, a {}-frame scene looped (instance {})",
         a.cameras,
         a.targets,
         a.width,
         a.height,
+        if a.gray { "gray" } else { "RGB" },
         a.fps,
         a.duration,
+        scene_frames,
         instance.as_str()
     );
 
@@ -347,6 +377,8 @@ fn main() -> anyhow::Result<()> {
         fps: a.fps,
         width: a.width,
         height: a.height,
+        rgb: !a.gray,
+        scene_frames,
         duration_s: a.duration,
         latency: lat,
         targets,
