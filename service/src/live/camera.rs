@@ -127,7 +127,7 @@ pub fn replay(
         }
         // Read the frame out into shared memory half a period ahead, then
         // publish it at its due time, as a camera's readout fills its buffer
-        // before the frame is handed over: the copy (0.75 ms for a 4K frame
+        // before the frame is handed over: the copy (0.75 ms for a gray 4K frame
         // here) then never competes with the daemon's wake-up for a core,
         // and right after a publish the daemon has the machine to itself.
         let due = start + period * k as u32;
