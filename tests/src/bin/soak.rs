@@ -15,7 +15,7 @@ use anyhow::{ensure, Context};
 use clap::Parser;
 use hdrhistogram::Histogram;
 use ibri_client::{Client, Updates};
-use ibri_proto::{Instance, TargetId, TrackStatus};
+use ibri_proto::{Instance, PixelFormat, TargetId, TrackStatus};
 use ibri_service::dataset::Sequence;
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
 use ibri_service::live::latency::{Latency, STAGES};
@@ -133,9 +133,9 @@ fn quantiles(h: &Histogram<u64>) -> Quantiles {
 /// frame buffers, not gigabytes (60 RGB 4K frames would be 1.5 GB per
 /// camera), and streaming frames out of a large store loads the machine
 /// the service is measured on (README "Measured latency").
-fn scene_frames(width: u32, height: u32, bytes_per_pixel: usize) -> usize {
+fn scene_frames(width: u32, height: u32, format: PixelFormat) -> usize {
     const SCENE_BYTES: usize = 256 << 20;
-    let frame = width as usize * height as usize * bytes_per_pixel;
+    let frame = width as usize * height as usize * format.bytes_per_pixel();
     (SCENE_BYTES / frame.max(1)).clamp(8, 60)
 }
 
@@ -158,8 +158,12 @@ fn main() -> anyhow::Result<()> {
     let bin = ibri_bin();
 
     // One synthetic scene per camera, looped.
-    let bytes_per_pixel = if a.gray { 1 } else { 3 };
-    let scene_frames = scene_frames(a.width, a.height, bytes_per_pixel);
+    let format = if a.gray {
+        PixelFormat::Gray8
+    } else {
+        PixelFormat::Rgb8
+    };
+    let scene_frames = scene_frames(a.width, a.height, format);
     let mut scenes = Vec::new();
     for k in 0..a.cameras {
         let name = format!("cam{k}");
