@@ -24,8 +24,11 @@ fn dead_nodes(t: &TestInstance) -> usize {
 #[test]
 fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let t = TestInstance::new("camkill");
-    let _d = daemon(&t, &[]);
     let dir = tempfile::tempdir().unwrap();
+    // No periodic clean-up within the test: the camera's silence triggers it.
+    let config = dir.path().join("daemon.toml");
+    std::fs::write(&config, "cleanup_interval_ms = 600000\n").unwrap();
+    let _d = daemon(&t, &["--config", config.to_str().unwrap()]);
     let (sa, sb) = (
         synth(dir.path(), "a", 600, 1),
         synth(dir.path(), "b", 600, 2),
@@ -87,7 +90,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     );
     let _ = cam_a.wait(Duration::from_secs(2));
 
-    // The daemon removes the dead camera's resources (cleanup every second).
+    // The daemon removes the dead camera's resources once it finds the camera silent.
     let deadline = Instant::now() + Duration::from_secs(5);
     while dead_nodes(&t) > 0 {
         assert!(Instant::now() < deadline, "dead camera node not cleaned up");

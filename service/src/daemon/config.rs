@@ -36,7 +36,9 @@ pub struct DaemonConfig {
     pub colornames: Option<PathBuf>,
     /// How long a start or re-initialise waits for the camera's next frame (ms).
     pub start_timeout_ms: u64,
-    /// How often dead processes' iceoryx2 resources are cleaned up (ms).
+    /// The longest time between clean-ups of dead processes' iceoryx2
+    /// resources (ms); one also runs as soon as a camera goes silent or a
+    /// lease lapses.
     pub cleanup_interval_ms: u64,
     /// A camera silent this long has its targets reported `source-lost` (ms).
     pub source_lost_ms: u64,
@@ -64,7 +66,7 @@ impl Default for DaemonConfig {
             default_preset: crate::presets::DEFAULT.into(),
             colornames: None,
             start_timeout_ms: 3000,
-            cleanup_interval_ms: 1000,
+            cleanup_interval_ms: 10_000,
             source_lost_ms: 500,
             frame_spin_us: 1000,
             log_format: LogFormat::Text,

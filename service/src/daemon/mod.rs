@@ -213,6 +213,7 @@ impl Daemon {
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let cleanup_every = Duration::from_millis(self.config.cleanup_interval_ms.max(10));
         let mut last_cleanup = Instant::now();
+        let mut cameras_lost = 0;
         loop {
             let r = ws
                 .wait_and_process_once_with_timeout(
@@ -248,10 +249,16 @@ impl Daemon {
             while let Ok(c) = done.try_recv() {
                 self.completed(c);
             }
-            self.expire();
-            if last_cleanup.elapsed() >= cleanup_every {
+            let lease_lapsed = self.expire();
+            // Cleaning up takes 1-2 ms of a core (iceoryx2 reads every
+            // node's files), which a frame due meanwhile on that core
+            // waits for: so it runs when a process has likely died (its
+            // camera went silent, its lease lapsed), and otherwise rarely.
+            let lost = self.registry.lock().cameras_lost;
+            if lease_lapsed || lost != cameras_lost || last_cleanup.elapsed() >= cleanup_every {
                 cleanup_dead_nodes(&self.instance);
                 last_cleanup = Instant::now();
+                cameras_lost = lost;
             }
         }
     }
@@ -506,8 +513,8 @@ impl Daemon {
     }
 
     /// Starts whose camera sent no frame in time fail with `NoFrames`;
-    /// leased targets not renewed in time stop.
-    fn expire(&mut self) {
+    /// leased targets not renewed in time stop (true if one did).
+    fn expire(&mut self) -> bool {
         let now = Instant::now();
         let lapsed: Vec<u64> = self
             .leases
@@ -515,6 +522,7 @@ impl Daemon {
             .filter(|(_, (_, until))| *until <= now)
             .map(|(t, _)| *t)
             .collect();
+        let any_lapsed = !lapsed.is_empty();
         for target in lapsed {
             info!(target, "lease expired; stopping");
             let _ = self.stop(target);
@@ -539,6 +547,7 @@ impl Daemon {
             warn!(target = p.target, error = %e, "start timed out");
             self.respond(p.request, &Response::Error(e));
         }
+        any_lapsed
     }
 
     fn status(&self) -> DaemonStatus {

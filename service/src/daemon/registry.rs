@@ -16,6 +16,9 @@ pub(crate) struct State {
     pub frames_out_of_order: u64,
     pub frames_bad_timestamp: u64,
     pub updates_published: u64,
+    /// Times a camera went silent: likely a dead process, whose resources
+    /// the control thread then removes at once.
+    pub cameras_lost: u64,
 }
 
 /// The shared state behind a mutex.

@@ -399,6 +399,7 @@ impl Worker {
     /// once; they resume from their last state when frames return.
     fn source_lost(&self, cam: &CameraPorts) {
         warn!(camera = %cam.name, silent_ms = cam.last_frame.get().elapsed().as_millis() as u64, "camera lost");
+        self.setup.registry.lock().cameras_lost += 1;
         for t in self.targets.iter().filter(|t| t.camera == cam.name) {
             let Some(tracker) = &t.tracker else { continue };
             if let Some(info) = self.setup.registry.lock().targets.get_mut(&t.id) {
