@@ -131,6 +131,21 @@ fn features(c: &mut Criterion) {
     g.bench_function(BenchmarkId::new("fhog", format!("{mh}x{mw}")), |bench| {
         bench.iter(|| fhog.compute(&patch, mh, mw, 3, &mut out))
     });
+    // One scale sample at factor 1.3, whole-pixel (spec 10) and exact
+    // (`scale_subpixel`), of that small target and of boat1's 155 x 319
+    // pixel one (its model 15 x 32).
+    for (name, size, model) in [
+        ("small", [29.9, 26.0], [mh, mw]),
+        ("large", [201.5, 414.7], [15, 32]),
+    ] {
+        let whole = size.map(|v| v as usize);
+        g.bench_function(BenchmarkId::new("scale_sample", name), |bench| {
+            bench.iter(|| sampler.sample(&frame, [360, 640], whole, model, 3, &mut patch))
+        });
+        g.bench_function(BenchmarkId::new("scale_sample_exact", name), |bench| {
+            bench.iter(|| sampler.sample_exact(&frame, [360.3, 640.6], size, model, 3, &mut patch))
+        });
+    }
 }
 
 criterion_group!(stages, fft, admm, newton, features);

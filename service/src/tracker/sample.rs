@@ -52,10 +52,9 @@ struct Exact {
     cols: Taps,
     /// Source columns of the patch, clamped into the image.
     source_cols: Vec<usize>,
-    line: Vec<u8>,
-    /// The source rows the patch reads, resampled horizontally, and one
-    /// output row being summed.
-    hrows: Vec<f32>,
+    /// The source rows the patch reads, over those columns.
+    lines: Vec<u8>,
+    /// One output row summed vertically, at every source column.
     acc: Vec<f32>,
 }
 
@@ -104,6 +103,25 @@ impl Taps {
     fn push(&mut self, index: i64, weight: f64) {
         self.index.push(index as usize);
         self.weights.push(weight as f32);
+    }
+
+    /// Output pixels of `C` channels from `source`, a row of pixels whose
+    /// first is index `first`, rounded into `out`. The channel count is a
+    /// constant so the sums stay in registers.
+    #[inline(always)]
+    fn apply<const C: usize>(&self, source: &[f32], first: usize, out: &mut [u8]) {
+        for (span, o) in self.spans.iter().zip(out.chunks_exact_mut(C)) {
+            let mut sum = [0.0f32; C];
+            for t in span.clone() {
+                let px = &source[(self.index[t] - first) * C..][..C];
+                for c in 0..C {
+                    sum[c] += self.weights[t] * px[c];
+                }
+            }
+            for c in 0..C {
+                o[c] = sum[c].round().clamp(0.0, 255.0) as u8;
+            }
+        }
     }
 
     /// The smallest and largest source index used (the indices never
@@ -180,38 +198,33 @@ impl Sampler {
             let (c0, c1) = e.cols.bounds();
             e.source_cols.clear();
             e.source_cols.extend(c0..=c1);
-            e.line.resize(e.source_cols.len() * channels, 0);
-            let width = out_size[1] * channels;
-            e.hrows.resize((r1 - r0 + 1) * width, 0.0);
+            let line = e.source_cols.len() * channels;
+            e.lines.resize((r1 - r0 + 1) * line, 0);
             let as_is = frame.copies_as_is(channels);
-            for (r, hrow) in (r0..=r1).zip(e.hrows.chunks_exact_mut(width)) {
+            for (r, bytes) in (r0..=r1).zip(e.lines.chunks_exact_mut(line)) {
                 if as_is {
-                    frame.copy_run(r, c0, &mut e.line);
+                    frame.copy_run(r, c0, bytes);
                 } else {
-                    frame.gather_row(r, &e.source_cols, channels, &mut e.line);
-                }
-                for (span, o) in e.cols.spans.iter().zip(hrow.chunks_exact_mut(channels)) {
-                    o.fill(0.0);
-                    for t in span.clone() {
-                        let (px, w) = ((e.cols.index[t] - c0) * channels, e.cols.weights[t]);
-                        for (v, &p) in o.iter_mut().zip(&e.line[px..px + channels]) {
-                            *v += w * p as f32;
-                        }
-                    }
+                    frame.gather_row(r, &e.source_cols, channels, bytes);
                 }
             }
+            // Vertically first, over whole contiguous rows (which vectorises),
+            // so the horizontal taps run on one summed row per output row
+            // instead of on every source row.
+            let width = out_size[1] * channels;
             out.resize(out_size[0] * width, 0);
-            e.acc.resize(width, 0.0);
+            e.acc.resize(line, 0.0);
             for (span, o) in e.rows.spans.iter().zip(out.chunks_exact_mut(width)) {
                 e.acc.fill(0.0);
                 for t in span.clone() {
                     let (r, w) = (e.rows.index[t] - r0, e.rows.weights[t]);
-                    for (a, &h) in e.acc.iter_mut().zip(&e.hrows[r * width..][..width]) {
-                        *a += w * h;
+                    for (a, &p) in e.acc.iter_mut().zip(&e.lines[r * line..][..line]) {
+                        *a += w * p as f32;
                     }
                 }
-                for (v, &a) in o.iter_mut().zip(&e.acc) {
-                    *v = a.round().clamp(0.0, 255.0) as u8;
+                match channels {
+                    1 => e.cols.apply::<1>(&e.acc, c0, o),
+                    _ => e.cols.apply::<3>(&e.acc, c0, o),
                 }
             }
         }
@@ -254,6 +267,56 @@ mod tests {
         // top-right corner, half of it outside on both axes.
         let corner = exact(&img, 8, [0.5, 8.5], [2.0, 2.0], [2, 2]);
         assert_eq!(corner, [7, 7, 7, 7]);
+    }
+
+    /// The weight of 0-based source pixel `i` in output `k` of `out` over
+    /// `[start, start + len)`, straight from the definition: the covered
+    /// fraction of the output's span when shrinking, the linear
+    /// interpolation weight at the span's centre when enlarging.
+    fn naive_weight(start: f64, len: f64, out: usize, k: usize, i: f64) -> f64 {
+        let step = len / out as f64;
+        let lo = start + k as f64 * step;
+        if step >= 1.0 {
+            ((lo + step).min(i + 1.0) - lo.max(i)).max(0.0) / step
+        } else {
+            (1.0 - (lo + step / 2.0 - 0.5 - i).abs()).max(0.0)
+        }
+    }
+
+    /// Against the double sum over the border-padded image of the naive
+    /// weights: shrinking, enlarging, both at once and over the border.
+    #[test]
+    fn exact_sampling_matches_the_naive_double_sum() {
+        let (w, h) = (60usize, 50usize);
+        let img = crate::tracker::simd::noise_bytes(w * h, 9);
+        let pad = 20i64;
+        for (centre, size, out) in [
+            ([25.3, 30.7], [31.4, 17.9], [12, 9]),
+            ([25.5, 30.2], [6.3, 9.7], [12, 14]),
+            ([24.1, 29.9], [30.2, 5.1], [10, 12]),
+            ([3.2, 57.6], [14.5, 11.0], [8, 8]),
+        ] {
+            let got = exact(&img, w, centre, size, out);
+            let start = |axis: usize| centre[axis] - 0.5 - size[axis] / 2.0;
+            for k in 0..out[0] {
+                for l in 0..out[1] {
+                    let mut sum = 0.0;
+                    for y in -pad..h as i64 + pad {
+                        let wy = naive_weight(start(0), size[0], out[0], k, y as f64);
+                        for x in -pad..w as i64 + pad {
+                            let wx = naive_weight(start(1), size[1], out[1], l, x as f64);
+                            let (r, c) = (y.clamp(0, h as i64 - 1), x.clamp(0, w as i64 - 1));
+                            sum += wy * wx * img[r as usize * w + c as usize] as f64;
+                        }
+                    }
+                    let v = got[k * out[1] + l] as f64;
+                    assert!(
+                        (v - sum).abs() <= 0.5 + 1e-3,
+                        "{centre:?} {size:?} ({k}, {l}): {v} {sum}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
