@@ -52,8 +52,8 @@ struct Exact {
     cols: Taps,
     /// Source columns of the patch, clamped into the image.
     source_cols: Vec<usize>,
-    /// The source rows the patch reads, over those columns.
-    lines: Vec<u8>,
+    /// One source row over those columns.
+    line: Vec<u8>,
     /// One output row summed vertically, at every source column.
     acc: Vec<f32>,
 }
@@ -100,6 +100,13 @@ impl Taps {
         }
     }
 
+    /// Room for `taps` taps over `out` outputs.
+    fn reserve(&mut self, taps: usize, out: usize) {
+        self.spans.reserve(out);
+        self.index.reserve(taps);
+        self.weights.reserve(taps);
+    }
+
     fn push(&mut self, index: i64, weight: f64) {
         self.index.push(index as usize);
         self.weights.push(weight as f32);
@@ -144,6 +151,21 @@ fn axis(out: &mut Vec<usize>, centre: i64, len: usize, size: usize) {
 }
 
 impl Sampler {
+    /// Room for [`Sampler::sample_exact`] of patches up to `size` (rows,
+    /// cols, pixels) into `out_size` with up to `channels`, so that those
+    /// allocate nothing.
+    pub(crate) fn reserve_exact(&mut self, size: [f64; 2], out_size: [usize; 2], channels: usize) {
+        let e = &mut self.exact;
+        let source = size.map(|v| v.ceil() as usize + 1);
+        // Shrinking, an output covers at most its step plus two partial
+        // pixels; enlarging, it has two taps.
+        e.rows.reserve(source[0] + 2 * out_size[0], out_size[0]);
+        e.cols.reserve(source[1] + 2 * out_size[1], out_size[1]);
+        e.source_cols.reserve(source[1]);
+        e.line.reserve(source[1] * channels);
+        e.acc.reserve(source[1] * channels);
+    }
+
     avx2_dispatch! {
         /// The `patch_rows x patch_cols` patch whose 1-based integer centre is
         /// `centre` (row, col), resized to `out_rows x out_cols` into `out`
@@ -194,31 +216,30 @@ impl Sampler {
             let start = |axis: usize| centre[axis] - 0.5 - size[axis] / 2.0;
             e.rows.build(start(0), size[0], out_size[0], frame.height());
             e.cols.build(start(1), size[1], out_size[1], frame.width());
-            let (r0, r1) = e.rows.bounds();
             let (c0, c1) = e.cols.bounds();
             e.source_cols.clear();
             e.source_cols.extend(c0..=c1);
             let line = e.source_cols.len() * channels;
-            e.lines.resize((r1 - r0 + 1) * line, 0);
+            e.line.resize(line, 0);
+            e.acc.resize(line, 0.0);
             let as_is = frame.copies_as_is(channels);
-            for (r, bytes) in (r0..=r1).zip(e.lines.chunks_exact_mut(line)) {
-                if as_is {
-                    frame.copy_run(r, c0, bytes);
-                } else {
-                    frame.gather_row(r, &e.source_cols, channels, bytes);
-                }
-            }
             // Vertically first, over whole contiguous rows (which vectorises),
             // so the horizontal taps run on one summed row per output row
-            // instead of on every source row.
+            // instead of on every source row. A row shared by two output rows
+            // is read twice rather than kept: the buffers depend on the
+            // patch's width only, so a steady-state update does not allocate.
             let width = out_size[1] * channels;
             out.resize(out_size[0] * width, 0);
-            e.acc.resize(line, 0.0);
             for (span, o) in e.rows.spans.iter().zip(out.chunks_exact_mut(width)) {
                 e.acc.fill(0.0);
                 for t in span.clone() {
-                    let (r, w) = (e.rows.index[t] - r0, e.rows.weights[t]);
-                    for (a, &p) in e.acc.iter_mut().zip(&e.lines[r * line..][..line]) {
+                    let (r, w) = (e.rows.index[t], e.rows.weights[t]);
+                    if as_is {
+                        frame.copy_run(r, c0, &mut e.line);
+                    } else {
+                        frame.gather_row(r, &e.source_cols, channels, &mut e.line);
+                    }
+                    for (a, &p) in e.acc.iter_mut().zip(&e.line) {
                         *a += w * p as f32;
                     }
                 }

@@ -247,7 +247,7 @@ impl ScaleFilter {
 
     fn new(p: &Params, axis: Axis, count: usize, step: f64, target: [f64; 2]) -> ScaleFilter {
         let mid = count.div_ceil(2) as f64;
-        let sides = (0..count)
+        let sides: Vec<[f64; 2]> = (0..count)
             .map(|j| axis.sides(step.powf(mid - (j + 1) as f64)))
             .collect();
         let sigma = (count as f64).sqrt() * p.scale_sigma_factor;
@@ -285,6 +285,19 @@ impl ScaleFilter {
             ((target[1] * model_factor).floor() as usize).max(MIN_MODEL_SIDE),
         ];
         let len = HOG_CHANNELS * cells(model[0]) * cells(model[1]);
+        let mut sampler = Sampler::default();
+        if p.scale_subpixel {
+            // The largest sample at the first frame's size, at any aspect
+            // ratio allowed: within it, the per-frame path does not allocate.
+            let side = sides.iter().flatten().fold(1.0f64, |a, &b| a.max(b));
+            let reach = side
+                * if p.aspect_count > 0 {
+                    p.aspect_limit.sqrt()
+                } else {
+                    1.0
+                };
+            sampler.reserve_exact(target.map(|v| v * reach), model, 3);
+        }
         ScaleFilter {
             step,
             mid,
@@ -307,7 +320,7 @@ impl ScaleFilter {
             forward,
             inverse,
             scratch,
-            sampler: Sampler::default(),
+            sampler,
             fhog: Fhog::default(),
             patch: Vec::new(),
             hogs: HogCache::new(len, count),
