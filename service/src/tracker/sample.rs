@@ -156,7 +156,9 @@ impl Sampler {
     /// allocate nothing.
     pub(crate) fn reserve_exact(&mut self, size: [f64; 2], out_size: [usize; 2], channels: usize) {
         let e = &mut self.exact;
-        let source = size.map(|v| v.ceil() as usize + 1);
+        // The pixels read span at most the size plus one on either side
+        // (enlarging, the first and last centres' neighbours).
+        let source = size.map(|v| v.ceil() as usize + 2);
         // Shrinking, an output covers at most its step plus two partial
         // pixels; enlarging, it has two taps.
         e.rows.reserve(source[0] + 2 * out_size[0], out_size[0]);
