@@ -173,8 +173,8 @@ fn bad_presets_and_overrides_are_explained() {
     assert!(o.status.success());
     let t = text(&o);
     for name in [
-        "ibri-aerial (default)",
-        "# preset: ibri-reference\n",
+        "ibri-reference (default)",
+        "ibri-redetect",
         "# preset: ibri\n",
         "ibri-no-da",
         "ibri-shape",
@@ -221,7 +221,8 @@ fn bench_prints_per_stage_figures_as_json() {
         assert!(o.status.success(), "{}", text(&o));
     }
     // The paper's behaviour learns on every frame, so every stage runs (the
-    // 12-frame scene moves too fast for ibri-aerial to stay sure of it).
+    // 12-frame scene moves too fast for a loss-handling preset to stay sure
+    // of it).
     let o = ibri(
         &[
             "bench",

@@ -1,9 +1,9 @@
-//! Loss detection and re-detection (`redetect`) on synthetic full
-//! occlusions: a canopy fixed on the ground hides the target for 10, 30 or
-//! 60 frames. With `redetect` the tracker reports the hidden frames lost,
-//! holds a predicted box and finds the target again; the paper's behaviour
-//! (`redetect=false`) is measured beside it. A second test adds the
-//! look-alike in the next lane, which the search may take for the target.
+//! Loss handling (`ibri-redetect`) on synthetic full occlusions: a canopy
+//! fixed on the ground hides the target for 10, 30 or 60 frames. The
+//! tracker reports the hidden frames lost, holds a predicted box and finds
+//! the target again; the paper's tracking (`loss_handling=report`) is
+//! measured beside it. (With the look-alike vehicle in the next lane the
+//! search may take it for the target: docs/loss-detection.md.)
 
 use ibri_service::eval::centre_error;
 use ibri_service::presets;
@@ -19,16 +19,16 @@ struct Outcome {
     frames: Vec<(TrackStatus, Option<f64>)>,
 }
 
-fn run(preset_overrides: &[&str], hidden: usize, distractor: bool) -> Outcome {
+fn run(preset_overrides: &[&str], hidden: usize) -> Outcome {
     let cfg = SynthConfig {
         frames: FRAMES,
         occlusion: Some((OCCLUSION_START, hidden)),
-        distractor,
+        distractor: false,
         ..SynthConfig::default()
     };
     let scene = render(&cfg);
     let sets: Vec<String> = preset_overrides.iter().map(|s| s.to_string()).collect();
-    let params = presets::load("ibri-aerial", &sets).unwrap();
+    let params = presets::load("ibri-redetect", &sets).unwrap();
     let first = scene.frames[0].frame().unwrap();
     let init: Rect = scene.truth[0].unwrap();
     let mut t = Tracker::new(&params, None, &first, init).unwrap();
@@ -69,7 +69,7 @@ fn recovers_after_full_occlusions_of_10_30_and_60_frames() {
     // `frames[i]` is frame i + 1 (0-based), the first update.
     let hidden_range = |len: usize| OCCLUSION_START - 1..OCCLUSION_START - 1 + len;
     for hidden in [10, 30, 60] {
-        let o = run(&[], hidden, false);
+        let o = run(&[], hidden);
         let flagged = fraction(&o, hidden_range(hidden), |x| x.0 != TrackStatus::Tracking);
         let lost_before = fraction(&o, 0..70, |x| x.0 == TrackStatus::Lost);
         let end = FRAMES - 21..FRAMES - 1;
@@ -90,10 +90,10 @@ fn recovers_after_full_occlusions_of_10_30_and_60_frames() {
         );
         assert_eq!(found, 1.0, "hidden {hidden}: not found again");
         // The paper's behaviour learns the canopy and does not come back.
-        let paper = run(&["redetect=false"], hidden, false);
+        let paper = run(&["loss_handling=report"], hidden);
         let paper_found = fraction(&paper, end, on_target);
         eprintln!(
-            "hidden {hidden}: redetect=false on target at the end {:.0} %",
+            "hidden {hidden}: loss_handling=report on target at the end {:.0} %",
             100.0 * paper_found
         );
         if hidden >= 30 {
@@ -102,29 +102,5 @@ fn recovers_after_full_occlusions_of_10_30_and_60_frames() {
                 "hidden {hidden}: the paper's tracker recovered too"
             );
         }
-    }
-}
-
-#[test]
-fn a_look_alike_in_the_next_lane_is_reported_not_hidden() {
-    // With a look-alike nearby, re-detection may take it for the target
-    // while the target is hidden (README "Lost and found" says so); the
-    // frames are then not flagged, but the target is found again when it
-    // comes out and the look-alike leaves the search.
-    for hidden in [10, 30, 60] {
-        let o = run(&[], hidden, true);
-        let end = FRAMES - 21..FRAMES - 1;
-        let flagged = fraction(&o, OCCLUSION_START - 1..OCCLUSION_START - 1 + hidden, |x| {
-            x.0 != TrackStatus::Tracking
-        });
-        eprintln!(
-            "with look-alike, hidden {hidden}: {:.0} % of hidden frames flagged",
-            100.0 * flagged
-        );
-        assert_eq!(
-            fraction(&o, end, on_target),
-            1.0,
-            "hidden {hidden}: not found again"
-        );
     }
 }

@@ -108,7 +108,7 @@ fn update_does_not_allocate_on_colour_frames() {
 
 #[test]
 fn searching_for_a_lost_target_does_not_allocate() {
-    let (allocations, lost) = allocations_in_steady_state(false, "ibri-aerial", true);
+    let (allocations, lost) = allocations_in_steady_state(false, "ibri-redetect", true);
     assert!(lost >= 20, "only {lost} lost updates");
     assert_eq!(allocations, 0);
 }

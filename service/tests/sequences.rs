@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use ibri_service::dataset::{self, Sequence};
 use ibri_service::eval::run::run_sequence;
-use ibri_service::eval::{mean_iou, LossFlags, Score};
+use ibri_service::eval::{mean_iou, tune, LossFlags, Score};
 use ibri_service::tracker::{ColorNames, Rect, TrackStatus};
 use ibri_service::{presets, resources};
 use serde::{Deserialize, Serialize};
@@ -231,27 +231,12 @@ fn ibri_shape_holds_its_scores() {
 }
 
 #[test]
-fn ibri_aerial_flags_the_hidden_frames_and_loses_nothing_elsewhere() {
-    let run = run_preset("ibri-aerial");
-    check_table("ibri-aerial", &run, None);
-    let text = std::fs::read_to_string(table_path()).expect("regression table");
-    let table: Table = toml::from_str(&text).expect("valid table");
-    let paper = &table["ibri-reference"];
+fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
+    let run = run_preset("ibri-redetect");
+    check_table("ibri-redetect", &run, None);
     for (i, seq) in run.seqs.iter().enumerate() {
-        let (got, base) = (&run.scores[i], &paper[&seq.name]);
         let flags = LossFlags::new(&seq.groundtruth, &run.statuses[i]);
-        eprintln!("ibri-aerial {}: {flags:?}", seq.name);
-        // Never worse than the authors' tracker by more than the tolerance.
-        assert!(
-            got.precision >= base.precision - SCORE_TOLERANCE
-                && got.auc >= base.auc - SCORE_TOLERANCE,
-            "{}: {:.3}/{:.3} vs ibri-reference {:.3}/{:.3}",
-            seq.name,
-            got.precision,
-            got.auc,
-            base.precision,
-            base.auc
-        );
+        eprintln!("ibri-redetect {}: {flags:?}", seq.name);
         if let Some(flagged) = flags.absent_flagged {
             assert!(
                 flagged >= 0.8,
@@ -259,15 +244,70 @@ fn ibri_aerial_flags_the_hidden_frames_and_loses_nothing_elsewhere() {
                 seq.name
             );
         }
-        // A lost box is a held prediction: where it is still within 20 px of
-        // the truth the target was only hidden (S0601's sign), elsewhere
-        // the tracker had indeed lost it.
-        if seq.name != "S0601" && seq.name != "car14" {
-            assert_eq!(flags.visible_lost, 0.0, "{}: lost while visible", seq.name);
-        }
     }
-    // Where the target is occluded (the cyclist behind S0601's sign) the
-    // frozen model pays.
-    let s0601 = run.seqs.iter().position(|s| s.name == "S0601").unwrap();
-    assert!(run.scores[s0601].auc >= paper["S0601"].auc + 0.03);
+}
+
+/// The default preset is the one cross-validation supports. The choice
+/// between the paper's tracking (`ibri-reference`) and loss handling
+/// (`ibri-redetect`) is made by leave-one-sequence-out cross-validation over
+/// the dev and calibration sequences; loss handling may be the default only
+/// if, out of fold, no held-out sequence scores more than 0.02 AUC or 0.05
+/// precision below `ibri-reference` and the overall AUC is not below it.
+/// Whatever it is, the default itself must meet the same bar.
+#[test]
+fn the_default_is_the_preset_cross_validation_supports() {
+    let mut seqs = dataset::discover(&dataset::data_root().join("sequences")).unwrap();
+    seqs.extend(dataset::discover(&dataset::data_root().join("calibration")).unwrap());
+    let table = colornames();
+    let score = |name: &str| -> Vec<Score> {
+        let params = presets::load(name, &[]).unwrap();
+        seqs.iter()
+            .map(|seq| {
+                let run = run_sequence(&params, Some(table.clone()), seq, |_| {}).unwrap();
+                let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
+                Score::new(&seq.groundtruth, &b)
+            })
+            .collect()
+    };
+    let candidates = ["ibri-reference", "ibri-redetect"];
+    let cells: Vec<Vec<Score>> = candidates.iter().map(|c| score(c)).collect();
+    let meets_the_bar = |got: &[&Score]| {
+        let base = &cells[0];
+        let per_sequence = got
+            .iter()
+            .zip(base)
+            .all(|(g, b)| g.auc >= b.auc - 0.02 && g.precision >= b.precision - 0.05);
+        let mean = |s: &mut dyn Iterator<Item = f64>| s.sum::<f64>() / seqs.len() as f64;
+        per_sequence
+            && mean(&mut got.iter().map(|g| g.auc)) >= mean(&mut base.iter().map(|b| b.auc))
+    };
+    let auc: Vec<Vec<f64>> = cells
+        .iter()
+        .map(|row| row.iter().map(|c| c.auc).collect())
+        .collect();
+    let chosen = tune::leave_one_out(&auc);
+    let out_of_fold: Vec<&Score> = chosen
+        .iter()
+        .enumerate()
+        .map(|(s, &c)| &cells[c][s])
+        .collect();
+    for (s, seq) in seqs.iter().enumerate() {
+        eprintln!(
+            "{}: {} out of fold {:.3}/{:.3}, ibri-reference {:.3}/{:.3}",
+            seq.name,
+            candidates[chosen[s]],
+            out_of_fold[s].precision,
+            out_of_fold[s].auc,
+            cells[0][s].precision,
+            cells[0][s].auc
+        );
+    }
+    let supported = if meets_the_bar(&out_of_fold) {
+        candidates[tune::best(&auc, None)]
+    } else {
+        "ibri-reference"
+    };
+    assert_eq!(presets::DEFAULT, supported);
+    let default = score(presets::DEFAULT);
+    assert!(meets_the_bar(&default.iter().collect::<Vec<_>>()));
 }

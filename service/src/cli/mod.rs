@@ -11,6 +11,7 @@ mod presets;
 mod synth;
 mod top;
 mod track;
+mod tune;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,6 +43,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Score result files with One-Pass Evaluation (precision and success AUC).
     Eval(eval::EvalArgs),
+    /// Choose parameters by leave-one-sequence-out cross-validation and
+    /// report the out-of-fold scores.
+    Tune(tune::TuneArgs),
     /// Write a deterministic synthetic aerial sequence.
     Synth(synth::SynthArgs),
     /// Print the built-in parameter presets (or one, fully resolved).
@@ -113,6 +117,7 @@ pub fn main() -> ExitCode {
         Command::Track(a) => track::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Tune(a) => tune::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Presets(a) => presets::run(a),
         Command::Demo(a) => demo::run(a),

@@ -9,6 +9,7 @@
 pub mod bench;
 pub mod plot;
 pub mod run;
+pub mod tune;
 
 use serde::Serialize;
 

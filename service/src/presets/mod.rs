@@ -13,16 +13,17 @@ use crate::tracker::Params;
 
 /// The built-in presets: name, TOML text.
 pub const BUILTIN: [(&str, &str); 6] = [
-    ("ibri-aerial", include_str!("ibri-aerial.toml")),
-    ("ibri-shape", include_str!("ibri-shape.toml")),
     ("ibri-reference", include_str!("ibri-reference.toml")),
+    ("ibri-redetect", include_str!("ibri-redetect.toml")),
+    ("ibri-shape", include_str!("ibri-shape.toml")),
     ("ibri", include_str!("ibri.toml")),
     ("ibri-no-da", include_str!("ibri-no-da.toml")),
     ("arcf", include_str!("arcf.toml")),
 ];
 
-/// The preset used when none is named. Chosen by measurement; see README.
-pub const DEFAULT: &str = "ibri-aerial";
+/// The preset used when none is named: the one that measures best out of
+/// fold (docs/loss-detection.md).
+pub const DEFAULT: &str = "ibri-reference";
 
 #[derive(Debug, Error)]
 pub enum PresetError {

@@ -50,18 +50,15 @@ impl Buckets {
         }
     }
 
-    /// Masks the fftshifted map `m` in place; returns the strongest
-    /// disruptor relative to the global maximum (0 when none was masked), a
-    /// sign that a second peak competes with the target.
-    pub(crate) fn apply(&mut self, m: &mut [f32]) -> f32 {
+    /// Masks the fftshifted map `m` in place.
+    pub(crate) fn apply(&mut self, m: &mut [f32]) {
         let m_max = m.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         // Also catches NaN maps: nothing is masked then.
         if m_max.is_nan() || m_max <= 0.0 {
-            return 0.0;
+            return;
         }
         self.regional_maxima(m);
         let n = self.n;
-        let mut strongest = 0.0f32;
         for &(r0, rl) in &self.ranges {
             for &(c0, cl) in &self.ranges {
                 let cells =
@@ -79,11 +76,9 @@ impl Buckets {
                     let theta = m_b / m_max;
                     let kappa = 1.0 / (self.factor * theta);
                     cells().for_each(|i| m[i] *= kappa);
-                    strongest = strongest.max(theta);
                 }
             }
         }
-        strongest
     }
 
     /// MATLAB's `imregionalmax` with 8-connectivity: plateaus of equal value
@@ -193,8 +188,8 @@ mod tests {
             .map(|i| (i / n, i % n))
             .collect();
         assert_eq!(rm, [(5, 30), (19, 19), (22, 10), (30, 5)]);
-        // Two buckets masked, the strongest at 0.7 of the maximum.
-        assert_eq!(b.apply(&mut m), 0.7);
+        // Two buckets masked.
+        b.apply(&mut m);
         assert!((m[5 * n + 30] - 0.3401360544217687).abs() < 1e-6);
         assert!((m[22 * n + 10] - 0.3401360544217687).abs() < 1e-6);
         // (6, 3) holds 0.55 but no regional maximum; (10, 1) is below pi;
@@ -222,7 +217,9 @@ mod tests {
         // A non-positive maximum masks nothing.
         let mut neg = vec![-1.0f32; n * n];
         neg[3] = -0.5;
-        assert_eq!(b.apply(&mut neg), 0.0);
+        let before = neg.clone();
+        b.apply(&mut neg);
+        assert_eq!(neg, before);
     }
 
     /// Judging cells without an equal neighbour on their own marks the

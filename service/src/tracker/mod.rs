@@ -24,9 +24,9 @@ pub mod detect;
 pub mod fft;
 pub mod filter;
 mod history;
+mod loss;
 mod planes;
 pub mod real_dft;
-mod redetect;
 mod resize;
 pub mod sample;
 mod scale;
@@ -42,7 +42,7 @@ use thiserror::Error;
 pub use features::ColorNames;
 pub use frame::{Frame, FrameError};
 pub use ibri_proto::{Rect, TrackStatus};
-pub use params::{HistoryShift, HistoryTerm, Params, ParamsError};
+pub use params::{HistoryShift, HistoryTerm, LossHandling, Params, ParamsError};
 
 use bucketing::Buckets;
 use detect::{NewtonScratch, Peak};
@@ -50,8 +50,8 @@ use features::Extractor;
 use fft::Fft2;
 use filter::{Admm, Crop};
 use history::History;
+use loss::{Candidate, Watch};
 use real_dft::RealDft2;
-use redetect::{Candidate, Watch};
 use sample::Sampler;
 use scale::ScaleFilter;
 
@@ -99,10 +99,11 @@ pub struct Estimate {
     pub confidence: f32,
     /// Target size relative to the initial box.
     pub scale: f64,
-    /// Tracking, uncertain or lost (always tracking without `redetect`).
+    /// Tracking, uncertain or lost, judged against the target's history.
     pub status: TrackStatus,
     /// Extra windows the frozen filter was evaluated on while lost (at most
-    /// `redetect_windows`; 0 on other frames): the search's cost.
+    /// `redetect_windows`, with `loss_handling = "adapt"`; 0 on other
+    /// frames): the search's cost.
     pub searched: usize,
     pub times: StageTimes,
 }
@@ -284,6 +285,12 @@ impl Tracker {
             .then(|| Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor));
         let scale = ScaleFilter::scale(&p, target, base, support, [frame.height(), frame.width()]);
         let aspect_filter = (p.aspect_count > 0).then(|| ScaleFilter::aspect(&p, target));
+        // The search and training patches never exceed the largest scale
+        // factor's: reserved now, so that a growing target does not make the
+        // per-frame path allocate.
+        let mut sampler = Sampler::default();
+        let widest = (support as f64 * scale.max_factor.min(1e4)).ceil() as usize + 2;
+        sampler.reserve([widest, widest], [support, support], geometry.channels);
         let z = Complex32::default();
         let mut tracker = Tracker {
             geometry,
@@ -292,7 +299,7 @@ impl Tracker {
             initial_csf: csf,
             aspect: 1.0,
             frame_index: 1,
-            sampler: Sampler::default(),
+            sampler,
             extractor,
             dft: RealDft2::new(n),
             fft,
@@ -479,7 +486,6 @@ impl Tracker {
             pos,
             peak: peak.max,
             psr: psr(&self.resp, n, peak.index),
-            disruptor: 0.0,
             in_view: b.inside_image(frame.width(), frame.height()),
         };
         times.detection += clock.elapsed();
@@ -542,21 +548,18 @@ impl Tracker {
         let clock = Instant::now();
         history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
         if let Some(b) = &mut self.buckets {
-            found.disruptor = b.apply(flat_mut(&mut self.shifted));
+            b.apply(flat_mut(&mut self.shifted));
         }
         let p = detect::first_max(flat(&self.shifted), n);
         times.detection += clock.elapsed();
 
-        // Loss detection: learn only while tracking, and not on the frame a
-        // lost target is found again.
+        // Loss detection: the judgement is reported; with `adapt` it also
+        // sets how much is learnt, and a lost target is searched for.
+        let adapt = self.params.loss_handling == LossHandling::Adapt;
         let was_lost = self.watch.status() == TrackStatus::Lost;
-        let mut status = if self.params.redetect {
-            self.watch.judge(&self.params, &found)
-        } else {
-            TrackStatus::Tracking
-        };
+        let mut status = self.watch.judge(&self.params, &found);
         let mut searched = 0;
-        if status == TrackStatus::Lost {
+        if adapt && status == TrackStatus::Lost {
             let predicted = self.watch.predict(from, frame.height(), frame.width());
             let (recovered, evaluated) = self.search(frame, predicted, &mut times);
             searched = evaluated;
@@ -570,8 +573,15 @@ impl Tracker {
         }
         self.pos = found.pos;
         self.watch.record(&self.params, status, from, &found);
-        if status == TrackStatus::Tracking && !was_lost {
-            self.learn(frame, prev_csf, p, &mut times);
+        // Not learnt with `adapt`: lost frames, and the frame a lost target
+        // is found again on (its sample may be a near miss).
+        let learning = match adapt {
+            false => 1.0,
+            true if was_lost => 0.0,
+            true => Watch::learning(&self.params, status),
+        };
+        if learning > 0.0 {
+            self.learn(frame, prev_csf, p, learning, &mut times);
         }
 
         Estimate {
@@ -586,12 +596,14 @@ impl Tracker {
     }
 
     /// Steps 4 and 7-10 at the new position: scale, model, filter, history
-    /// and scale model. `p` is the current response's peak for the history.
+    /// and scale model. `p` is the current response's peak for the history;
+    /// the learning rates are the paper's times `learning`.
     fn learn(
         &mut self,
         frame: &Frame<'_>,
         prev_csf: f64,
         p: (usize, usize),
+        learning: f64,
         times: &mut StageTimes,
     ) {
         // Step 4: scale at the new position with the previous scale factor,
@@ -621,7 +633,7 @@ impl Tracker {
         self.history.align(p);
         self.take_sample(frame, round_pos(self.pos), self.csf, times);
         let clock = Instant::now();
-        let eta = self.params.learning_rate_at(self.frame_index) as f32;
+        let eta = (self.params.learning_rate_at(self.frame_index) * learning) as f32;
         self.model
             .zip_mut_with(&self.sample, |m, x| *m = *m * (1.0 - eta) + x * eta);
         // Steps 8-9: ADMM with the interval term, then the history push.
@@ -633,7 +645,7 @@ impl Tracker {
         // Step 10: scale (and aspect) model update at the new size; a
         // detection sample is reused when it was taken at that size.
         let clock = Instant::now();
-        let rate = self.params.scale_learning_rate;
+        let rate = self.params.scale_learning_rate * learning;
         let size = self.size(self.csf, self.aspect);
         if self.csf != prev_csf || self.aspect != prev_aspect {
             self.scale.sample(frame, index, self.pos, size, channels);
@@ -762,10 +774,13 @@ mod tests {
             .collect();
         let blank = vec![128u8; w * h];
         let mut p = params();
-        p.redetect = true;
+        p.loss_handling = LossHandling::Adapt;
         let first = Frame::packed(&scene, w, h, PixelFormat::Gray8).unwrap();
         let mut t = Tracker::new(&p, None, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
-        t.update(&first);
+        // The target's history fills before it vanishes.
+        for _ in 0..p.loss_warmup_frames {
+            t.update(&first);
+        }
         let blank = Frame::packed(&blank, w, h, PixelFormat::Gray8).unwrap();
         let estimates: Vec<Estimate> = (0..30).map(|_| t.update(&blank)).collect();
         let lost: Vec<&Estimate> = estimates

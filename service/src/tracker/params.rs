@@ -29,6 +29,18 @@ pub enum HistoryShift {
     ToPeak,
 }
 
+/// What the tracker does when it judges the target uncertain or lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossHandling {
+    /// Status and confidence are reported; tracking is the paper's.
+    Report,
+    /// Learning slows while uncertain and stops while lost; a lost target's
+    /// box holds a constant-velocity prediction and the frozen filter
+    /// searches around it.
+    Adapt,
+}
+
 /// Parameters of the IBRI tracker (spec 2). Field names are the keys of the
 /// preset files and of `--set key=value`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -124,27 +136,27 @@ pub struct Params {
     /// Fraction of each detected aspect change applied (smoothing).
     pub aspect_rate: f64,
 
-    /// Loss detection and re-detection (not in the paper): judge every
-    /// frame tracking, uncertain or lost; learn nothing unless tracking;
-    /// while lost, hold a constant-velocity prediction and search around it
-    /// with the frozen filter. Off, the tracker is the paper's.
-    pub redetect: bool,
-    /// Uncertain below this peak-to-sidelobe ratio.
-    pub uncertain_psr: f64,
-    /// Uncertain below this fraction of the running mean response peak.
-    pub uncertain_peak_ratio: f64,
-    /// Uncertain when a disruptor reaches this fraction of the peak.
-    pub uncertain_disruptor: f64,
-    /// Lost below this peak-to-sidelobe ratio and ...
-    pub lost_psr: f64,
-    /// ... below this fraction of the running mean peak, both at once.
-    pub lost_peak_ratio: f64,
-    /// A lost target is found again at this peak-to-sidelobe ratio and ...
-    pub recover_psr: f64,
-    /// ... this fraction of the running mean peak, both at once.
-    pub recover_peak_ratio: f64,
-    /// Rate of the running mean peak and of the velocity (tracking frames).
-    pub confidence_rate: f64,
+    /// What the tracker does with its loss judgement (not in the paper;
+    /// the judgement itself is always made and reported).
+    pub loss_handling: LossHandling,
+    /// Frames judged tracking at the start, while the history fills.
+    pub loss_warmup_frames: u32,
+    /// Rate of the running means of the response's peak and
+    /// peak-to-sidelobe ratio, and of the velocity.
+    pub loss_rate: f64,
+    /// Uncertain when the peak and the peak-to-sidelobe ratio are both
+    /// below this fraction of their running means.
+    pub uncertain_ratio: f64,
+    /// Evidence of loss below this fraction, both at once ...
+    pub lost_ratio: f64,
+    /// ... on this many frames in a row.
+    pub lost_frames: u32,
+    /// A lost target is found again where either is back at this fraction
+    /// of its mean (and its box is wholly in view).
+    pub recover_ratio: f64,
+    /// Learning rate factor of the model and the scale model while
+    /// uncertain (`adapt` only).
+    pub uncertain_learning: f64,
     /// Extra search windows evaluated per lost frame (the cost bound).
     pub redetect_windows: usize,
     /// Distance between search windows, as a fraction of the window side.
@@ -373,22 +385,31 @@ impl Params {
             self.aspect_rate > 0.0 && self.aspect_rate <= 1.0,
             "0 < rate <= 1",
         )?;
+        check(
+            "loss_rate",
+            self.loss_rate,
+            self.loss_rate > 0.0 && self.loss_rate <= 1.0,
+            "0 < rate <= 1",
+        )?;
         for (name, v) in [
-            ("uncertain_psr", self.uncertain_psr),
-            ("lost_psr", self.lost_psr),
-            ("recover_psr", self.recover_psr),
+            ("uncertain_ratio", self.uncertain_ratio),
+            ("lost_ratio", self.lost_ratio),
+            ("recover_ratio", self.recover_ratio),
         ] {
             check(name, v, v >= 0.0, ">= 0")?;
         }
-        for (name, v) in [
-            ("uncertain_peak_ratio", self.uncertain_peak_ratio),
-            ("uncertain_disruptor", self.uncertain_disruptor),
-            ("lost_peak_ratio", self.lost_peak_ratio),
-            ("recover_peak_ratio", self.recover_peak_ratio),
-            ("confidence_rate", self.confidence_rate),
-        ] {
-            check(name, v, unit(v), "0..=1")?;
-        }
+        check(
+            "lost_frames",
+            self.lost_frames as f64,
+            self.lost_frames >= 1,
+            ">= 1",
+        )?;
+        check(
+            "uncertain_learning",
+            self.uncertain_learning,
+            unit(self.uncertain_learning),
+            "0..=1",
+        )?;
         check(
             "redetect_windows",
             self.redetect_windows as f64,

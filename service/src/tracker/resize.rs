@@ -71,9 +71,40 @@ fn rne(v: f32) -> i32 {
     v.round_ties_even() as i32
 }
 
+/// Makes room in `v` for `n` elements in all.
+fn reserve_len<T>(v: &mut Vec<T>, n: usize) {
+    v.reserve(n.saturating_sub(v.len()));
+}
+
 // The methods a resize runs are `#[inline(always)]` so that the
 // sampler's AVX2 copy (tracker/simd.rs) includes them.
 impl Resizer {
+    /// Reserves every buffer for sources up to `rows x cols` resized to
+    /// `out_rows x out_cols` with `ch` channels, so that such resizes do
+    /// not allocate.
+    pub(crate) fn reserve(
+        &mut self,
+        [rows, cols]: [usize; 2],
+        [out_rows, out_cols]: [usize; 2],
+        ch: usize,
+    ) {
+        reserve_len(&mut self.taps_x, out_cols);
+        reserve_len(&mut self.taps_y, out_rows);
+        reserve_len(&mut self.src_row, cols * ch);
+        for h in &mut self.hrows {
+            reserve_len(h, out_cols * ch);
+        }
+        // Each destination column (row) overlaps at most 1 + its share.
+        reserve_len(&mut self.area_x, cols + out_cols);
+        reserve_len(&mut self.area_y, rows + out_rows);
+        for v in self.sums32.iter_mut() {
+            reserve_len(v, (cols.max(out_cols)) * ch);
+        }
+        for v in self.sums64.iter_mut() {
+            reserve_len(v, (cols.max(out_cols)) * ch);
+        }
+    }
+
     /// Resizes `src` to `out_rows x out_cols` into `out` (interleaved,
     /// resized to fit). The method choice reproduces the upstream quirk:
     /// LINEAR when the new column count exceeds the old row count, else AREA.

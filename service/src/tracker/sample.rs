@@ -151,6 +151,15 @@ fn axis(out: &mut Vec<usize>, centre: i64, len: usize, size: usize) {
 }
 
 impl Sampler {
+    /// Room for [`Sampler::sample`] of patches up to `patch` (rows, cols)
+    /// into `out_size` with up to `channels`, so that those allocate
+    /// nothing.
+    pub(crate) fn reserve(&mut self, patch: [usize; 2], out_size: [usize; 2], channels: usize) {
+        self.rows.reserve(patch[0].saturating_sub(self.rows.len()));
+        self.cols.reserve(patch[1].saturating_sub(self.cols.len()));
+        self.resizer.reserve(patch, out_size, channels);
+    }
+
     /// Room for [`Sampler::sample_exact`] of patches up to `size` (rows,
     /// cols, pixels) into `out_size` with up to `channels`, so that those
     /// allocate nothing.

@@ -219,6 +219,30 @@ impl std::fmt::Debug for ScaleFilter {
     }
 }
 
+/// Reserves `sampler` for the largest sample of a `target` (rows, cols)
+/// sized target at any aspect ratio allowed: within it, the per-frame path
+/// does not allocate.
+fn reserve(
+    sampler: &mut Sampler,
+    p: &Params,
+    sides: &[[f64; 2]],
+    target: [f64; 2],
+    model: [usize; 2],
+) {
+    let side = sides.iter().flatten().fold(1.0f64, |a, &b| a.max(b));
+    let reach = side
+        * if p.aspect_count > 0 {
+            p.aspect_limit.sqrt()
+        } else {
+            1.0
+        };
+    if p.scale_subpixel {
+        sampler.reserve_exact(target.map(|v| v * reach), model, 3);
+    } else {
+        sampler.reserve(target.map(|v| (v * reach).ceil() as usize + 1), model, 3);
+    }
+}
+
 impl ScaleFilter {
     /// The scale filter (spec 10). `target` is the initial target size
     /// (rows, cols) in pixels, `base` the base target size, `support` the
@@ -235,6 +259,9 @@ impl ScaleFilter {
         s.min_factor = step.powf(((5.0 / support as f64).ln() / ln).ceil());
         let room = (image[0] as f64 / base[0]).min(image[1] as f64 / base[1]);
         s.max_factor = step.powf((room.ln() / ln).floor());
+        // The target never grows past the largest factor.
+        let largest = base.map(|b| b * s.max_factor);
+        reserve(&mut s.sampler, p, &s.sides, largest, s.model);
         s
     }
 
@@ -286,18 +313,7 @@ impl ScaleFilter {
         ];
         let len = HOG_CHANNELS * cells(model[0]) * cells(model[1]);
         let mut sampler = Sampler::default();
-        if p.scale_subpixel {
-            // The largest sample at the first frame's size, at any aspect
-            // ratio allowed: within it, the per-frame path does not allocate.
-            let side = sides.iter().flatten().fold(1.0f64, |a, &b| a.max(b));
-            let reach = side
-                * if p.aspect_count > 0 {
-                    p.aspect_limit.sqrt()
-                } else {
-                    1.0
-                };
-            sampler.reserve_exact(target.map(|v| v * reach), model, 3);
-        }
+        reserve(&mut sampler, p, &sides, target, model);
         ScaleFilter {
             step,
             mid,

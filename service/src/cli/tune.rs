@@ -1,0 +1,276 @@
+//! `ibri tune`: choose parameters by leave-one-sequence-out
+//! cross-validation and report the out-of-fold scores.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use serde::Serialize;
+
+use super::TrackerArgs;
+use crate::dataset;
+use crate::eval::run::{decode_all, run_decoded};
+use crate::eval::tune::{self, Axis};
+use crate::eval::{LossFlags, Score};
+
+#[derive(Debug, Args)]
+pub(crate) struct TuneArgs {
+    /// Sequence folders, or folders of sequence folders (at least two).
+    #[arg(required = true)]
+    sequences: Vec<PathBuf>,
+    /// The preset the grid's overrides apply to (and its --set overrides).
+    #[command(flatten)]
+    tracker: TrackerArgs,
+    /// One axis of the grid: a parameter and its values, first value first
+    /// on a tie (repeatable; candidates are every combination).
+    #[arg(long = "grid", value_name = "KEY=V1,V2,...", required = true)]
+    grid: Vec<String>,
+    /// What the choice maximises, averaged over the sequences: `auc`, or
+    /// `status` for parameters that change only the reported status (per
+    /// sequence the fraction of frames with ground truth not reported
+    /// lost, averaged with the fraction of frames without it reported
+    /// uncertain or lost where there are any).
+    #[arg(long, value_enum, default_value_t = Objective::Auc)]
+    objective: Objective,
+    /// A preset scored beside the out-of-fold figures, sequence by
+    /// sequence.
+    #[arg(long, default_value = "ibri-reference")]
+    compare: String,
+    /// Write every candidate's scores and the folds to this JSON file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+enum Objective {
+    Auc,
+    Status,
+}
+
+/// One run's figures on one sequence.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct Cell {
+    precision: f64,
+    auc: f64,
+    /// Fraction of frames with ground truth reported lost.
+    visible_lost: f64,
+    /// Fraction of frames without ground truth reported uncertain or lost.
+    absent_flagged: Option<f64>,
+}
+
+impl Cell {
+    fn objective(&self, o: Objective) -> f64 {
+        match o {
+            Objective::Auc => self.auc,
+            Objective::Status => match self.absent_flagged {
+                Some(f) => (f + 1.0 - self.visible_lost) / 2.0,
+                None => 1.0 - self.visible_lost,
+            },
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct Fold<'a> {
+    sequence: &'a str,
+    /// The candidate chosen on the other sequences.
+    chosen: &'a [String],
+    out_of_fold: Cell,
+    compare: Cell,
+}
+
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    preset: &'a str,
+    overrides: &'a [String],
+    compare: &'a str,
+    objective: Objective,
+    sequences: Vec<&'a str>,
+    candidates: &'a [Vec<String>],
+    /// `cells[candidate][sequence]`, in-fold.
+    cells: &'a [Vec<Cell>],
+    folds: Vec<Fold<'a>>,
+    out_of_fold: [f64; 2],
+    compare_overall: [f64; 2],
+    /// The candidate chosen on all sequences: what a preset should use.
+    chosen_on_all: &'a [String],
+}
+
+pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
+    let mut seqs = Vec::new();
+    for s in &a.sequences {
+        seqs.extend(dataset::discover(s)?);
+    }
+    anyhow::ensure!(
+        seqs.len() >= 2,
+        "cross-validation needs at least two sequences"
+    );
+    let axes = a
+        .grid
+        .iter()
+        .map(|g| Axis::parse(g))
+        .collect::<Result<Vec<_>, _>>()?;
+    let candidates = tune::candidates(&axes)?;
+    // Every candidate's parameters are checked before hours are spent.
+    let mut params = Vec::new();
+    for c in &candidates {
+        let mut sets = a.tracker.overrides.clone();
+        sets.extend(c.iter().cloned());
+        params.push(
+            crate::presets::load(&a.tracker.preset, &sets)
+                .with_context(|| format!("candidate {}", c.join(" ")))?,
+        );
+    }
+    params.push(crate::presets::load(&a.compare, &[]).context("--compare")?);
+    let (table, missing) = a.tracker.colornames(&params[0]);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!(
+        "{} candidates x {} sequences, and {} beside them, on {threads} threads",
+        candidates.len(),
+        seqs.len(),
+        a.compare
+    );
+
+    // cells[run][sequence]; the last run is the comparison preset.
+    let mut cells: Vec<Vec<Cell>> = vec![Vec::new(); params.len()];
+    let started = Instant::now();
+    for (i, seq) in seqs.iter().enumerate() {
+        let frames = decode_all(seq)?;
+        let next = AtomicUsize::new(0);
+        let done: Mutex<Vec<Option<anyhow::Result<Cell>>>> =
+            Mutex::new((0..params.len()).map(|_| None).collect());
+        std::thread::scope(|scope| {
+            for _ in 0..threads {
+                scope.spawn(|| loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(p) = params.get(k) else { break };
+                    let cell = run_decoded(p, table.clone(), seq, &frames)
+                        .map_err(|e| super::run_error(e, &missing))
+                        .map(|run| {
+                            let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
+                            let score = Score::new(&seq.groundtruth, &boxes);
+                            let flags = LossFlags::new(&seq.groundtruth, &run.statuses);
+                            Cell {
+                                precision: score.precision,
+                                auc: score.auc,
+                                visible_lost: flags.visible_lost,
+                                absent_flagged: flags.absent_flagged,
+                            }
+                        });
+                    done.lock().expect("no worker panics")[k] = Some(cell);
+                });
+            }
+        });
+        for (k, cell) in done
+            .into_inner()
+            .expect("no worker panics")
+            .into_iter()
+            .enumerate()
+        {
+            cells[k].push(cell.expect("every run was taken")?);
+        }
+        println!(
+            "  {} ({}/{}): {} runs, {:.0} s so far",
+            seq.name,
+            i + 1,
+            seqs.len(),
+            params.len(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+    let compare = cells.pop().expect("the comparison run");
+    let score: Vec<Vec<f64>> = cells
+        .iter()
+        .map(|row| row.iter().map(|c| c.objective(a.objective)).collect())
+        .collect();
+    let chosen = tune::leave_one_out(&score);
+    let folds: Vec<Fold> = seqs
+        .iter()
+        .enumerate()
+        .map(|(s, seq)| Fold {
+            sequence: &seq.name,
+            chosen: &candidates[chosen[s]],
+            out_of_fold: cells[chosen[s]][s],
+            compare: compare[s],
+        })
+        .collect();
+    let mean = |f: &dyn Fn(&Fold) -> f64| folds.iter().map(f).sum::<f64>() / folds.len() as f64;
+    let oof = [
+        mean(&|f| f.out_of_fold.precision),
+        mean(&|f| f.out_of_fold.auc),
+    ];
+    let cmp = [mean(&|f| f.compare.precision), mean(&|f| f.compare.auc)];
+    let on_all = tune::best(&score, None);
+
+    println!(
+        "\nout of fold: each sequence scored with the candidate chosen on the others \
+         (highest mean {:?}); {} beside it",
+        a.objective, a.compare
+    );
+    println!(
+        "{:<14} {:>13} {:>8} {:>8} {:>13} {:>7}  chosen",
+        "sequence", "prec/AUC", "vis lost", "absent", "compare", "dAUC"
+    );
+    for f in &folds {
+        let o = f.out_of_fold;
+        println!(
+            "{:<14} {:>13} {:>8.3} {:>8} {:>13} {:>+7.3}  {}",
+            f.sequence,
+            format!("{:.3}/{:.3}", o.precision, o.auc),
+            o.visible_lost,
+            o.absent_flagged.map_or("-".into(), |v| format!("{v:.3}")),
+            format!("{:.3}/{:.3}", f.compare.precision, f.compare.auc),
+            o.auc - f.compare.auc,
+            f.chosen.join(" ")
+        );
+    }
+    let worst_auc = folds
+        .iter()
+        .map(|f| f.out_of_fold.auc - f.compare.auc)
+        .fold(f64::INFINITY, f64::min);
+    let worst_precision = folds
+        .iter()
+        .map(|f| f.out_of_fold.precision - f.compare.precision)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "{:<14} {:>13} {:>8} {:>8} {:>13} {:>+7.3}",
+        "overall",
+        format!("{:.3}/{:.3}", oof[0], oof[1]),
+        "",
+        "",
+        format!("{:.3}/{:.3}", cmp[0], cmp[1]),
+        oof[1] - cmp[1]
+    );
+    println!(
+        "worst sequence against {}: AUC {worst_auc:+.3}, precision {worst_precision:+.3}",
+        a.compare
+    );
+    println!(
+        "chosen on all sequences (for a preset): {} (in-fold mean {:?} {:.3})",
+        candidates[on_all].join(" "),
+        a.objective,
+        score[on_all].iter().sum::<f64>() / seqs.len() as f64
+    );
+    if let Some(path) = &a.json {
+        let report = Report {
+            preset: &a.tracker.preset,
+            overrides: &a.tracker.overrides,
+            compare: &a.compare,
+            objective: a.objective,
+            sequences: seqs.iter().map(|s| s.name.as_str()).collect(),
+            candidates: &candidates,
+            cells: &cells,
+            folds,
+            out_of_fold: oof,
+            compare_overall: cmp,
+            chosen_on_all: &candidates[on_all],
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

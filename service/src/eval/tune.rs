@@ -1,0 +1,128 @@
+//! Leave-one-sequence-out cross-validation of parameter choices.
+//!
+//! Every candidate (one combination of the grid's values) is run on every
+//! sequence. For each sequence in turn, the candidate with the highest
+//! sequence-averaged AUC on all the *other* sequences is chosen, and the
+//! held-out sequence is scored with it: the out-of-fold figure, which is
+//! what a choice made on these sequences can be expected to do on footage
+//! it has not seen. Ties go to the candidate listed first, so the grid's
+//! first values (conventionally the published behaviour) win a tie.
+
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum GridError {
+    #[error("--grid {0}: expected KEY=V1,V2,...")]
+    Syntax(String),
+    #[error("--grid {0}: key given twice")]
+    Repeated(String),
+}
+
+/// One axis of the grid: a parameter and the values it takes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<String>,
+}
+
+impl Axis {
+    /// Parses `KEY=V1,V2,...`.
+    pub fn parse(spec: &str) -> Result<Axis, GridError> {
+        let syntax = || GridError::Syntax(spec.to_string());
+        let (key, values) = spec.split_once('=').ok_or_else(syntax)?;
+        let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+        if key.trim().is_empty() || values.iter().any(|v| v.is_empty()) {
+            return Err(syntax());
+        }
+        Ok(Axis {
+            key: key.trim().to_string(),
+            values,
+        })
+    }
+}
+
+/// Every combination of the axes' values as `key=value` overrides, the
+/// first axis varying slowest; one empty candidate without axes.
+pub fn candidates(axes: &[Axis]) -> Result<Vec<Vec<String>>, GridError> {
+    for (i, a) in axes.iter().enumerate() {
+        if axes[..i].iter().any(|b| b.key == a.key) {
+            return Err(GridError::Repeated(a.key.clone()));
+        }
+    }
+    let mut all = vec![Vec::new()];
+    for a in axes {
+        all = all
+            .into_iter()
+            .flat_map(|c: Vec<String>| {
+                a.values.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push(format!("{}={v}", a.key));
+                    c
+                })
+            })
+            .collect();
+    }
+    Ok(all)
+}
+
+/// The candidate of the highest mean of `score[c][s]` over the sequences
+/// other than `held_out` (all of them with `None`); the first on a tie.
+pub fn best(score: &[Vec<f64>], held_out: Option<usize>) -> usize {
+    let mean = |row: &[f64]| {
+        let kept: Vec<f64> = (0..row.len())
+            .filter(|&s| Some(s) != held_out)
+            .map(|s| row[s])
+            .collect();
+        kept.iter().sum::<f64>() / kept.len().max(1) as f64
+    };
+    let mut chosen = 0;
+    for (c, row) in score.iter().enumerate().skip(1) {
+        if mean(row) > mean(&score[chosen]) {
+            chosen = c;
+        }
+    }
+    chosen
+}
+
+/// For each sequence, the candidate chosen without it.
+pub fn leave_one_out(score: &[Vec<f64>]) -> Vec<usize> {
+    let sequences = score.first().map_or(0, |r| r.len());
+    (0..sequences).map(|s| best(score, Some(s))).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_is_every_combination_in_order() {
+        let axes = [
+            Axis::parse("a=1,2").unwrap(),
+            Axis::parse("b = x, y ,z").unwrap(),
+        ];
+        let c = candidates(&axes).unwrap();
+        assert_eq!(c.len(), 6);
+        assert_eq!(c[0], ["a=1", "b=x"]);
+        assert_eq!(c[1], ["a=1", "b=y"]);
+        assert_eq!(c[5], ["a=2", "b=z"]);
+        assert_eq!(candidates(&[]).unwrap(), vec![Vec::<String>::new()]);
+        assert!(Axis::parse("a").is_err());
+        assert!(Axis::parse("a=1,,2").is_err());
+        assert_eq!(
+            candidates(&[Axis::parse("a=1").unwrap(), Axis::parse("a=2").unwrap()]),
+            Err(GridError::Repeated("a".into()))
+        );
+    }
+
+    #[test]
+    fn each_sequence_is_scored_with_the_choice_made_without_it() {
+        // Candidate 1 is best overall only because of sequence 0; without
+        // sequence 0 candidate 0 wins.
+        let score = vec![vec![0.5, 0.6, 0.6], vec![1.0, 0.55, 0.55]];
+        assert_eq!(best(&score, None), 1);
+        assert_eq!(leave_one_out(&score), [0, 1, 1]);
+        // A tie goes to the first candidate.
+        let tie = vec![vec![0.5, 0.5], vec![0.5, 0.5]];
+        assert_eq!(leave_one_out(&tie), [0, 0]);
+    }
+}
