@@ -1,4 +1,5 @@
-//! Locating what the tracker reads at start-up: the Color Names table.
+//! Locating what the tracker reads at start-up: the Color Names table
+//! (built in; a file may override it).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -12,21 +13,19 @@ pub const COLORNAMES_ENV: &str = "IBRI_COLORNAMES";
 
 #[derive(Debug, Error)]
 pub enum ResourceError {
-    #[error(
-        "the preset uses Color Names on colour frames, but no table was given: pass --colornames PATH \
-         or set {COLORNAMES_ENV} to the file cn_table_32768x10_f32le.bin (32768 x 10 little-endian f32)"
-    )]
-    NoColorNames,
     #[error("cannot read the Color Names table {path}: {message}")]
     BadColorNames { path: PathBuf, message: String },
 }
 
-/// The table at `explicit`, else at `$IBRI_COLORNAMES`.
+/// The table at `explicit`, else at `$IBRI_COLORNAMES`, else the built-in
+/// one.
 pub fn colornames(explicit: Option<&Path>) -> Result<Arc<ColorNames>, ResourceError> {
-    let path = explicit
+    let Some(path) = explicit
         .map(Path::to_path_buf)
         .or_else(|| std::env::var_os(COLORNAMES_ENV).map(PathBuf::from))
-        .ok_or(ResourceError::NoColorNames)?;
+    else {
+        return Ok(ColorNames::builtin());
+    };
     let bad = |message: String| ResourceError::BadColorNames {
         path: path.clone(),
         message,

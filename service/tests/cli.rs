@@ -133,28 +133,22 @@ fn eval_plot_needs_a_font_and_draws_when_there_is_one() {
 }
 
 #[test]
-fn missing_colour_names_table_names_both_ways_to_supply_it() {
-    let seq = ibri_service::dataset::data_root().join("sequences/S0601");
-    let out = tempfile::tempdir().unwrap();
+fn colour_frames_use_the_built_in_table_and_a_bad_override_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("rgb");
+    let seq = seq.to_str().unwrap();
+    let o = ibri(&["synth", seq, "--frames", "5", "--rgb"], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let o = ibri(&["track", seq, "--out", out], &[]);
+    assert!(o.status.success(), "{}", text(&o));
     let o = ibri(
         &[
             "track",
-            seq.to_str().unwrap(),
+            seq,
             "--out",
-            out.path().to_str().unwrap(),
-        ],
-        &[],
-    );
-    assert!(!o.status.success());
-    let t = text(&o);
-    assert!(
-        t.contains("--colornames") && t.contains("IBRI_COLORNAMES"),
-        "{t}"
-    );
-    let o = ibri(
-        &[
-            "track",
-            seq.to_str().unwrap(),
+            out,
             "--colornames",
             "/nonexistent.bin",
         ],
@@ -162,6 +156,15 @@ fn missing_colour_names_table_names_both_ways_to_supply_it() {
     );
     assert!(
         !o.status.success() && text(&o).contains("/nonexistent.bin"),
+        "{}",
+        text(&o)
+    );
+    let o = ibri(
+        &["track", seq, "--out", out],
+        &[("IBRI_COLORNAMES", "/elsewhere.bin")],
+    );
+    assert!(
+        !o.status.success() && text(&o).contains("/elsewhere.bin"),
         "{}",
         text(&o)
     );

@@ -37,7 +37,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
         seqs.extend(dataset::discover(r)?);
     }
     let params = a.tracker.params()?;
-    let (table, missing) = a.tracker.colornames(&params);
+    let table = Some(a.tracker.colornames()?);
     let core = bench::pin_to_core(a.core).context("pinning to one core")?;
     if !a.json {
         println!(
@@ -51,8 +51,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let mut sequences = BTreeMap::new();
     for seq in &seqs {
-        let speed = bench::bench_sequence(&params, table.clone(), seq)
-            .map_err(|e| super::run_error(e, &missing))?;
+        let speed = bench::bench_sequence(&params, table.clone(), seq)?;
         if !a.json {
             let s = &speed.stages_ms;
             println!(

@@ -19,9 +19,8 @@ use std::sync::Arc;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::eval::run::RunError;
 use crate::resources::{self, ResourceError};
-use crate::tracker::{ColorNames, Params, TrackerError};
+use crate::tracker::{ColorNames, Params};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -72,7 +71,7 @@ pub(crate) struct TrackerArgs {
     /// Override one parameter, e.g. --set admm_lambda=9.1 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     overrides: Vec<String>,
-    /// Color Names table (else $IBRI_COLORNAMES).
+    /// Color Names table (else $IBRI_COLORNAMES, else the built-in one).
     #[arg(long, value_name = "PATH")]
     colornames: Option<PathBuf>,
 }
@@ -82,31 +81,9 @@ impl TrackerArgs {
         Ok(crate::presets::load(&self.preset, &self.overrides)?)
     }
 
-    /// The table when the preset uses Color Names, and why it is missing
-    /// otherwise (reported only if a colour sequence needs it).
-    fn colornames(&self, params: &Params) -> (Option<Arc<ColorNames>>, Option<ResourceError>) {
-        if !params.feature_colornames {
-            return (None, None);
-        }
-        match resources::colornames(self.colornames.as_deref()) {
-            Ok(t) => (Some(t), None),
-            Err(e) => (None, Some(e)),
-        }
-    }
-}
-
-/// A run's error; when the cause is the missing Color Names table, why it
-/// is missing.
-fn run_error(e: RunError, missing: &Option<ResourceError>) -> anyhow::Error {
-    match (e, missing) {
-        (
-            RunError::Tracker {
-                sequence,
-                source: TrackerError::MissingColorNames,
-            },
-            Some(why),
-        ) => anyhow::anyhow!("{sequence}: {why}"),
-        (e, _) => e.into(),
+    /// The Color Names table: the one named, else the built-in one.
+    fn colornames(&self) -> Result<Arc<ColorNames>, ResourceError> {
+        resources::colornames(self.colornames.as_deref())
     }
 }
 

@@ -44,7 +44,7 @@ pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
 /// returns the sequence-averaged score.
 pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyhow::Result<Score> {
     let params = t.params()?;
-    let (table, missing) = t.colornames(&params);
+    let table = Some(t.colornames()?);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     println!("preset {}, results in {}", t.preset, out.display());
     println!(
@@ -69,7 +69,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         bar.set_message(seq.name.clone());
         let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
         bar.finish_and_clear();
-        let run = result.map_err(|e| super::run_error(e, &missing))?;
+        let run = result?;
         let path = out.join(format!("{}.txt", seq.name));
         std::fs::write(&path, dataset::format_results(&run.boxes))
             .with_context(|| format!("writing {}", path.display()))?;

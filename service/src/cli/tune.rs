@@ -126,7 +126,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         );
     }
     params.push(crate::presets::load(&a.compare, &[]).context("--compare")?);
-    let (table, missing) = a.tracker.colornames(&params[0]);
+    let table = Some(a.tracker.colornames()?);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "{} candidates x {} sequences, and {} beside them, on {threads} threads",
@@ -149,7 +149,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(p) = params.get(k) else { break };
                     let cell = run_decoded(p, table.clone(), seq, &frames)
-                        .map_err(|e| super::run_error(e, &missing))
+                        .map_err(anyhow::Error::from)
                         .map(|run| {
                             let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
                             let score = Score::new(&seq.groundtruth, &boxes);

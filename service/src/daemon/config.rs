@@ -31,8 +31,7 @@ pub struct DaemonConfig {
     pub max_frame_bytes: u64,
     /// Preset of targets started without one.
     pub default_preset: String,
-    /// Color Names table; else `$IBRI_COLORNAMES`; needed for colour cameras
-    /// with presets that use Color Names.
+    /// Color Names table; else `$IBRI_COLORNAMES`; else the built-in one.
     pub colornames: Option<PathBuf>,
     /// How long a start or re-initialise waits for the camera's next frame (ms).
     pub start_timeout_ms: u64,

@@ -128,13 +128,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         .create()
         .map_err(|e| anyhow::anyhow!("daemon listener: {e:?}"))?;
 
-    let colornames = match crate::resources::colornames(config.colornames.as_deref()) {
-        Ok(t) => Some(t),
-        Err(e) => {
-            info!("no Color Names table ({e}); colour targets need a preset without Color Names");
-            None
-        }
-    };
+    let colornames = Some(crate::resources::colornames(config.colornames.as_deref())?);
     let registry = Registry::default();
     // Bounded like every queue here: at most one completion per pending start.
     let (done_tx, done_rx) = mpsc::sync_channel::<Completion>(COMPLETION_QUEUE);

@@ -27,7 +27,7 @@ use tracing::{info, warn};
 
 use super::cadence::{soonest, Cadence};
 use super::registry::Registry;
-use crate::tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
+use crate::tracker::{ColorNames, Frame, Params, Tracker};
 
 /// Capture times older than this are implausible (a minute, in ns).
 const STALE_CAPTURE_NS: u64 = 60_000_000_000;
@@ -552,12 +552,7 @@ impl Worker {
             } else {
                 Tracker::new(&t.params, self.setup.colornames.clone(), frame, rect).map_err(|e| {
                     ControlError::TrackerFailed {
-                        reason: match e {
-                            TrackerError::MissingColorNames => {
-                                crate::resources::ResourceError::NoColorNames.to_string()
-                            }
-                            e => e.to_string(),
-                        },
+                        reason: e.to_string(),
                     }
                 })
             };

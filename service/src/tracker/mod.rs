@@ -121,8 +121,6 @@ pub enum TrackerError {
         width: usize,
         height: usize,
     },
-    #[error("the preset uses Color Names but no table was supplied")]
-    MissingColorNames,
     #[error(transparent)]
     Params(#[from] ParamsError),
 }
@@ -220,9 +218,9 @@ impl Tracker {
         }
         let colour = frame.is_colour();
         let set = params.feature_set(colour);
-        if set.colornames && colornames.is_none() {
-            return Err(TrackerError::MissingColorNames);
-        }
+        let colornames = set
+            .colornames
+            .then(|| colornames.unwrap_or_else(ColorNames::builtin));
         let p = params.clone();
 
         // Spec 3: derived quantities.
@@ -741,11 +739,11 @@ mod tests {
     }
 
     #[test]
-    fn colour_input_needs_the_table() {
+    fn colour_input_uses_the_built_in_table_unless_the_preset_leaves_it_out() {
         let rgb: Vec<u8> = (0..100 * 80 * 3).map(|i| (i * 13 % 253) as u8).collect();
         let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
-        let e = Tracker::new(&params(), None, &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap_err();
-        assert_eq!(e, TrackerError::MissingColorNames);
+        let t = Tracker::new(&params(), None, &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        assert_eq!(t.extractor.channels(), 42);
         let mut no_cn = params();
         no_cn.feature_colornames = false;
         assert_eq!(

@@ -1,7 +1,10 @@
 //! The Color Names lookup table (`CNnorm`, 32768 x 10, spec 6.3).
 //!
-//! The table is data supplied by the caller (read from a file outside the
-//! core); this module only validates and indexes it.
+//! The table is part of the algorithm, like a constant: it is built in
+//! ([`ColorNames::builtin`], the file beside this module, SHA-256
+//! b40dfd1f...f405142), and another one can be read from bytes.
+
+use std::sync::{Arc, OnceLock};
 
 use thiserror::Error;
 
@@ -22,6 +25,17 @@ pub struct ColorNames {
 }
 
 impl ColorNames {
+    /// The built-in table, parsed once per process.
+    pub fn builtin() -> Arc<ColorNames> {
+        static TABLE: OnceLock<Arc<ColorNames>> = OnceLock::new();
+        TABLE
+            .get_or_init(|| {
+                let bytes = include_bytes!("cn_table_32768x10_f32le.bin");
+                Arc::new(ColorNames::from_bytes(bytes).expect("the built-in table has its size"))
+            })
+            .clone()
+    }
+
     /// Parses the table from the bytes of `cn_table_32768x10_f32le.bin`.
     pub fn from_bytes(bytes: &[u8]) -> Result<ColorNames, ColorNamesSizeError> {
         if bytes.len() != CN_TABLE_BYTES {
