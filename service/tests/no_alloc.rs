@@ -8,7 +8,7 @@ use std::cell::Cell;
 use ibri_proto::PixelFormat;
 use ibri_service::synth::{render, SynthConfig};
 use ibri_service::tracker::{Frame, TrackStatus, Tracker};
-use ibri_service::{dataset, presets, resources};
+use ibri_service::{presets, resources};
 
 struct Counting;
 
@@ -73,8 +73,7 @@ fn allocations_in_steady_state(colour: bool, preset: &str, hidden: bool) -> (usi
     };
     let (w, h) = (scene.frames[0].width, scene.frames[0].height);
     let params = presets::load(preset, &[]).unwrap();
-    let table = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
-    let table = colour.then(|| resources::colornames(Some(&table)).unwrap());
+    let table = colour.then(|| resources::colornames(None).unwrap());
     let view = |k: usize| Frame::packed(&frames[k], w, h, format).unwrap();
     let mut tracker = Tracker::new(&params, table, &view(0), scene.truth[0].unwrap()).unwrap();
     for k in 1..30 {

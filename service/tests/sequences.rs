@@ -41,11 +41,7 @@ fn table_path() -> PathBuf {
 }
 
 fn colornames() -> Arc<ColorNames> {
-    let default = dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin");
-    let path = std::env::var_os(resources::COLORNAMES_ENV)
-        .map(PathBuf::from)
-        .unwrap_or(default);
-    resources::colornames(Some(&path)).expect("Color Names table")
+    resources::colornames(None).expect("Color Names table")
 }
 
 struct PresetRun {
@@ -55,9 +51,10 @@ struct PresetRun {
     scores: Vec<Score>,
 }
 
-fn run_preset(name: &str) -> PresetRun {
+/// The preset's run on the dev sequences; `None` without the data.
+fn run_preset(name: &str) -> Option<PresetRun> {
     let params = presets::load(name, &[]).unwrap();
-    let seqs = dataset::discover(&dataset::data_root().join("sequences")).unwrap();
+    let seqs = dataset::discover(&dataset::dev_data("sequences")?).unwrap();
     let table = colornames();
     let mut boxes = Vec::new();
     let mut statuses = Vec::new();
@@ -69,12 +66,12 @@ fn run_preset(name: &str) -> PresetRun {
         scores.push(Score::new(&seq.groundtruth, &b));
         boxes.push(b);
     }
-    PresetRun {
+    Some(PresetRun {
         seqs,
         boxes,
         statuses,
         scores,
-    }
+    })
 }
 
 fn reference(kind: &str, seq: &str) -> Vec<Option<Rect>> {
@@ -179,7 +176,9 @@ fn bless(preset: &str, rows: BTreeMap<String, Row>) {
 
 #[test]
 fn ibri_reference_agrees_with_the_authors_code() {
-    let run = run_preset("ibri-reference");
+    let Some(run) = run_preset("ibri-reference") else {
+        return;
+    };
     let mut close = 0;
     let mut ref_scores = Vec::new();
     for (i, seq) in run.seqs.iter().enumerate() {
@@ -211,28 +210,37 @@ fn ibri_reference_agrees_with_the_authors_code() {
 
 #[test]
 fn arcf_agrees_with_the_original_arcf_results() {
-    let run = run_preset("arcf");
-    check_table("arcf", &run, Some("ARCF"));
+    if let Some(run) = run_preset("arcf") {
+        check_table("arcf", &run, Some("ARCF"));
+    }
 }
 
 #[test]
 fn ibri_paper_preset_holds_its_scores() {
-    check_table("ibri", &run_preset("ibri"), None);
+    if let Some(run) = run_preset("ibri") {
+        check_table("ibri", &run, None);
+    }
 }
 
 #[test]
 fn ibri_without_bucketing_holds_its_scores() {
-    check_table("ibri-no-da", &run_preset("ibri-no-da"), None);
+    if let Some(run) = run_preset("ibri-no-da") {
+        check_table("ibri-no-da", &run, None);
+    }
 }
 
 #[test]
 fn ibri_shape_holds_its_scores() {
-    check_table("ibri-shape", &run_preset("ibri-shape"), None);
+    if let Some(run) = run_preset("ibri-shape") {
+        check_table("ibri-shape", &run, None);
+    }
 }
 
 #[test]
 fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
-    let run = run_preset("ibri-redetect");
+    let Some(run) = run_preset("ibri-redetect") else {
+        return;
+    };
     check_table("ibri-redetect", &run, None);
     for (i, seq) in run.seqs.iter().enumerate() {
         let flags = LossFlags::new(&seq.groundtruth, &run.statuses[i]);
@@ -256,8 +264,14 @@ fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
 /// Whatever it is, the default itself must meet the same bar.
 #[test]
 fn the_default_is_the_preset_cross_validation_supports() {
-    let mut seqs = dataset::discover(&dataset::data_root().join("sequences")).unwrap();
-    seqs.extend(dataset::discover(&dataset::data_root().join("calibration")).unwrap());
+    let (Some(dev), Some(calibration)) = (
+        dataset::dev_data("sequences"),
+        dataset::dev_data("calibration"),
+    ) else {
+        return;
+    };
+    let mut seqs = dataset::discover(&dev).unwrap();
+    seqs.extend(dataset::discover(&calibration).unwrap());
     let table = colornames();
     let score = |name: &str| -> Vec<Score> {
         let params = presets::load(name, &[]).unwrap();

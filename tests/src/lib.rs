@@ -148,32 +148,14 @@ pub fn cpu_seconds(pid: u32) -> f64 {
     ticks / rustix::param::clock_ticks_per_second() as f64
 }
 
-/// The Color Names table of the dev data.
-pub fn colornames() -> PathBuf {
-    std::env::var_os("IBRI_COLORNAMES")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            ibri_service::dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin")
-        })
-}
-
-/// A dev sequence folder.
-pub fn sequence(name: &str) -> PathBuf {
-    ibri_service::dataset::data_root()
-        .join("sequences")
-        .join(name)
+/// A dev sequence folder; `None` without the development data.
+pub fn sequence(name: &str) -> Option<PathBuf> {
+    ibri_service::dataset::dev_data(&format!("sequences/{name}"))
 }
 
 /// Starts a daemon of `t` and waits until it answers.
 pub fn daemon(t: &TestInstance, extra: &[&str]) -> Process {
-    let cn = colornames();
-    let mut args = vec![
-        "daemon",
-        "--instance",
-        t.name(),
-        "--colornames",
-        cn.to_str().unwrap(),
-    ];
+    let mut args = vec!["daemon", "--instance", t.name()];
     args.extend_from_slice(extra);
     let p = Process::spawn(&args);
     wait_for_daemon(&t.instance, Duration::from_secs(20));

@@ -71,7 +71,7 @@ fn collect(
 fn single_run(seq: &Path, rect: Rect) -> Vec<Rect> {
     let mut s = Sequence::open(seq).unwrap();
     s.groundtruth[0] = Some(rect);
-    let table = resources::colornames(Some(&ibri_tests::colornames())).unwrap();
+    let table = resources::colornames(None).unwrap();
     let params = presets::load(PRESET, &[]).unwrap();
     run_sequence(&params, Some(Arc::clone(&table)), &s, |_| {})
         .unwrap()
@@ -92,9 +92,11 @@ fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &[Rect]) {
 
 #[test]
 fn service_boxes_equal_ibri_track_frame_for_frame() {
+    let Some(seq) = sequence("S0601") else {
+        return;
+    };
     let t = TestInstance::new("equal");
     let _d = daemon(&t, &["--workers", "1"]);
-    let seq = sequence("S0601");
     let s = Sequence::open(&seq).unwrap();
     let mut updates = Updates::subscribe(&t.instance, None).unwrap();
     let _cam = Process::spawn(&[
@@ -117,15 +119,12 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
 
     // `ibri track` itself, as a process, for the same sequence and preset.
     let out = tempfile::tempdir().unwrap();
-    let cn = ibri_tests::colornames();
     let o = std::process::Command::new(ibri_tests::ibri_bin())
         .args([
             "track",
             seq.to_str().unwrap(),
             "--preset",
             PRESET,
-            "--colornames",
-            cn.to_str().unwrap(),
             "--out",
             out.path().to_str().unwrap(),
         ])
@@ -148,7 +147,9 @@ fn targets_on_two_cameras_are_independent() {
     // Event-only waits here (the other tests run the default window), so
     // that both ways of taking a frame are held to the same boxes.
     let _d = daemon(&t, &["--workers", "2", "--frame-spin-us", "0"]);
-    let (a, b) = (sequence("S0601"), sequence("wakeboard7"));
+    let (Some(a), Some(b)) = (sequence("S0601"), sequence("wakeboard7")) else {
+        return;
+    };
     let (sa, sb) = (Sequence::open(&a).unwrap(), Sequence::open(&b).unwrap());
     let a1 = sa.initial_box();
     // A second target on the same camera: another patch of the scene.

@@ -177,6 +177,30 @@ pub fn data_root() -> PathBuf {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"))
 }
 
+/// The variable that makes missing development data a failure (CI sets it).
+pub const REQUIRE_DATA_ENV: &str = "IBRI_REQUIRE_DATA";
+
+/// `part` of the development data (a path under [`data_root`]) for a test:
+/// `None` when it is missing, after saying once per process that the tests
+/// needing it are skipped and why; a panic instead when
+/// [`REQUIRE_DATA_ENV`] is set, so that CI never skips them.
+pub fn dev_data(part: &str) -> Option<PathBuf> {
+    let path = data_root().join(part);
+    if path.exists() {
+        return Some(path);
+    }
+    let why = format!(
+        "{} not found: set IBRI_DATA to the development data folder",
+        path.display()
+    );
+    if std::env::var_os(REQUIRE_DATA_ENV).is_some() {
+        panic!("{why} ({REQUIRE_DATA_ENV} is set)");
+    }
+    static SAID: std::sync::Once = std::sync::Once::new();
+    SAID.call_once(|| eprintln!("skipped: the tests that need the development data ({why})"));
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

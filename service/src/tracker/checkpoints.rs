@@ -2,24 +2,10 @@
 //! `ibri-checkpoints-S0601.json`) on the real S0601 sequence, within the
 //! tolerances of 17.4.
 
-use std::path::PathBuf;
-use std::sync::Arc;
-
 use serde_json::Value;
 
 use super::*;
 use crate::dataset::{self, images};
-
-fn docs() -> PathBuf {
-    dataset::data_root().join("../docs")
-}
-
-fn colornames() -> Arc<ColorNames> {
-    let path = std::env::var_os("IBRI_COLORNAMES")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| dataset::data_root().join("colornames/cn_table_32768x10_f32le.bin"));
-    Arc::new(ColorNames::from_bytes(&std::fs::read(&path).expect("Color Names table")).unwrap())
-}
 
 fn close(got: f64, want: f64, rel: f64, what: &str) {
     let tol = rel * want.abs().max(1e-12);
@@ -29,10 +15,12 @@ fn close(got: f64, want: f64, rel: f64, what: &str) {
     );
 }
 
-fn json() -> Value {
-    let text = std::fs::read_to_string(docs().join("ibri-checkpoints-S0601.json"))
-        .expect("checkpoint file");
-    serde_json::from_str(&text).unwrap()
+/// The checkpoint file beside the development data, if it is there.
+fn json() -> Option<Value> {
+    let path = dataset::dev_data("../docs/ibri-checkpoints-S0601.json")?;
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("checkpoint file {}: {e}", path.display()));
+    Some(serde_json::from_str(&text).unwrap())
 }
 
 fn f(v: &Value) -> f64 {
@@ -46,16 +34,11 @@ struct Run {
 }
 
 fn start() -> Run {
-    let seq = dataset::Sequence::open(&dataset::data_root().join("sequences/S0601")).unwrap();
+    let seq = dataset::Sequence::open(&dataset::data_root().join("sequences/S0601"))
+        .expect("the S0601 sequence beside the checkpoint file");
     let first = images::decode(&seq.frames[0]).unwrap();
     let params = crate::presets::load("ibri-reference", &[]).unwrap();
-    let tracker = Tracker::new(
-        &params,
-        Some(colornames()),
-        &first.frame().unwrap(),
-        seq.initial_box(),
-    )
-    .unwrap();
+    let tracker = Tracker::new(&params, None, &first.frame().unwrap(), seq.initial_box()).unwrap();
     Run {
         seq,
         tracker,
@@ -65,17 +48,18 @@ fn start() -> Run {
 
 #[test]
 fn decoded_frame_matches_the_checkpoint_decoder() {
+    let Some(j) = json() else { return };
     let run = start();
     let img = &run.first;
     let sum: u64 = img.data.iter().map(|&v| v as u64).sum();
-    assert_eq!(sum, json()["image"]["byte_sum"].as_u64().unwrap());
+    assert_eq!(sum, j["image"]["byte_sum"].as_u64().unwrap());
     let px = |r: usize, c: usize| &img.data[(r * img.width + c) * 3..][..3];
     assert_eq!(px(136, 571), [159, 174, 193]);
 }
 
 #[test]
 fn derived_quantities_and_frame_one() {
-    let j = json();
+    let Some(j) = json() else { return };
     let Run {
         tracker: t, first, ..
     } = start();
@@ -247,7 +231,7 @@ fn derived_quantities_and_frame_one() {
 
 #[test]
 fn trajectory_of_frames_two_to_ten() {
-    let j = json();
+    let Some(j) = json() else { return };
     let Run {
         seq, mut tracker, ..
     } = start();

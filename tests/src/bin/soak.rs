@@ -20,7 +20,7 @@ use ibri_service::dataset::Sequence;
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
 use ibri_service::live::latency::{Latency, STAGES};
 use ibri_tests::{
-    colornames, cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
+    cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
 };
 use serde::Serialize;
 
@@ -173,16 +173,6 @@ fn main() -> anyhow::Result<()> {
     }
 
     let mut daemon_args = vec!["daemon", "--instance", instance.as_str()];
-    // Colour frames need the Color Names table of the default preset.
-    let table = colornames();
-    if !a.gray {
-        ensure!(
-            table.is_file(),
-            "RGB frames need the Color Names table, not found at {}: set IBRI_COLORNAMES or IBRI_DATA, or pass --gray",
-            table.display()
-        );
-        daemon_args.extend(["--colornames", table.to_str().context("table path")?]);
-    }
     let workers = a.workers.to_string();
     if a.workers > 0 {
         daemon_args.extend(["--workers", &workers]);
