@@ -1,7 +1,7 @@
 //! Latency statistics of track updates, per stage and end to end.
 
 use hdrhistogram::Histogram;
-use ibri_proto::TrackUpdate;
+use ibri_proto::{TrackStatus, TrackUpdate};
 
 /// The stages a track update's telemetry splits into.
 pub const STAGES: [&str; 8] = [
@@ -53,7 +53,12 @@ impl Latency {
         ]
     }
 
+    /// Adds `u`'s stages; an update that carries no frame (source lost,
+    /// stopped, starting) has no frame latency and is left out.
     pub fn record(&mut self, u: &TrackUpdate) {
+        if !u.status().is_some_and(TrackStatus::carries_frame) {
+            return;
+        }
         for (h, ns) in self.hist.iter_mut().zip(Self::stages(u)) {
             // Auto-resizing: never saturates.
             let _ = h.record(ns / 1000);
@@ -86,5 +91,33 @@ impl Latency {
             ));
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn updates_without_a_frame_add_no_latency() {
+        let mut l = Latency::default();
+        let mut u = TrackUpdate {
+            status: TrackStatus::Tracking as u32,
+            ..TrackUpdate::default()
+        };
+        u.telemetry.capture_ns = 1_000_000;
+        u.telemetry.box_publish_ns = 5_000_000;
+        l.record(&u);
+        // A source-lost notice has a publish time but no capture time.
+        let mut notice = TrackUpdate {
+            status: TrackStatus::SourceLost as u32,
+            ..u
+        };
+        notice.telemetry.capture_ns = 0;
+        notice.telemetry.box_publish_ns = 2_786_948_105_000;
+        l.record(&notice);
+        assert_eq!(l.count(), 1);
+        // 4000 us within the histogram's three significant digits.
+        assert!((4000..4010).contains(&l.histogram(0).max()));
     }
 }
