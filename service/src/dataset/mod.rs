@@ -197,7 +197,15 @@ pub fn dev_data(part: &str) -> Option<PathBuf> {
         panic!("{why} ({REQUIRE_DATA_ENV} is set)");
     }
     static SAID: std::sync::Once = std::sync::Once::new();
-    SAID.call_once(|| eprintln!("skipped: the tests that need the development data ({why})"));
+    // Written to the stream itself: the test harness hides what a passing
+    // test prints.
+    SAID.call_once(|| {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: the tests that need the development data ({why})"
+        );
+    });
     None
 }
 
