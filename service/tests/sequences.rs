@@ -277,9 +277,9 @@ fn the_default_is_the_preset_cross_validation_supports() {
         let params = presets::load(name, &[]).unwrap();
         seqs.iter()
             .map(|seq| {
-                let run = run_sequence(&params, Some(table.clone()), seq, |_| {}).unwrap();
-                let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
-                Score::new(&seq.groundtruth, &b)
+                run_sequence(&params, Some(table.clone()), seq, |_| {})
+                    .unwrap()
+                    .score(&seq.groundtruth)
             })
             .collect()
     };
@@ -291,9 +291,9 @@ fn the_default_is_the_preset_cross_validation_supports() {
             .iter()
             .zip(base)
             .all(|(g, b)| g.auc >= b.auc - 0.02 && g.precision >= b.precision - 0.05);
-        let mean = |s: &mut dyn Iterator<Item = f64>| s.sum::<f64>() / seqs.len() as f64;
+        // Both sums run over the same sequences: the means compare alike.
         per_sequence
-            && mean(&mut got.iter().map(|g| g.auc)) >= mean(&mut base.iter().map(|b| b.auc))
+            && got.iter().map(|g| g.auc).sum::<f64>() >= base.iter().map(|b| b.auc).sum::<f64>()
     };
     let auc: Vec<Vec<f64>> = cells
         .iter()

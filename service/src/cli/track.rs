@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::TrackerArgs;
 use crate::dataset::{self, Sequence};
 use crate::eval::run::run_sequence;
-use crate::eval::{LossFlags, Score};
+use crate::eval::Score;
 
 #[derive(Debug, Args)]
 pub(crate) struct TrackArgs {
@@ -81,9 +81,9 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         let path = out.join(format!("{}.status.txt", seq.name));
         std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
         let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
-        let score = Score::new(&seq.groundtruth, &boxes);
+        let score = run.score(&seq.groundtruth);
         let otb = Score::otb(&seq.groundtruth, &boxes);
-        let flags = LossFlags::new(&seq.groundtruth, &run.statuses);
+        let flags = run.loss_flags(&seq.groundtruth);
         println!(
             "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3}",
             seq.name,

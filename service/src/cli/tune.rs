@@ -14,7 +14,6 @@ use super::TrackerArgs;
 use crate::dataset;
 use crate::eval::run::{decode_all, run_decoded};
 use crate::eval::tune::{self, Axis};
-use crate::eval::{LossFlags, Score};
 
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
@@ -151,9 +150,8 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
                     let cell = run_decoded(p, table.clone(), seq, &frames)
                         .map_err(anyhow::Error::from)
                         .map(|run| {
-                            let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
-                            let score = Score::new(&seq.groundtruth, &boxes);
-                            let flags = LossFlags::new(&seq.groundtruth, &run.statuses);
+                            let score = run.score(&seq.groundtruth);
+                            let flags = run.loss_flags(&seq.groundtruth);
                             Cell {
                                 precision: score.precision,
                                 auc: score.auc,

@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 
 use thiserror::Error;
 
+use super::{LossFlags, Score};
 use crate::dataset::images::{self, Image, ImageError};
 use crate::dataset::Sequence;
 use crate::tracker::{ColorNames, Params, Rect, StageTimes, TrackStatus, Tracker, TrackerError};
@@ -40,6 +41,17 @@ pub struct Run {
 }
 
 impl Run {
+    /// The run's scores against `truth`.
+    pub fn score(&self, truth: &[Option<Rect>]) -> Score {
+        let boxes: Vec<Option<Rect>> = self.boxes.iter().copied().map(Some).collect();
+        Score::new(truth, &boxes)
+    }
+
+    /// How the run's statuses match `truth`.
+    pub fn loss_flags(&self, truth: &[Option<Rect>]) -> LossFlags {
+        LossFlags::new(truth, &self.statuses)
+    }
+
     /// Frames per second of the update calls.
     pub fn fps(&self) -> f64 {
         let updates = self.boxes.len().saturating_sub(1);

@@ -72,7 +72,7 @@ fn rne(v: f32) -> i32 {
 }
 
 /// Makes room in `v` for `n` elements in all.
-fn reserve_len<T>(v: &mut Vec<T>, n: usize) {
+pub(crate) fn reserve_len<T>(v: &mut Vec<T>, n: usize) {
     v.reserve(n.saturating_sub(v.len()));
 }
 

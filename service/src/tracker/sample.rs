@@ -3,7 +3,7 @@
 //! centre and size, without copying the frame.
 
 use super::frame::Frame;
-use super::resize::{Resizer, RowSource};
+use super::resize::{reserve_len, Resizer, RowSource};
 
 /// A patch of a frame given by its (clamped, 0-based) row and column tables.
 struct Patch<'a, 'f> {
@@ -155,8 +155,8 @@ impl Sampler {
     /// into `out_size` with up to `channels`, so that those allocate
     /// nothing.
     pub(crate) fn reserve(&mut self, patch: [usize; 2], out_size: [usize; 2], channels: usize) {
-        self.rows.reserve(patch[0].saturating_sub(self.rows.len()));
-        self.cols.reserve(patch[1].saturating_sub(self.cols.len()));
+        reserve_len(&mut self.rows, patch[0]);
+        reserve_len(&mut self.cols, patch[1]);
         self.resizer.reserve(patch, out_size, channels);
     }
 
