@@ -1,14 +1,14 @@
 //! A camera process: publishes a sequence folder (or `ibri synth` output)
-//! into shared memory at a chosen frame rate, writing each frame straight
-//! into the loaned buffer.
+//! into shared memory at a chosen frame rate, copying each frame's rows
+//! straight into the loaned buffer.
 //!
 //!     cargo run --release -p ibri-client --example camera -- SEQ [FPS] [CAMERA] [INSTANCE]
 
 use std::time::{Duration, Instant};
 
 use ibri_client::proto::{clock, Instance};
-use ibri_client::Camera;
-use ibri_service::dataset::{images, Sequence};
+use ibri_client::Connection;
+use ibri_dataset::{images, Sequence};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -18,7 +18,8 @@ fn main() -> anyhow::Result<()> {
     let instance = Instance::new(args.get(3).map(String::as_str).unwrap_or("ibri"))?;
 
     let first = images::decode(&seq.frames[0])?;
-    let mut camera = Camera::open(&instance, name, first.data.len())?;
+    let connection = Connection::open(&instance)?;
+    let mut camera = connection.camera(name, first.data.len())?;
     let start = Instant::now();
     for (k, path) in seq.frames.iter().enumerate() {
         let img = images::decode(path)?;
@@ -29,11 +30,9 @@ fn main() -> anyhow::Result<()> {
         }
         let capture_ns = clock::monotonic_ns();
         let row = img.width * img.format.bytes_per_pixel();
-        // Write the pixels straight into shared memory: no intermediate copy.
+        // The pixels go straight into shared memory: no intermediate copy.
         let mut loan = camera.loan(img.width as u32, img.height as u32, row as u32, img.format)?;
-        for (dst, src) in loan.pixels_mut().iter_mut().zip(&img.data) {
-            dst.write(*src);
-        }
+        loan.write_rows(&img.data, row)?;
         let sequence = loan.publish(capture_ns)?;
         println!(
             "published frame {sequence} ({} readers)",

@@ -6,8 +6,8 @@
 use std::time::Duration;
 
 use ibri_client::proto::Instance;
-use ibri_client::{Client, Updates};
-use ibri_service::dataset::Sequence;
+use ibri_client::Connection;
+use ibri_dataset::Sequence;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -15,15 +15,20 @@ fn main() -> anyhow::Result<()> {
     let camera = args.get(1).map(String::as_str).unwrap_or("camera0");
     let instance = Instance::new(args.get(2).map(String::as_str).unwrap_or("ibri"))?;
 
-    let mut client = Client::connect(&instance)?.with_timeout(Duration::from_secs(10));
-    let target = client.start(camera, seq.initial_box(), None, Some("example"))?;
-    let mut updates = Updates::subscribe(&instance, Some(target))?;
-    while let Some(u) = updates.next_timeout(Duration::from_secs(3))? {
+    let connection = Connection::open(&instance)?;
+    let mut control = connection.control()?.with_timeout(Duration::from_secs(10));
+    let updates = connection.updates()?;
+    let target = control
+        .start(camera, seq.initial_box())
+        .name("example")
+        .send()?;
+    for u in updates.only(target).with_timeout(Duration::from_secs(3)) {
+        let u = u?;
         let t = &u.telemetry;
         println!(
             "frame {:>5} {:<11} box {:.1},{:.1} {:.1}x{:.1}  capture->box {:>6} us  tracker {:>6} us",
             u.frame_sequence,
-            u.status().map_or("?", |s| s.name()),
+            u.status().name(),
             u.rect.x,
             u.rect.y,
             u.rect.width,
@@ -32,6 +37,6 @@ fn main() -> anyhow::Result<()> {
             t.processing_end_ns.saturating_sub(t.processing_start_ns) / 1000,
         );
     }
-    client.stop(target)?;
+    control.stop(target)?;
     Ok(())
 }

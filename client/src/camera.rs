@@ -19,7 +19,6 @@ pub struct Camera {
     notifier: Notifier<ipc::Service>,
     publisher: Publisher<ipc::Service, [u8], FrameHeader>,
     service: FrameService,
-    _node: Node<ipc::Service>,
 }
 
 impl std::fmt::Debug for Camera {
@@ -31,33 +30,36 @@ impl std::fmt::Debug for Camera {
     }
 }
 
-/// A frame buffer loaned from shared memory. Write the pixels through
-/// [`FrameLoan::pixels_mut`], then [`FrameLoan::publish`].
+/// A frame buffer loaned from shared memory. Write the pixels with
+/// [`FrameLoan::write_rows`] (or through [`FrameLoan::pixels_mut`], then
+/// [`FrameLoan::assume_written`]), then [`FrameLoan::publish`].
 pub struct FrameLoan<'c> {
     camera: &'c mut Camera,
     sample: SampleMutUninit<ipc::Service, [MaybeUninit<u8>], FrameHeader>,
     header: FrameHeader,
+    /// Bytes of pixels in a row.
+    row: usize,
+    written: bool,
 }
 
 impl std::fmt::Debug for FrameLoan<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FrameLoan")
             .field("header", &self.header)
+            .field("written", &self.written)
             .finish()
     }
 }
 
 impl Camera {
-    /// Opens (or creates) the stream of camera `name`. `initial_frame_bytes`
-    /// sizes the first shared-memory segment; larger frames grow it.
-    pub fn open(
+    pub(crate) fn open(
+        node: &Node<ipc::Service>,
         instance: &Instance,
         name: &str,
         initial_frame_bytes: usize,
     ) -> Result<Camera, ClientError> {
         let name = CameraName::new(name)?;
-        let node = crate::node(instance)?;
-        let service = services::frames(&node, instance, &name, Open::OrCreate)?;
+        let service = services::frames(node, instance, &name, Open::OrCreate)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(initial_frame_bytes.max(1))
@@ -65,7 +67,7 @@ impl Camera {
             .max_loaned_samples(1)
             .create()
             .map_err(|e| ClientError::Transport(format!("frame publisher of {name}: {e:?}")))?;
-        let event = services::event(&node, &instance.frames_event(&name))?;
+        let event = services::event(node, &instance.frames_event(&name))?;
         let notifier = event
             .notifier_builder()
             .create()
@@ -76,7 +78,6 @@ impl Camera {
             notifier,
             publisher,
             service,
-            _node: node,
         })
     }
 
@@ -128,6 +129,8 @@ impl Camera {
             camera: self,
             sample,
             header,
+            row: row as usize,
+            written: false,
         })
     }
 
@@ -144,15 +147,7 @@ impl Camera {
         format: PixelFormat,
     ) -> Result<FrameLoan<'_>, ClientError> {
         let mut loan = self.loan(width, height, stride, format)?;
-        let dst = loan.pixels_mut();
-        if pixels.len() < dst.len() {
-            return Err(ClientError::Frame(format!(
-                "{} pixel bytes for a frame of {}",
-                pixels.len(),
-                dst.len()
-            )));
-        }
-        copy_uncached(dst, &pixels[..dst.len()]);
+        loan.write_rows(pixels, stride as usize)?;
         Ok(loan)
     }
 }
@@ -162,7 +157,7 @@ impl Camera {
 /// sample, so a cached copy buys nothing and evicts everything else: a 4K
 /// frame is three times the 8 MiB last-level cache of the machine this was
 /// measured on, where with a plain copy the daemon's wake-up took 50 us
-/// longer for a 4K frame than for a 640x480 one (README "Measured latency").
+/// longer for a 4K frame than for a 640x480 one (docs/service.md).
 fn copy_uncached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
     debug_assert_eq!(dst.len(), src.len());
     #[cfg(target_arch = "x86_64")]
@@ -208,27 +203,74 @@ fn copy_cached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
 }
 
 impl FrameLoan<'_> {
-    /// The frame's bytes in shared memory (`(height - 1) * stride + row`).
+    /// Copies the frame's rows from `pixels`, whose rows lie `stride` bytes
+    /// apart (the loan's own stride or any other at least a row long); the
+    /// loan's padding bytes between rows are zeroed.
+    pub fn write_rows(&mut self, pixels: &[u8], stride: usize) -> Result<(), ClientError> {
+        let (rows, own, row) = (
+            self.header.height as usize,
+            self.header.stride as usize,
+            self.row,
+        );
+        let needed = (rows - 1) * stride + row;
+        if stride < row || pixels.len() < needed {
+            return Err(ClientError::Frame(format!(
+                "{} pixel bytes at stride {stride} for {rows} rows of {row}",
+                pixels.len()
+            )));
+        }
+        let dst = self.sample.payload_mut();
+        if stride == own {
+            copy_uncached(dst, &pixels[..dst.len()]);
+        } else {
+            for (r, line) in dst.chunks_mut(own).enumerate() {
+                let (pixels_part, padding) = line.split_at_mut(row.min(line.len()));
+                copy_uncached(pixels_part, &pixels[r * stride..][..pixels_part.len()]);
+                padding.iter_mut().for_each(|b| {
+                    b.write(0);
+                });
+            }
+        }
+        self.written = true;
+        Ok(())
+    }
+
+    /// The frame's bytes in shared memory (`(height - 1) * stride + row`),
+    /// for a camera driver that writes them in place.
     pub fn pixels_mut(&mut self) -> &mut [MaybeUninit<u8>] {
         self.sample.payload_mut()
     }
 
+    /// Declares the bytes written through [`FrameLoan::pixels_mut`].
+    ///
+    /// # Safety
+    /// Every byte of [`FrameLoan::pixels_mut`] must have been written.
+    pub unsafe fn assume_written(&mut self) {
+        self.written = true;
+    }
+
     /// Publishes the frame with its capture time (CLOCK_MONOTONIC ns) and
-    /// wakes the readers; returns its sequence number. Bytes not written
-    /// keep whatever the segment held (zero-filled at creation, then earlier
-    /// frames): stale, never undefined.
+    /// wakes the readers; returns its sequence number. A loan whose bytes
+    /// were not written is refused (and returned to the pool).
     pub fn publish(self, capture_ns: u64) -> Result<u64, ClientError> {
         let FrameLoan {
             camera,
             sample,
             mut header,
+            written,
+            ..
         } = self;
+        if !written {
+            return Err(ClientError::Frame(format!(
+                "frame on {} published before its pixels were written",
+                camera.name
+            )));
+        }
         camera.sequence += 1;
         header.sequence = camera.sequence;
         header.capture_ns = capture_ns;
-        // SAFETY: the payload lies in a shared-memory segment that the OS
-        // zero-fills when it is created and that only ever holds written
-        // frames afterwards, so every byte is initialised.
+        // SAFETY: `written` is set only once every payload byte was written
+        // (`write_rows`) or the caller vouched for it (`assume_written`).
         let mut sample = unsafe { sample.assume_init() };
         header.publish_ns = clock::monotonic_ns();
         *sample.user_header_mut() = header;
@@ -246,6 +288,38 @@ impl FrameLoan<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Connection;
+
+    #[test]
+    fn rows_are_copied_at_any_source_stride_and_an_unwritten_loan_is_refused() {
+        let instance = Instance::new(&format!("client-rows-{}", std::process::id())).unwrap();
+        {
+            let connection = Connection::open(&instance).unwrap();
+            let mut camera = connection.camera("rows", 1024).unwrap();
+            let (w, h, stride) = (5u32, 3u32, 8u32);
+            // Source rows 7 bytes apart: 5 pixels, 2 bytes of its own padding.
+            let src: Vec<u8> = (0..7 * 2 + 5).map(|i| i as u8 + 1).collect();
+            let mut loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
+            assert!(loan.write_rows(&src[..src.len() - 1], 7).is_err());
+            loan.write_rows(&src, 7).unwrap();
+            // SAFETY: write_rows wrote every byte.
+            let got: Vec<u8> = loan
+                .pixels_mut()
+                .iter()
+                .map(|b| unsafe { b.assume_init() })
+                .collect();
+            let want = [
+                1, 2, 3, 4, 5, 0, 0, 0, // row 0 and the loan's padding
+                8, 9, 10, 11, 12, 0, 0, 0, // row 1
+                15, 16, 17, 18, 19, // row 2: pixels only
+            ];
+            assert_eq!(got, want);
+            assert_eq!(loan.publish(1).unwrap(), 1);
+            let loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
+            assert!(matches!(loan.publish(2), Err(ClientError::Frame(_))));
+        }
+        instance.remove_leftovers();
+    }
 
     #[test]
     fn the_uncached_copy_is_a_copy_at_every_length_and_alignment() {

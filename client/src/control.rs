@@ -18,94 +18,125 @@ use crate::ClientError;
 /// How long a call waits for its reply unless told otherwise.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(2);
 
-/// A connection to a daemon's control service.
-pub struct Client {
+/// The daemon's control service: typed calls, each waiting up to its
+/// timeout for the reply.
+pub struct Control {
     instance: Instance,
     timeout: Duration,
     client: IoxClient<ipc::Service, [u8], (), [u8], ()>,
     wake_server: Notifier<ipc::Service>,
     replies: Listener<ipc::Service>,
-    _node: Node<ipc::Service>,
 }
 
-impl std::fmt::Debug for Client {
+impl std::fmt::Debug for Control {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Client")
+        f.debug_struct("Control")
             .field("instance", &self.instance)
             .field("timeout", &self.timeout)
             .finish()
     }
 }
 
-impl Client {
-    /// Connects to the control service of `instance`. This succeeds whether
-    /// or not the daemon runs; calls then time out until it answers, and a
+/// A start request being put together: [`Control::start`], then any of
+/// the options, then [`Start::send`].
+#[derive(Debug)]
+#[must_use = "a start does nothing until it is sent"]
+pub struct Start<'c> {
+    control: &'c mut Control,
+    request: StartRequest,
+}
+
+impl Start<'_> {
+    /// A built-in preset by name (the daemon's default otherwise).
+    pub fn preset(mut self, preset: &str) -> Self {
+        self.request.preset = Some(preset.into());
+        self
+    }
+
+    /// A name for logs and listings.
+    pub fn name(mut self, name: &str) -> Self {
+        self.request.name = Some(name.into());
+        self
+    }
+
+    /// The daemon stops the target unless [`Control::renew`] is called
+    /// within `lease` each time (a client that dies takes its targets with it).
+    pub fn lease(mut self, lease: Duration) -> Self {
+        self.request.lease_ms = Some(lease.as_millis() as u64);
+        self
+    }
+
+    /// Overrides parameter `key` of the preset for this target (`value` as
+    /// in a preset file); the daemon refuses unknown keys and bad values.
+    pub fn set(mut self, key: &str, value: impl std::fmt::Display) -> Self {
+        self.request.overrides.push((key.into(), value.to_string()));
+        self
+    }
+
+    /// Sends the request. The target starts on the camera's next frame; the
+    /// reply comes once the tracker has been created on it. A start that
+    /// fails or times out leaves no target behind.
+    pub fn send(mut self) -> Result<TargetId, ClientError> {
+        self.request.wait_ms = Some(self.control.timeout.as_millis() as u64);
+        match self.control.call(&Request::Start(self.request), "start")? {
+            Response::Started { target } => Ok(target),
+            other => Err(unexpected("start", other)),
+        }
+    }
+}
+
+impl Control {
+    /// The control ports of `instance` on `node`. This succeeds whether or
+    /// not the daemon runs; calls then time out until it answers, and a
     /// restarted daemon is picked up without reconnecting.
-    pub fn connect(instance: &Instance) -> Result<Client, ClientError> {
-        let node = crate::node(instance)?;
-        let service = services::control(&node, instance)?;
+    pub(crate) fn open(
+        node: &Node<ipc::Service>,
+        instance: &Instance,
+    ) -> Result<Control, ClientError> {
+        let service = services::control(node, instance)?;
         let client = service
             .client_builder()
             .initial_max_slice_len(256)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| ClientError::Transport(format!("control client: {e:?}")))?;
-        let wake_server = services::event(&node, &instance.control_request_event())?
+        let wake_server = services::event(node, &instance.control_request_event())?
             .notifier_builder()
             .create()
             .map_err(|e| ClientError::Transport(format!("control notifier: {e:?}")))?;
-        let replies = services::event(&node, &instance.control_response_event())?
+        let replies = services::event(node, &instance.control_response_event())?
             .listener_builder()
             .create()
             .map_err(|e| ClientError::Transport(format!("control listener: {e:?}")))?;
-        Ok(Client {
+        Ok(Control {
             instance: instance.clone(),
             timeout: DEFAULT_TIMEOUT,
             client,
             wake_server,
             replies,
-            _node: node,
         })
     }
 
     /// Sets how long each call waits for its reply.
-    pub fn with_timeout(mut self, timeout: Duration) -> Client {
+    pub fn with_timeout(mut self, timeout: Duration) -> Control {
         self.timeout = timeout;
         self
     }
 
-    /// Starts tracking `rect` on the next frame of `camera`; `preset` is a
-    /// built-in preset name (the daemon's default when `None`).
-    pub fn start(
-        &mut self,
-        camera: &str,
-        rect: Rect,
-        preset: Option<&str>,
-        name: Option<&str>,
-    ) -> Result<TargetId, ClientError> {
-        self.start_leased(camera, rect, preset, name, None)
-    }
-
-    /// Like [`Client::start`], with a lease: the daemon stops the target
-    /// unless [`Client::renew`] is called within `lease` each time.
-    pub fn start_leased(
-        &mut self,
-        camera: &str,
-        rect: Rect,
-        preset: Option<&str>,
-        name: Option<&str>,
-        lease: Option<Duration>,
-    ) -> Result<TargetId, ClientError> {
-        let req = Request::Start(StartRequest {
-            camera: camera.into(),
-            rect,
-            preset: preset.map(Into::into),
-            name: name.map(Into::into),
-            lease_ms: lease.map(|d| d.as_millis() as u64),
-        });
-        match self.call(&req, "start")? {
-            Response::Started { target } => Ok(target),
-            other => Err(unexpected("start", other)),
+    /// Starts tracking `rect` on the next frame of `camera`: add options to
+    /// the returned [`Start`], then send it.
+    pub fn start(&mut self, camera: &str, rect: Rect) -> Start<'_> {
+        Start {
+            control: self,
+            request: StartRequest {
+                camera: camera.into(),
+                rect,
+                preset: None,
+                name: None,
+                lease_ms: None,
+                overrides: Vec::new(),
+                wait_ms: None,
+            },
         }
     }
 
@@ -182,10 +213,9 @@ impl Client {
                     waited_ms: self.timeout.as_millis() as u64,
                 });
             }
-            // Woken by any reply of the daemon; re-checked above.
-            let _ = self
-                .replies
-                .timed_wait(|_| {}, (deadline - now).min(Duration::from_millis(50)));
+            // Woken by any reply of the daemon: one that came since the check
+            // above has left its event pending, so it is never slept through.
+            let _ = self.replies.timed_wait(|_| {}, deadline - now);
         }
     }
 

@@ -9,7 +9,7 @@ use thiserror::Error;
 use crate::control::{Request, Response};
 
 /// Version of the control envelope; bumped on any message change.
-pub const CONTROL_VERSION: u16 = 1;
+pub const CONTROL_VERSION: u16 = 2;
 const MAGIC: &[u8; 4] = b"IBRI";
 const HEADER: usize = 6;
 /// Largest control message (bytes): bounds decoding of hostile input.
@@ -88,7 +88,7 @@ pub fn decode_response(bytes: &[u8]) -> Result<Response, CodecError> {
 mod tests {
     use super::*;
     use crate::control::{ControlError, StartRequest};
-    use crate::Rect;
+    use crate::{Rect, TargetId};
 
     #[test]
     fn round_trips_and_rejects_bad_envelopes() {
@@ -103,18 +103,22 @@ mod tests {
             preset: Some("ibri".into()),
             name: None,
             lease_ms: Some(500),
+            overrides: vec![("learning_rate".into(), "0.02".into())],
+            wait_ms: Some(2000),
         });
         let bytes = encode_request(&r);
         assert_eq!(decode_request(&bytes), Ok(r));
-        let e = Response::Error(ControlError::UnknownTarget { target: 7 });
+        let e = Response::Error(ControlError::UnknownTarget {
+            target: TargetId(7),
+        });
         assert_eq!(decode_response(&encode_response(&e)), Ok(e));
         assert_eq!(decode_request(b"IBR"), Err(CodecError::Truncated(3)));
         assert_eq!(decode_request(b"XXXX\x01\x00"), Err(CodecError::BadMagic));
-        let mut v2 = bytes.clone();
-        v2[4] = 2;
+        let mut other = bytes.clone();
+        other[4] = 9;
         assert_eq!(
-            decode_request(&v2),
-            Err(CodecError::UnsupportedVersion { got: 2 })
+            decode_request(&other),
+            Err(CodecError::UnsupportedVersion { got: 9 })
         );
         assert!(matches!(
             decode_request(&bytes[..bytes.len() - 1]),
@@ -127,7 +131,7 @@ mod tests {
             Err(CodecError::Malformed(_))
         ));
         // A hostile length prefix must not allocate gigabytes.
-        let mut huge = b"IBRI\x01\x00\x00".to_vec();
+        let mut huge = b"IBRI\x02\x00\x00".to_vec();
         huge.extend_from_slice(&[0xfc, 0xff, 0xff, 0xff, 0x7f]);
         assert!(decode_request(&huge).is_err());
     }

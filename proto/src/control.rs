@@ -2,12 +2,30 @@
 //! envelope over the instance's request-response service). Every request
 //! gets exactly one typed reply; every error names its cause.
 
+#[cfg(feature = "iceoryx2")]
+use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 use crate::{Rect, TrackStatus};
 
 /// Identifies a target for the life of the daemon.
-pub type TargetId = u64;
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("ibri::TargetIdV1")
+)]
+#[serde(transparent)]
+#[repr(C)]
+pub struct TargetId(pub u64);
+
+impl std::fmt::Display for TargetId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
 
 /// What a client asks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,6 +56,14 @@ pub struct StartRequest {
     /// Stop the target unless renewed within this many milliseconds (a
     /// client that dies takes its targets with it); none: until stopped.
     pub lease_ms: Option<u64>,
+    /// Parameter overrides on the preset for this target: name, value (as
+    /// in a preset file).
+    pub overrides: Vec<(String, String)>,
+    /// How long the client waits for the reply. The daemon answers within
+    /// four fifths of it (or its own start timeout, if shorter) and drops
+    /// a start whose first frame comes later, so that a client never times
+    /// out on a target that then runs.
+    pub wait_ms: Option<u64>,
 }
 
 /// The daemon's answer.

@@ -1,6 +1,7 @@
 //! The frame stream: one publish-subscribe service per camera whose payload
 //! is the pixel bytes, preceded by this user header.
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 use thiserror::Error;
 
@@ -10,9 +11,13 @@ use crate::PixelFormat;
 pub const FRAME_PROTOCOL_VERSION: u32 = 1;
 
 /// User header of every frame sample.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("ibri::FrameHeaderV1")
+)]
 #[repr(C)]
-#[type_name("ibri::FrameHeaderV1")]
 pub struct FrameHeader {
     /// [`FRAME_PROTOCOL_VERSION`] of the writer.
     pub protocol_version: u32,

@@ -1,5 +1,6 @@
 //! Boxes in image pixels.
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
@@ -7,9 +8,9 @@ use serde::{Deserialize, Serialize};
 /// (the top-left pixel of the image spans [0, 1) x [0, 1)). A toolkit box
 /// `x,y,w,h` (1-based, as in `groundtruth.txt`) is
 /// `Rect { x: x - 1, y: y - 1, width: w, height: h }`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("ibri::RectV1"))]
 #[repr(C)]
-#[type_name("ibri::RectV1")]
 pub struct Rect {
     pub x: f64,
     pub y: f64,

@@ -4,6 +4,10 @@
 //! the daemon, the cameras and the perception modules agree on it by
 //! construction: the frame stream's header, the track updates, the control
 //! messages and their codec, the service names, and the services' QoS.
+//!
+//! The plain types need nothing beyond serde: the iceoryx2 side (the
+//! `ZeroCopySend` derives, the service names and QoS in [`services`]) comes
+//! with the `iceoryx2` feature, which the daemon and the client turn on.
 
 pub mod clock;
 pub mod codec;
@@ -12,6 +16,7 @@ pub mod frame;
 pub mod geometry;
 pub mod names;
 pub mod pixel;
+#[cfg(feature = "iceoryx2")]
 pub mod services;
 pub mod track;
 

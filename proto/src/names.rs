@@ -14,7 +14,8 @@
 //! iceoryx2's resource prefix is `ibri_<instance>_` too, so the node lists,
 //! dead-node cleanup and shared-memory files of one instance are its own.
 
-use iceoryx2::prelude::{FileName, SemanticString, ServiceName, ZeroCopySend};
+#[cfg(feature = "iceoryx2")]
+use iceoryx2::prelude::ZeroCopySend;
 use thiserror::Error;
 
 /// The instance name used when none is given.
@@ -70,15 +71,6 @@ impl Instance {
         format!("ibri_{}_", self.0)
     }
 
-    /// The iceoryx2 configuration of this instance (its resource prefix).
-    pub fn config(&self) -> iceoryx2::config::Config {
-        let mut cfg = iceoryx2::config::Config::default();
-        let prefix = self.file_prefix();
-        cfg.global.prefix =
-            FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
-        cfg
-    }
-
     /// Removes the files iceoryx2 keeps in `/dev/shm` for this instance's
     /// prefix (one management file is never deleted by iceoryx2 itself).
     /// Call only when no process of the instance runs any more.
@@ -94,49 +86,6 @@ impl Instance {
             }
         }
     }
-
-    fn service(&self, tail: &str) -> ServiceName {
-        let name = format!("ibri/{}/{tail}", self.0);
-        ServiceName::new(&name).expect("validated names form valid service names")
-    }
-
-    pub fn frames(&self, camera: &CameraName) -> ServiceName {
-        self.service(&format!("cameras/{}/frames", camera.as_str()))
-    }
-
-    pub fn frames_event(&self, camera: &CameraName) -> ServiceName {
-        self.service(&format!("cameras/{}/frames/event", camera.as_str()))
-    }
-
-    pub fn tracks(&self) -> ServiceName {
-        self.service("tracks")
-    }
-
-    pub fn tracks_event(&self) -> ServiceName {
-        self.service("tracks/event")
-    }
-
-    pub fn control(&self) -> ServiceName {
-        self.service("control")
-    }
-
-    pub fn control_request_event(&self) -> ServiceName {
-        self.service("control/request-event")
-    }
-
-    pub fn control_response_event(&self) -> ServiceName {
-        self.service("control/response-event")
-    }
-
-    /// Wakes the daemon's control thread (workers finishing a start).
-    pub fn daemon_wake(&self) -> ServiceName {
-        self.service("daemon/wake")
-    }
-
-    /// Wakes daemon worker `i` (a new command).
-    pub fn worker_wake(&self, i: usize) -> ServiceName {
-        self.service(&format!("daemon/workers/{i}/wake"))
-    }
 }
 
 impl Default for Instance {
@@ -146,9 +95,13 @@ impl Default for Instance {
 }
 
 /// A camera name, stored inline so that it fits fixed-size messages.
-#[derive(Clone, Copy, PartialEq, Eq, Hash, ZeroCopySend)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("ibri::CameraNameV1")
+)]
 #[repr(C)]
-#[type_name("ibri::CameraNameV1")]
 pub struct CameraName {
     len: u8,
     bytes: [u8; MAX_CAMERA_LEN],
@@ -198,20 +151,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_are_validated_and_services_derive_from_the_instance() {
+    fn names_are_validated() {
         assert!(Instance::new("").is_err());
         assert!(Instance::new("a/b").is_err());
         assert!(Instance::new(&"x".repeat(33)).is_err());
-        let i = Instance::new("test-1").unwrap();
-        let cam = CameraName::new("front_0").unwrap();
-        assert_eq!(cam.as_str(), "front_0");
         assert_eq!(
-            i.frames(&cam).as_str(),
-            "ibri/test-1/cameras/front_0/frames"
+            Instance::new("test-1").unwrap().file_prefix(),
+            "ibri_test-1_"
         );
-        assert_eq!(i.tracks().as_str(), "ibri/test-1/tracks");
+        assert_eq!(CameraName::new("front_0").unwrap().as_str(), "front_0");
         assert!(CameraName::new(&"c".repeat(48)).is_err());
         assert!(CameraName::new("bad name").is_err());
-        assert_eq!(i.config().global.prefix.as_bytes(), b"ibri_test-1_");
     }
 }

@@ -3,11 +3,66 @@
 //! they are minimum requirements, so both sides must ask for the same).
 
 use iceoryx2::node::Node;
-use iceoryx2::prelude::{ipc, ServiceName};
+use iceoryx2::prelude::{ipc, FileName, SemanticString, ServiceName};
 use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
 use thiserror::Error;
 
 use crate::{CameraName, FrameHeader, Instance, TrackUpdate};
+
+/// The iceoryx2 side of an instance: its configuration and service names.
+impl Instance {
+    /// The iceoryx2 configuration of this instance (its resource prefix).
+    pub fn config(&self) -> iceoryx2::config::Config {
+        let mut cfg = iceoryx2::config::Config::default();
+        let prefix = self.file_prefix();
+        cfg.global.prefix =
+            FileName::new(prefix.as_bytes()).expect("validated instance names are file names");
+        cfg
+    }
+
+    fn service(&self, tail: &str) -> ServiceName {
+        let name = format!("ibri/{}/{tail}", self.as_str());
+        ServiceName::new(&name).expect("validated names form valid service names")
+    }
+
+    pub fn frames(&self, camera: &CameraName) -> ServiceName {
+        self.service(&format!("cameras/{}/frames", camera.as_str()))
+    }
+
+    pub fn frames_event(&self, camera: &CameraName) -> ServiceName {
+        self.service(&format!("cameras/{}/frames/event", camera.as_str()))
+    }
+
+    pub fn tracks(&self) -> ServiceName {
+        self.service("tracks")
+    }
+
+    pub fn tracks_event(&self) -> ServiceName {
+        self.service("tracks/event")
+    }
+
+    pub fn control(&self) -> ServiceName {
+        self.service("control")
+    }
+
+    pub fn control_request_event(&self) -> ServiceName {
+        self.service("control/request-event")
+    }
+
+    pub fn control_response_event(&self) -> ServiceName {
+        self.service("control/response-event")
+    }
+
+    /// Wakes the daemon's control thread (workers finishing a start).
+    pub fn daemon_wake(&self) -> ServiceName {
+        self.service("daemon/wake")
+    }
+
+    /// Wakes daemon worker `i` (a new command).
+    pub fn worker_wake(&self, i: usize) -> ServiceName {
+        self.service(&format!("daemon/workers/{i}/wake"))
+    }
+}
 
 /// Frame stream of one camera.
 pub type FrameService = publish_subscribe::PortFactory<ipc::Service, [u8], FrameHeader>;
@@ -131,4 +186,21 @@ pub fn control(
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(|e| ServiceError::new(&name, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn services_derive_from_the_instance() {
+        let i = Instance::new("test-1").unwrap();
+        let cam = CameraName::new("front_0").unwrap();
+        assert_eq!(
+            i.frames(&cam).as_str(),
+            "ibri/test-1/cameras/front_0/frames"
+        );
+        assert_eq!(i.tracks().as_str(), "ibri/test-1/tracks");
+        assert_eq!(i.config().global.prefix.as_bytes(), b"ibri_test-1_");
+    }
 }

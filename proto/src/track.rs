@@ -1,11 +1,12 @@
 //! Track updates: one fixed-size message per target per processed frame,
 //! published by the daemon on the instance's track stream.
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 use crate::names::CameraName;
-use crate::Rect;
+use crate::{Rect, TargetId};
 
 /// What a target's box means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -62,9 +63,13 @@ impl TrackStatus {
 }
 
 /// Where the time of one update went. Timestamps are CLOCK_MONOTONIC ns.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("ibri::TelemetryV1")
+)]
 #[repr(C)]
-#[type_name("ibri::TelemetryV1")]
 pub struct Telemetry {
     /// The camera captured the frame.
     pub capture_ns: u64,
@@ -89,18 +94,22 @@ pub struct Telemetry {
 }
 
 /// One target's state after one frame.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("ibri::TrackUpdateV1")
+)]
 #[repr(C)]
-#[type_name("ibri::TrackUpdateV1")]
 pub struct TrackUpdate {
-    pub target: u64,
+    pub target: TargetId,
     pub camera: CameraName,
     /// Sequence number of the frame this box is for.
     pub frame_sequence: u64,
     /// The box (see [`Rect`] for the convention).
     pub rect: Rect,
-    /// [`TrackStatus`] code.
-    pub status: u32,
+    /// [`TrackStatus`] code: read it with [`TrackUpdate::status`].
+    pub status_code: u32,
     /// Peak-to-sidelobe ratio of the response.
     pub confidence: f32,
     /// Response peak value.
@@ -112,8 +121,11 @@ pub struct TrackUpdate {
 }
 
 impl TrackUpdate {
-    pub fn status(&self) -> Option<TrackStatus> {
-        TrackStatus::from_code(self.status)
+    /// The update's status. A code this protocol version does not define
+    /// (only a foreign publisher could send one) reads as lost: a box
+    /// nobody vouches for.
+    pub fn status(&self) -> TrackStatus {
+        TrackStatus::from_code(self.status_code).unwrap_or(TrackStatus::Lost)
     }
 }
 

@@ -1,12 +1,10 @@
-//! The IBRI tracking service: the tracker core (`tracker`), its named
-//! parameter presets (`presets`), and the tools around it.
+//! The IBRI tracking service: the engine and daemon that run `ibri-tracker`
+//! trackers on shared-memory camera streams, and the tools around them.
 
 pub mod cli;
 pub mod daemon;
-pub mod dataset;
 pub mod eval;
-pub mod live;
-pub mod presets;
+pub mod follow;
+pub mod replay;
 pub mod resources;
 pub mod synth;
-pub mod tracker;

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use thiserror::Error;
 
-use crate::tracker::ColorNames;
+use ibri_tracker::ColorNames;
 
 /// The environment variable naming the Color Names table.
 pub const COLORNAMES_ENV: &str = "IBRI_COLORNAMES";

@@ -11,9 +11,9 @@ use ibri_proto::PixelFormat;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::dataset::format_results;
-use crate::dataset::images::{write_png, Image, ImageError};
-use crate::tracker::Rect;
+use ibri_dataset::format_results;
+use ibri_dataset::images::{write_png, Image, ImageError};
+use ibri_tracker::Rect;
 
 /// How far the canopy reaches beyond the hidden boxes: their shadow and a
 /// pixel of rounding.

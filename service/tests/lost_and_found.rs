@@ -6,9 +6,10 @@
 //! search may take it for the target: docs/loss-detection.md.)
 
 use ibri_service::eval::centre_error;
-use ibri_service::presets;
+use ibri_service::eval::run::view;
 use ibri_service::synth::{render, SynthConfig};
-use ibri_service::tracker::{Rect, TrackStatus, Tracker};
+use ibri_tracker::presets;
+use ibri_tracker::{Rect, TrackStatus, Tracker};
 
 /// Frames hidden from this frame (0-based) on; the scene has 220 frames.
 const OCCLUSION_START: usize = 90;
@@ -29,14 +30,14 @@ fn run(preset_overrides: &[&str], hidden: usize) -> Outcome {
     let scene = render(&cfg);
     let sets: Vec<String> = preset_overrides.iter().map(|s| s.to_string()).collect();
     let params = presets::load("ibri-redetect", &sets).unwrap();
-    let first = scene.frames[0].frame().unwrap();
+    let first = view(&scene.frames[0]).unwrap();
     let init: Rect = scene.truth[0].unwrap();
-    let mut t = Tracker::new(&params, None, &first, init).unwrap();
+    let mut t = Tracker::new(&params, &first, init).unwrap();
     let frames = scene.frames[1..]
         .iter()
         .zip(&scene.truth[1..])
         .map(|(img, truth)| {
-            let e = t.update(&img.frame().unwrap());
+            let e = t.update(&view(img).unwrap());
             // While lost the box is a prediction of the last size, never a made-up one.
             if e.status == TrackStatus::Lost {
                 assert!(

@@ -6,9 +6,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use ibri_proto::PixelFormat;
+use ibri_service::resources;
 use ibri_service::synth::{render, SynthConfig};
-use ibri_service::tracker::{Frame, TrackStatus, Tracker};
-use ibri_service::{presets, resources};
+use ibri_tracker::presets;
+use ibri_tracker::{Frame, TrackStatus, Tracker};
 
 struct Counting;
 
@@ -73,9 +74,10 @@ fn allocations_in_steady_state(colour: bool, preset: &str, hidden: bool) -> (usi
     };
     let (w, h) = (scene.frames[0].width, scene.frames[0].height);
     let params = presets::load(preset, &[]).unwrap();
-    let table = colour.then(|| resources::colornames(None).unwrap());
+    let table = resources::colornames(None).unwrap();
     let view = |k: usize| Frame::packed(&frames[k], w, h, format).unwrap();
-    let mut tracker = Tracker::new(&params, table, &view(0), scene.truth[0].unwrap()).unwrap();
+    let mut tracker =
+        Tracker::with_colornames(&params, table, &view(0), scene.truth[0].unwrap()).unwrap();
     for k in 1..30 {
         tracker.update(&view(k));
     }

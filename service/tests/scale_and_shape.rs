@@ -4,19 +4,20 @@
 //! the truth. The default preset, which keeps the first frame's aspect
 //! ratio, is measured beside it and misses.
 
-use ibri_service::presets;
+use ibri_service::eval::run::view;
 use ibri_service::synth::{render, SynthConfig};
-use ibri_service::tracker::{Rect, Tracker};
+use ibri_tracker::presets;
+use ibri_tracker::{Rect, Tracker};
 
 /// The last frame's box and true box.
 fn last_box(preset: &str, cfg: &SynthConfig) -> (Rect, Rect) {
     let scene = render(cfg);
     let params = presets::load(preset, &[]).unwrap();
-    let first = scene.frames[0].frame().unwrap();
-    let mut t = Tracker::new(&params, None, &first, scene.truth[0].unwrap()).unwrap();
+    let first = view(&scene.frames[0]).unwrap();
+    let mut t = Tracker::new(&params, &first, scene.truth[0].unwrap()).unwrap();
     let mut rect = scene.truth[0].unwrap();
     for img in &scene.frames[1..] {
-        rect = t.update(&img.frame().unwrap()).rect;
+        rect = t.update(&view(img).unwrap()).rect;
     }
     (rect, scene.truth.last().unwrap().unwrap())
 }
@@ -42,11 +43,11 @@ fn follows_a_target_that_grows_3x_and_doubles_its_aspect_ratio() {
     eprintln!("ibri-shape: last box {got:?}, truth {truth:?}: width {ew:.3}, height {eh:.3} off");
     assert!(ew <= 0.10 && eh <= 0.10, "{got:?} vs {truth:?}");
 
-    let (got, truth) = last_box(presets::DEFAULT, &cfg);
+    let (got, truth) = last_box(presets::Preset::default().name(), &cfg);
     let (ew, eh) = size_errors(&got, &truth);
     eprintln!(
         "{}: last box {got:?}: width {ew:.3}, height {eh:.3} off",
-        presets::DEFAULT
+        presets::Preset::default().name()
     );
     assert!(
         ew > 0.10,

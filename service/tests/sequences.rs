@@ -13,11 +13,12 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use ibri_service::dataset::{self, Sequence};
+use ibri_dataset::Sequence;
 use ibri_service::eval::run::run_sequence;
 use ibri_service::eval::{mean_iou, tune, LossFlags, Score};
-use ibri_service::tracker::{ColorNames, Rect, TrackStatus};
-use ibri_service::{presets, resources};
+use ibri_service::resources;
+use ibri_tracker::presets;
+use ibri_tracker::{ColorNames, Rect, TrackStatus};
 use serde::{Deserialize, Serialize};
 
 /// Scores may move by this much before the table is considered broken.
@@ -54,13 +55,13 @@ struct PresetRun {
 /// The preset's run on the dev sequences; `None` without the data.
 fn run_preset(name: &str) -> Option<PresetRun> {
     let params = presets::load(name, &[]).unwrap();
-    let seqs = dataset::discover(&dataset::dev_data("sequences")?).unwrap();
+    let seqs = ibri_dataset::discover(&ibri_dataset::dev_data("sequences")?).unwrap();
     let table = colornames();
     let mut boxes = Vec::new();
     let mut statuses = Vec::new();
     let mut scores = Vec::new();
     for seq in &seqs {
-        let run = run_sequence(&params, Some(table.clone()), seq, |_| {}).unwrap();
+        let run = run_sequence(&params, table.clone(), seq, |_| {}).unwrap();
         statuses.push(run.statuses);
         let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
         scores.push(Score::new(&seq.groundtruth, &b));
@@ -75,8 +76,10 @@ fn run_preset(name: &str) -> Option<PresetRun> {
 }
 
 fn reference(kind: &str, seq: &str) -> Vec<Option<Rect>> {
-    dataset::read_results(&dataset::data_root().join(format!("reference/{kind}/{seq}.txt")))
-        .unwrap()
+    ibri_dataset::read_results(
+        &ibri_dataset::data_root().join(format!("reference/{kind}/{seq}.txt")),
+    )
+    .unwrap()
 }
 
 /// Checks (or with IBRI_BLESS=1 records) the preset's rows of the table.
@@ -265,19 +268,19 @@ fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
 #[test]
 fn the_default_is_the_preset_cross_validation_supports() {
     let (Some(dev), Some(calibration)) = (
-        dataset::dev_data("sequences"),
-        dataset::dev_data("calibration"),
+        ibri_dataset::dev_data("sequences"),
+        ibri_dataset::dev_data("calibration"),
     ) else {
         return;
     };
-    let mut seqs = dataset::discover(&dev).unwrap();
-    seqs.extend(dataset::discover(&calibration).unwrap());
+    let mut seqs = ibri_dataset::discover(&dev).unwrap();
+    seqs.extend(ibri_dataset::discover(&calibration).unwrap());
     let table = colornames();
     let score = |name: &str| -> Vec<Score> {
         let params = presets::load(name, &[]).unwrap();
         seqs.iter()
             .map(|seq| {
-                run_sequence(&params, Some(table.clone()), seq, |_| {})
+                run_sequence(&params, table.clone(), seq, |_| {})
                     .unwrap()
                     .score(&seq.groundtruth)
             })
@@ -321,7 +324,7 @@ fn the_default_is_the_preset_cross_validation_supports() {
     } else {
         "ibri-reference"
     };
-    assert_eq!(presets::DEFAULT, supported);
-    let default = score(presets::DEFAULT);
+    assert_eq!(presets::Preset::default().name(), supported);
+    let default = score(presets::Preset::default().name());
     assert!(meets_the_bar(&default.iter().collect::<Vec<_>>()));
 }

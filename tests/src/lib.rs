@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use ibri_client::Client;
+use ibri_client::{Connection, Control, Updates};
 use ibri_proto::Instance;
 
 /// The `ibri` binary: `$IBRI_BIN`, else beside this executable (the soak
@@ -150,7 +150,7 @@ pub fn cpu_seconds(pid: u32) -> f64 {
 
 /// A dev sequence folder; `None` without the development data.
 pub fn sequence(name: &str) -> Option<PathBuf> {
-    ibri_service::dataset::dev_data(&format!("sequences/{name}"))
+    ibri_dataset::dev_data(&format!("sequences/{name}"))
 }
 
 /// Starts a daemon of `t` and waits until it answers.
@@ -162,11 +162,23 @@ pub fn daemon(t: &TestInstance, extra: &[&str]) -> Process {
     p
 }
 
+/// The control ports of `instance`.
+pub fn control(instance: &Instance) -> Control {
+    Connection::open(instance)
+        .and_then(|c| c.control())
+        .expect("control ports")
+}
+
+/// A subscription to every update of `instance`.
+pub fn updates(instance: &Instance) -> Updates {
+    Connection::open(instance)
+        .and_then(|c| c.updates())
+        .expect("track subscription")
+}
+
 /// Waits until a daemon of `instance` answers a status request.
 pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
-    let mut client = Client::connect(instance)
-        .expect("client")
-        .with_timeout(Duration::from_millis(200));
+    let mut client = control(instance).with_timeout(Duration::from_millis(200));
     let deadline = Instant::now() + timeout;
     while client.status().is_err() {
         assert!(
@@ -231,7 +243,7 @@ pub fn camera(t: &TestInstance, seq: &std::path::Path, name: &str, fps: u32) -> 
 /// camera process has created its stream (the start is refused with
 /// `UnknownCamera` until then); panics after 20 s.
 pub fn start_target(
-    c: &mut Client,
+    c: &mut Control,
     camera: &str,
     rect: ibri_proto::Rect,
     preset: Option<&str>,
@@ -239,7 +251,14 @@ pub fn start_target(
 ) -> ibri_proto::TargetId {
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        match c.start_leased(camera, rect, preset, None, lease) {
+        let mut start = c.start(camera, rect);
+        if let Some(p) = preset {
+            start = start.preset(p);
+        }
+        if let Some(l) = lease {
+            start = start.lease(l);
+        }
+        match start.send() {
             Ok(id) => return id,
             Err(e) => assert!(Instant::now() < deadline, "start on {camera}: {e}"),
         }

@@ -2,9 +2,9 @@
 
 use std::time::{Duration, Instant};
 
-use ibri_client::{Client, Updates};
+use ibri_client::{Control, Updates};
+use ibri_dataset::Sequence;
 use ibri_proto::TrackStatus;
-use ibri_service::dataset::Sequence;
 use ibri_tests::{camera, daemon, rss_kib, start_target, synth, Process, TestInstance};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
@@ -35,10 +35,8 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     );
     let mut cam_a = camera(&t, &sa, "cam-a", 30);
     let _cam_b = camera(&t, &sb, "cam-b", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
-    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
+    let mut updates = ibri_tests::updates(&t.instance);
     let first = |seq: &std::path::Path| Sequence::open(seq).unwrap().initial_box();
     let (ta, tb) = (
         start_target(&mut c, "cam-a", first(&sa), None, None),
@@ -72,7 +70,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let killed = Instant::now();
     let (ok, during) = seen(
         &mut updates,
-        &|u| u.target == ta && u.status() == Some(TrackStatus::SourceLost),
+        &|u| u.target == ta && u.status() == TrackStatus::SourceLost,
         Duration::from_secs(5),
     );
     let waited = killed.elapsed();
@@ -85,7 +83,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     assert!(
         during
             .iter()
-            .any(|u| u.target == tb && u.status() == Some(TrackStatus::Tracking)),
+            .any(|u| u.target == tb && u.status() == TrackStatus::Tracking),
         "camera B's target stopped too"
     );
     let _ = cam_a.wait(Duration::from_secs(2));
@@ -110,7 +108,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let _cam_a2 = camera(&t, &sa, "cam-a", 30);
     let (ok, _) = seen(
         &mut updates,
-        &|u| u.target == ta && u.status() == Some(TrackStatus::Tracking),
+        &|u| u.target == ta && u.status() == TrackStatus::Tracking,
         Duration::from_secs(10),
     );
     assert!(ok, "target did not resume on the restarted camera");
@@ -152,9 +150,7 @@ fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
     let dir = tempfile::tempdir().unwrap();
     let seq = synth(dir.path(), "a", 600, 3);
     let mut cam = camera(&t, &seq, "cam", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_millis(500));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_millis(500));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     start_target(&mut c, "cam", rect, None, None);
 
@@ -181,7 +177,7 @@ fn killed_daemon_restarts_without_cleanup_and_clients_reconnect() {
         .status()
         .expect("client reconnects to the restarted daemon");
     assert_eq!(s.targets, 0);
-    c.start("cam", rect, None, None).unwrap();
+    c.start("cam", rect).send().unwrap();
     assert!(cam.child.try_wait().unwrap().is_none());
 }
 
@@ -193,7 +189,7 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
     let seq = synth(dir.path(), "a", 600, 4);
     let _cam = camera(&t, &seq, "cam", 30);
     // A stuck client: subscribed, never reading.
-    let _stuck = Updates::subscribe(&t.instance, None).unwrap();
+    let _stuck = ibri_tests::updates(&t.instance);
     // A client process that starts a target and is then killed.
     let mut follower = Process::spawn(&[
         "follow",
@@ -203,9 +199,7 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
         "--camera",
         "cam",
     ]);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(5));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(5));
     let deadline = Instant::now() + Duration::from_secs(20);
     while c
         .list_targets()
@@ -224,7 +218,7 @@ fn killed_or_stuck_clients_do_not_disturb_the_daemon() {
     let target = c.list_targets().unwrap()[0].target;
     // Its target keeps running, and updates keep coming although one
     // subscriber never reads (its queue overflows; nobody blocks).
-    let mut updates = Updates::subscribe(&t.instance, Some(target)).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance).only(target);
     let mut got = 0;
     let until = Instant::now() + Duration::from_secs(12);
     while got < 300 && Instant::now() < until {
@@ -249,7 +243,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
     let dir = tempfile::tempdir().unwrap();
     let seq = synth(dir.path(), "a", 600, 5);
     let frames = Sequence::open(&seq).unwrap().frames.len() as u64;
-    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance);
     // As fast as the camera can decode and publish: faster than the tracker.
     let mut cam = Process::spawn(&[
         "camera",
@@ -264,9 +258,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
         "1",
     ]);
     let rss_start = rss_kib(d.pid());
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(20));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(20));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     let target = start_target(&mut c, "fast", rect, None, None);
     let (mut processed, mut skipped, mut last) = (0u64, 0u64, 0u64);
@@ -274,7 +266,7 @@ fn overload_skips_to_the_newest_frame_and_accounts_for_every_frame() {
     let until = Instant::now() + Duration::from_secs(60);
     while last < frames && Instant::now() < until {
         if let Some(u) = updates.next_timeout(Duration::from_millis(200)).unwrap() {
-            if u.target == target && u.status().is_some_and(TrackStatus::carries_frame) {
+            if u.target == target && u.status().carries_frame() {
                 processed += 1;
                 skipped += u.telemetry.skipped_frames;
                 last = u.frame_sequence;
@@ -353,14 +345,10 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
         sample.send().unwrap();
         notifier.notify().unwrap();
     };
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     let inst = t.instance.clone();
     let starter = std::thread::spawn(move || {
-        let mut c = Client::connect(&inst)
-            .unwrap()
-            .with_timeout(Duration::from_secs(10));
+        let mut c = ibri_tests::control(&inst).with_timeout(Duration::from_secs(10));
         c.start(
             "raw",
             ibri_proto::Rect {
@@ -369,9 +357,8 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
                 width: 30.0,
                 height: 20.0,
             },
-            None,
-            None,
         )
+        .send()
     });
     let mut seq = 0;
     while !starter.is_finished() {
@@ -382,18 +369,19 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
     let target = starter.join().unwrap().unwrap();
 
     let counter =
-        |c: &mut Client, f: fn(&ibri_proto::control::DaemonStatus) -> u64| f(&c.status().unwrap());
-    let wait_for = |c: &mut Client, f: fn(&ibri_proto::control::DaemonStatus) -> u64, want: u64| {
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while counter(c, f) < want {
-            assert!(
-                Instant::now() < deadline,
-                "counter stuck at {} (want {want})",
-                counter(c, f)
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    };
+        |c: &mut Control, f: fn(&ibri_proto::control::DaemonStatus) -> u64| f(&c.status().unwrap());
+    let wait_for =
+        |c: &mut Control, f: fn(&ibri_proto::control::DaemonStatus) -> u64, want: u64| {
+            let deadline = Instant::now() + Duration::from_secs(5);
+            while counter(c, f) < want {
+                assert!(
+                    Instant::now() < deadline,
+                    "counter stuck at {} (want {want})",
+                    counter(c, f)
+                );
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        };
     let bad: Vec<(FrameHeader, usize)> = vec![
         (
             FrameHeader {
@@ -465,7 +453,7 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
     wait_for(&mut c, |s| s.frames_bad_timestamp, 1);
 
     // Still serving: the target tracks the next good frame.
-    let mut updates = Updates::subscribe(&t.instance, Some(target)).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance).only(target);
     seq += 1;
     send(good(seq), 640 * 360);
     // (Updates for earlier frames may still be on their way.)
@@ -478,10 +466,7 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
             break u;
         }
     };
-    assert_eq!(
-        (u.frame_sequence, u.status()),
-        (seq, Some(TrackStatus::Tracking))
-    );
+    assert_eq!((u.frame_sequence, u.status()), (seq, TrackStatus::Tracking));
     assert_eq!(c.status().unwrap().frames_rejected, 7);
 }
 
@@ -498,24 +483,22 @@ fn configured_limits_are_enforced_with_typed_errors() {
     );
     let _ca = camera(&t, &sa, "cam-a", 30);
     let _cb = camera(&t, &sb, "cam-b", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&sa).unwrap().initial_box();
     start_target(&mut c, "cam-a", rect, None, None);
-    let refused = |r: Result<u64, ibri_client::ClientError>| match r {
+    let refused = |r: Result<ibri_client::TargetId, ibri_client::ClientError>| match r {
         Err(ibri_client::ClientError::Rejected(e)) => e,
         other => panic!("expected a refusal, got {other:?}"),
     };
     // A second camera is over the limit of one.
     std::thread::sleep(Duration::from_millis(200));
     assert_eq!(
-        refused(c.start("cam-b", rect, None, None)),
+        refused(c.start("cam-b", rect).send()),
         ibri_proto::ControlError::TooManyCameras { limit: 1 }
     );
-    c.start("cam-a", rect, None, None).unwrap();
+    c.start("cam-a", rect).send().unwrap();
     assert_eq!(
-        refused(c.start("cam-a", rect, None, None)),
+        refused(c.start("cam-a", rect).send()),
         ibri_proto::ControlError::TooManyTargets { limit: 2 }
     );
     assert_eq!(c.status().unwrap().targets, 2);
@@ -528,9 +511,7 @@ fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
     let dir = tempfile::tempdir().unwrap();
     let seq = synth(dir.path(), "a", 600, 8);
     let _cam = camera(&t, &seq, "cam", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     let lease = Duration::from_millis(500);
     let target = start_target(&mut c, "cam", rect, None, Some(lease));
@@ -562,6 +543,76 @@ fn a_leased_target_lives_while_renewed_and_stops_when_its_client_goes_silent() {
 }
 
 #[test]
+fn a_start_the_client_gave_up_on_leaves_no_target_behind() {
+    use ibri_client::{Camera, ClientError, Connection};
+    use ibri_proto::{clock, PixelFormat, Rect};
+    let t = TestInstance::new("latestart");
+    // The daemon's own start timeout (3 s) outlasts the client's default (2 s).
+    let _d = daemon(&t, &[]);
+    let connection = Connection::open(&t.instance).unwrap();
+    let (w, h) = (320u32, 240u32);
+    let mut camera = connection.camera("late", (w * h) as usize).unwrap();
+    let texture: Vec<u8> = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+    let publish = |camera: &mut Camera| {
+        camera.connect_readers().unwrap();
+        let mut loan = camera.loan(w, h, w, PixelFormat::Gray8).unwrap();
+        loan.write_rows(&texture, w as usize).unwrap();
+        loan.publish(clock::monotonic_ns()).unwrap();
+    };
+    let mut updates = connection.updates().unwrap();
+    let rect = Rect {
+        x: 140.0,
+        y: 100.0,
+        width: 40.0,
+        height: 30.0,
+    };
+    let start = |rect: Rect| {
+        let inst = t.instance.clone();
+        std::thread::spawn(move || ibri_tests::control(&inst).start("late", rect).send())
+    };
+    // A camera still starting up: its first frame comes 2.5 s after the
+    // start, when the client (default timeout) has given up.
+    let starter = start(rect);
+    std::thread::sleep(Duration::from_millis(2500));
+    let result = starter.join().unwrap();
+    assert!(
+        matches!(
+            result,
+            Err(ClientError::Rejected(
+                ibri_proto::ControlError::NoFrames { .. }
+            ))
+        ),
+        "{result:?}"
+    );
+    for _ in 0..20 {
+        publish(&mut camera);
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut c = ibri_tests::control(&t.instance);
+    assert_eq!(c.list_targets().unwrap(), []);
+    // At most the notice that the abandoned target stopped; no frame tracked.
+    while let Some(u) = updates.next_timeout(Duration::ZERO).unwrap() {
+        assert_eq!(u.status(), TrackStatus::Stopped, "{u:?}");
+    }
+    // With frames flowing, the same start succeeds and its target runs.
+    let starter = start(rect);
+    let target = loop {
+        publish(&mut camera);
+        if starter.is_finished() {
+            break starter.join().unwrap().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    publish(&mut camera);
+    let u = updates
+        .next_timeout(Duration::from_secs(5))
+        .unwrap()
+        .unwrap();
+    assert_eq!(u.target, target);
+    assert_eq!(c.list_targets().unwrap().len(), 1);
+}
+
+#[test]
 fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
     let t = TestInstance::new("badnum");
     let _d = daemon(&t, &[]);
@@ -575,11 +626,9 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
         "base = \"ibri-reference\"\nadmm_beta = 1e30\nadmm_mu_max = 1e300\n",
     )
     .unwrap();
-    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance);
     let _cam = camera(&t, &seq, "cam", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     let rect = Sequence::open(&seq).unwrap().initial_box();
     let good = start_target(&mut c, "cam", rect, None, None);
     let bad_id = start_target(&mut c, "cam", rect, Some(bad.to_str().unwrap()), None);
@@ -590,14 +639,14 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
             continue;
         };
         if u.target == good {
-            assert_eq!(u.status(), Some(TrackStatus::Tracking), "{u:?}");
+            assert_eq!(u.status(), TrackStatus::Tracking, "{u:?}");
             good_tracking += 1;
         } else if u.target == bad_id {
             // The published box is always a real one, the last good box.
             assert!(u.rect.is_finite(), "{u:?}");
             match u.status() {
-                Some(TrackStatus::Lost) => bad_lost += 1,
-                Some(TrackStatus::Tracking) => bad_tracking += 1,
+                TrackStatus::Lost => bad_lost += 1,
+                TrackStatus::Tracking => bad_tracking += 1,
                 s => panic!("unexpected status {s:?}"),
             }
         }

@@ -5,8 +5,7 @@ use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use ibri_client::Client;
-use ibri_service::dataset::Sequence;
+use ibri_dataset::Sequence;
 use ibri_tests::{camera, daemon, ibri_bin, shm_files, start_target, synth, TestInstance};
 
 #[test]
@@ -16,7 +15,7 @@ fn shared_memory_and_service_files_are_owner_only() {
     let seq = synth(dir.path(), "permcam", 200, 1);
     let _d = daemon(&t, &[]);
     let _cam = camera(&t, &seq, "permcam", 30);
-    let mut c = Client::connect(&t.instance).unwrap();
+    let mut c = ibri_tests::control(&t.instance);
     let rect = Sequence::open(&seq).unwrap().initial_box();
     start_target(&mut c, "permcam", rect, None, None);
 
@@ -71,12 +70,15 @@ fn a_daemon_configured_for_another_user_refuses_to_start() {
 }
 
 #[test]
+#[cfg_attr(
+    not(test_as_root),
+    ignore = "needs root and setpriv to run a client as another user"
+)]
 fn another_user_cannot_reach_the_daemon_and_it_keeps_serving() {
-    let me = rustix::process::geteuid().as_raw();
-    if me != 0 || !std::path::Path::new("/usr/bin/setpriv").exists() {
-        eprintln!("skipped: needs root and setpriv to run a client as another user");
-        return;
-    }
+    assert!(
+        rustix::process::geteuid().is_root(),
+        "built by root, run by another user"
+    );
     let t = TestInstance::new("nobody");
     let _d = daemon(&t, &[]);
     let out = Command::new("/usr/bin/setpriv")
@@ -90,8 +92,6 @@ fn another_user_cannot_reach_the_daemon_and_it_keeps_serving() {
     // Exit codes 126/127 would mean setpriv could not even run the binary.
     assert_eq!(out.status.code(), Some(1), "{:?}: {err}", out.status);
     assert!(err.contains("run as the daemon's user"), "{err}");
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(2));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(2));
     assert!(c.status().is_ok());
 }

@@ -6,12 +6,13 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use ibri_client::{Client, ClientError, Updates};
+use ibri_client::{ClientError, Connection, TargetId, Updates};
+use ibri_dataset::Sequence;
 use ibri_proto::{codec, ControlError, Instance, Rect, Request, TrackUpdate};
-use ibri_service::dataset::{self, Sequence};
 use ibri_service::eval::run::run_sequence;
-use ibri_service::{presets, resources};
+use ibri_service::resources;
 use ibri_tests::{daemon, sequence, shm_files, Process, TestInstance};
+use ibri_tracker::presets;
 
 const PRESET: &str = "ibri-reference";
 
@@ -21,14 +22,16 @@ fn start_in_thread(
     instance: &Instance,
     camera: &str,
     rect: Rect,
-) -> std::thread::JoinHandle<Result<u64, ClientError>> {
+) -> std::thread::JoinHandle<Result<TargetId, ClientError>> {
     let (instance, camera) = (instance.clone(), camera.to_string());
     std::thread::spawn(move || {
-        let mut c = Client::connect(&instance)?.with_timeout(Duration::from_secs(60));
+        let mut c = Connection::open(&instance)?
+            .control()?
+            .with_timeout(Duration::from_secs(60));
         // The camera process may not have created its stream yet.
         let deadline = std::time::Instant::now() + Duration::from_secs(30);
         loop {
-            match c.start(&camera, rect, Some(PRESET), None) {
+            match c.start(&camera, rect).preset(PRESET).send() {
                 Err(ClientError::Rejected(ControlError::UnknownCamera { .. }))
                     if std::time::Instant::now() < deadline =>
                 {
@@ -43,10 +46,10 @@ fn start_in_thread(
 /// Collects updates until every target has `frames` of them.
 fn collect(
     updates: &mut Updates,
-    frames: &BTreeMap<u64, usize>,
-) -> BTreeMap<u64, Vec<TrackUpdate>> {
-    let mut got: BTreeMap<u64, Vec<TrackUpdate>> = BTreeMap::new();
-    let done = |got: &BTreeMap<u64, Vec<TrackUpdate>>| {
+    frames: &BTreeMap<TargetId, usize>,
+) -> BTreeMap<TargetId, Vec<TrackUpdate>> {
+    let mut got: BTreeMap<TargetId, Vec<TrackUpdate>> = BTreeMap::new();
+    let done = |got: &BTreeMap<TargetId, Vec<TrackUpdate>>| {
         frames
             .iter()
             .all(|(t, n)| got.get(t).map_or(0, Vec::len) >= *n)
@@ -57,10 +60,7 @@ fn collect(
             .unwrap()
             .expect("updates stopped arriving");
         // Boxes of processed frames (not, say, a later source-lost notice).
-        if frames.contains_key(&u.target)
-            && u.status()
-                .is_some_and(ibri_proto::TrackStatus::carries_frame)
-        {
+        if frames.contains_key(&u.target) && u.status().carries_frame() {
             got.entry(u.target).or_default().push(u);
         }
     }
@@ -73,7 +73,7 @@ fn single_run(seq: &Path, rect: Rect) -> Vec<Rect> {
     s.groundtruth[0] = Some(rect);
     let table = resources::colornames(None).unwrap();
     let params = presets::load(PRESET, &[]).unwrap();
-    run_sequence(&params, Some(Arc::clone(&table)), &s, |_| {})
+    run_sequence(&params, Arc::clone(&table), &s, |_| {})
         .unwrap()
         .boxes
 }
@@ -98,7 +98,7 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
     let t = TestInstance::new("equal");
     let _d = daemon(&t, &["--workers", "1"]);
     let s = Sequence::open(&seq).unwrap();
-    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance);
     let _cam = Process::spawn(&[
         "camera",
         seq.to_str().unwrap(),
@@ -131,7 +131,7 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let track: Vec<Rect> = dataset::read_results(&out.path().join("S0601.txt"))
+    let track: Vec<Rect> = ibri_dataset::read_results(&out.path().join("S0601.txt"))
         .unwrap()
         .into_iter()
         .map(Option::unwrap)
@@ -160,7 +160,7 @@ fn targets_on_two_cameras_are_independent() {
         height: 30.0,
     };
     let b1 = sb.initial_box();
-    let mut updates = Updates::subscribe(&t.instance, None).unwrap();
+    let mut updates = ibri_tests::updates(&t.instance);
     let _ca = Process::spawn(&[
         "camera",
         a.to_str().unwrap(),
@@ -192,7 +192,7 @@ fn targets_on_two_cameras_are_independent() {
         start_in_thread(&t.instance, "cam-a", a2),
         start_in_thread(&t.instance, "cam-b", b1),
     ];
-    let ids: Vec<u64> = starts
+    let ids: Vec<TargetId> = starts
         .into_iter()
         .map(|h| h.join().unwrap().unwrap())
         .collect();
@@ -214,9 +214,7 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
     let dir = tempfile::tempdir().unwrap();
     let seq = ibri_tests::synth(dir.path(), "scene", 300, 1);
     let _cam = ibri_tests::camera(&t, &seq, "synth", 30);
-    let mut c = Client::connect(&t.instance)
-        .unwrap()
-        .with_timeout(Duration::from_secs(10));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     // Wait for the camera's stream to exist.
     let good = Rect {
         x: 150.0,
@@ -224,12 +222,12 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         width: 24.0,
         height: 14.0,
     };
-    let rejected = |r: Result<u64, ClientError>| match r {
+    let rejected = |r: Result<TargetId, ClientError>| match r {
         Err(ClientError::Rejected(e)) => e,
         other => panic!("expected a typed refusal, got {other:?}"),
     };
     for _ in 0..200 {
-        match c.start("synth", good, None, None) {
+        match c.start("synth", good).send() {
             Err(ClientError::Rejected(ControlError::UnknownCamera { .. })) => {
                 std::thread::sleep(Duration::from_millis(20))
             }
@@ -240,7 +238,7 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         }
     }
     assert!(matches!(
-        rejected(c.start("nope", good, None, None)),
+        rejected(c.start("nope", good).send()),
         ControlError::UnknownCamera { .. }
     ));
     let nan = Rect {
@@ -248,7 +246,7 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         ..good
     };
     assert!(matches!(
-        rejected(c.start("synth", nan, None, None)),
+        rejected(c.start("synth", nan).send()),
         ControlError::InvalidBox { .. }
     ));
     let inf = Rect {
@@ -256,12 +254,12 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         ..good
     };
     assert!(matches!(
-        rejected(c.start("synth", inf, None, None)),
+        rejected(c.start("synth", inf).send()),
         ControlError::InvalidBox { .. }
     ));
     let zero = Rect { width: 0.0, ..good };
     assert!(matches!(
-        rejected(c.start("synth", zero, None, None)),
+        rejected(c.start("synth", zero).send()),
         ControlError::InvalidBox { .. }
     ));
     let negative = Rect {
@@ -269,12 +267,12 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         ..good
     };
     assert!(matches!(
-        rejected(c.start("synth", negative, None, None)),
+        rejected(c.start("synth", negative).send()),
         ControlError::InvalidBox { .. }
     ));
     let outside = Rect { x: 5000.0, ..good };
     assert!(matches!(
-        rejected(c.start("synth", outside, None, None)),
+        rejected(c.start("synth", outside).send()),
         ControlError::BoxOutsideFrame {
             width: 640,
             height: 360,
@@ -282,21 +280,27 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
         }
     ));
     assert!(matches!(
-        rejected(c.start("synth", good, Some("no-such-preset"), None)),
+        rejected(c.start("synth", good).preset("no-such-preset").send()),
         ControlError::BadPreset { .. }
     ));
+    for (key, value) in [("no_such_parameter", "1"), ("learning_rate", "fast")] {
+        assert!(matches!(
+            rejected(c.start("synth", good).set(key, value).send()),
+            ControlError::BadPreset { .. }
+        ));
+    }
     assert!(matches!(
-        rejected(c.start("bad name!", good, None, None)),
+        rejected(c.start("bad name!", good).send()),
         ControlError::InvalidName { .. }
     ));
     assert!(matches!(
-        c.stop(987654),
+        c.stop(TargetId(987654)),
         Err(ClientError::Rejected(ControlError::UnknownTarget {
-            target: 987654
+            target: TargetId(987654)
         }))
     ));
     assert!(matches!(
-        c.reinitialise(987654, good),
+        c.reinitialise(TargetId(987654), good),
         Err(ClientError::Rejected(ControlError::UnknownTarget { .. }))
     ));
     // Undecodable bytes and a future protocol version.
@@ -317,7 +321,12 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
     // Still serving: the first target runs, a new one starts, status counts the refusals.
     let targets = c.list_targets().unwrap();
     assert_eq!(targets.len(), 1);
-    let id = c.start("synth", good, None, Some("second")).unwrap();
+    let id = c
+        .start("synth", good)
+        .name("second")
+        .set("learning_rate", 0.02)
+        .send()
+        .unwrap();
     c.reinitialise(id, good).unwrap();
     let s = c.status().unwrap();
     assert_eq!(s.targets, 2);

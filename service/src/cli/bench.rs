@@ -7,7 +7,6 @@ use anyhow::Context;
 use clap::Args;
 
 use super::TrackerArgs;
-use crate::dataset;
 use crate::eval::bench::{self, BenchReport};
 
 #[derive(Debug, Args)]
@@ -28,16 +27,16 @@ pub(crate) struct BenchArgs {
 
 pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let roots = if a.sequences.is_empty() {
-        vec![dataset::data_root().join("sequences")]
+        vec![ibri_dataset::data_root().join("sequences")]
     } else {
         a.sequences.clone()
     };
     let mut seqs = Vec::new();
     for r in &roots {
-        seqs.extend(dataset::discover(r)?);
+        seqs.extend(ibri_dataset::discover(r)?);
     }
     let params = a.tracker.params()?;
-    let table = Some(a.tracker.colornames()?);
+    let table = a.tracker.colornames()?;
     let core = bench::pin_to_core(a.core).context("pinning to one core")?;
     if !a.json {
         println!(

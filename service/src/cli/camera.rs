@@ -6,8 +6,8 @@ use std::time::Duration;
 use clap::Args;
 use ibri_proto::Instance;
 
-use crate::dataset::Sequence;
-use crate::live::camera::{replay, ReplayOptions};
+use crate::replay::{replay, ReplayOptions};
+use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct CameraArgs {

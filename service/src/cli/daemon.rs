@@ -8,7 +8,7 @@ use crate::daemon::{self, DaemonConfig, LogFormat};
 
 #[derive(Debug, Args)]
 pub(crate) struct DaemonArgs {
-    /// TOML configuration (every field optional; see README).
+    /// TOML configuration (every field optional; README, "Daemon configuration").
     #[arg(long)]
     config: Option<PathBuf>,
     /// Instance name (overrides the file).

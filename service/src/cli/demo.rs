@@ -9,13 +9,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use ibri_client::Client;
+use ibri_client::Connection;
 use ibri_proto::{Instance, Rect};
 
-use crate::dataset::Sequence;
 use crate::eval::Score;
-use crate::live::follow::follow;
+use crate::follow::follow;
 use crate::synth;
+use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct DemoArgs {
@@ -74,7 +74,10 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
     );
 
     let daemon = spawn(&["daemon", "--instance", &name])?;
-    let mut client = Client::connect(&instance)?.with_timeout(Duration::from_millis(200));
+    let connection = Connection::open(&instance)?;
+    let mut client = connection
+        .control()?
+        .with_timeout(Duration::from_millis(200));
     let deadline = Instant::now() + Duration::from_secs(10);
     while client.status().is_err() {
         anyhow::ensure!(Instant::now() < deadline, "the daemon did not come up");
@@ -105,7 +108,7 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
                 println!(
                 "frame {:>4} {:<9} box {x:>6.1},{y:>6.1},{w:>5.1},{h:>5.1}  latency p50 {:>6} us p99 {:>6} us",
                 u.frame_sequence,
-                u.status().map_or("?", |s| s.name()),
+                u.status().name(),
                 lat.quantile_us(0, 0.5),
                 lat.quantile_us(0, 0.99)
             );

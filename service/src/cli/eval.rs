@@ -7,7 +7,6 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use crate::dataset;
 use crate::eval::{plot, Score};
 
 #[derive(Debug, Args)]
@@ -34,7 +33,7 @@ struct TrackerReport {
 }
 
 pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
-    let seqs = dataset::discover(&a.sequences)?;
+    let seqs = ibri_dataset::discover(&a.sequences)?;
     let mut reports: Vec<(String, TrackerReport)> = Vec::new();
     for spec in &a.results {
         let (name, dir) = spec
@@ -44,7 +43,7 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
         for seq in &seqs {
             let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
             let boxes =
-                dataset::read_results(&file).with_context(|| format!("results of {name}"))?;
+                ibri_dataset::read_results(&file).with_context(|| format!("results of {name}"))?;
             per_seq.insert(seq.name.clone(), Score::new(&seq.groundtruth, &boxes));
         }
         let all: Vec<Score> = per_seq.values().cloned().collect();

@@ -7,8 +7,8 @@ use std::time::Duration;
 use clap::Args;
 use ibri_proto::Instance;
 
-use crate::dataset::Sequence;
-use crate::live::follow::follow;
+use crate::follow::follow;
+use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct FollowArgs {
@@ -46,7 +46,7 @@ pub(crate) fn run(a: FollowArgs) -> anyhow::Result<()> {
             println!(
             "frame {:>5} {:<11} box {x:.1},{y:.1},{w:.1},{h:.1} confidence {:.1} latency {e2e:.0} us skipped {}",
             u.frame_sequence,
-            u.status().map_or("?", |s| s.name()),
+            u.status().name(),
             u.confidence,
             u.telemetry.skipped_frames
         );

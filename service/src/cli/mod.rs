@@ -20,7 +20,7 @@ use std::sync::Arc;
 use clap::{Args, Parser, Subcommand};
 
 use crate::resources::{self, ResourceError};
-use crate::tracker::{ColorNames, Params};
+use ibri_tracker::{ColorNames, Params};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -66,7 +66,7 @@ enum Command {
 #[derive(Debug, Clone, Args)]
 pub(crate) struct TrackerArgs {
     /// Parameter preset: a built-in name or a .toml file.
-    #[arg(long, default_value = crate::presets::DEFAULT)]
+    #[arg(long, default_value = ibri_tracker::presets::Preset::default().name())]
     preset: String,
     /// Override one parameter, e.g. --set admm_lambda=9.1 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -78,7 +78,7 @@ pub(crate) struct TrackerArgs {
 
 impl TrackerArgs {
     fn params(&self) -> anyhow::Result<Params> {
-        Ok(crate::presets::load(&self.preset, &self.overrides)?)
+        Ok(ibri_tracker::presets::load(&self.preset, &self.overrides)?)
     }
 
     /// The Color Names table: the one named, else the built-in one.

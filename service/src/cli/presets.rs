@@ -2,7 +2,7 @@
 
 use clap::Args;
 
-use crate::presets;
+use ibri_tracker::presets::{self, Preset};
 
 #[derive(Debug, Args)]
 pub(crate) struct PresetsArgs {
@@ -13,14 +13,11 @@ pub(crate) struct PresetsArgs {
 pub(crate) fn run(args: PresetsArgs) -> anyhow::Result<()> {
     let names: Vec<String> = match args.name {
         Some(n) => vec![n],
-        None => presets::BUILTIN
-            .iter()
-            .map(|(n, _)| n.to_string())
-            .collect(),
+        None => Preset::ALL.iter().map(|p| p.name().to_string()).collect(),
     };
     for name in names {
         let p = presets::load(&name, &[])?;
-        let default = if name == presets::DEFAULT {
+        let default = if name == Preset::default().name() {
             " (default)"
         } else {
             ""

@@ -4,7 +4,7 @@ use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use ibri_client::{Client, Updates};
+use ibri_client::{Connection, TargetId};
 use ibri_proto::Instance;
 
 #[derive(Debug, Args)]
@@ -38,9 +38,10 @@ fn quantile(v: &VecDeque<u64>, q: f64) -> u64 {
 
 pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
     let instance = Instance::new(&a.instance)?;
-    let mut client = Client::connect(&instance)?;
-    let mut updates = Updates::subscribe(&instance, None)?;
-    let mut recent: BTreeMap<u64, Recent> = BTreeMap::new();
+    let connection = Connection::open(&instance)?;
+    let mut client = connection.control()?;
+    let mut updates = connection.updates()?;
+    let mut recent: BTreeMap<TargetId, Recent> = BTreeMap::new();
     let interval = Duration::from_secs_f64(a.interval.max(0.05));
     let mut shown = 0u64;
     loop {

@@ -8,9 +8,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::TrackerArgs;
-use crate::dataset::{self, Sequence};
 use crate::eval::run::run_sequence;
 use crate::eval::Score;
+use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct TrackArgs {
@@ -27,7 +27,7 @@ pub(crate) struct TrackArgs {
 pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
     let mut seqs = Vec::new();
     for s in &a.sequences {
-        seqs.extend(dataset::discover(s)?);
+        seqs.extend(ibri_dataset::discover(s)?);
     }
     let preset_name = Path::new(&a.tracker.preset)
         .file_stem()
@@ -44,7 +44,7 @@ pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
 /// returns the sequence-averaged score.
 pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyhow::Result<Score> {
     let params = t.params()?;
-    let table = Some(t.colornames()?);
+    let table = t.colornames()?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     println!("preset {}, results in {}", t.preset, out.display());
     println!(
@@ -71,7 +71,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         bar.finish_and_clear();
         let run = result?;
         let path = out.join(format!("{}.txt", seq.name));
-        std::fs::write(&path, dataset::format_results(&run.boxes))
+        std::fs::write(&path, ibri_dataset::format_results(&run.boxes))
             .with_context(|| format!("writing {}", path.display()))?;
         let statuses: String = run
             .statuses

@@ -11,7 +11,6 @@ use clap::Args;
 use serde::Serialize;
 
 use super::TrackerArgs;
-use crate::dataset;
 use crate::eval::run::{decode_all, run_decoded};
 use crate::eval::tune::{self, Axis};
 
@@ -102,7 +101,7 @@ struct Report<'a> {
 pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
     let mut seqs = Vec::new();
     for s in &a.sequences {
-        seqs.extend(dataset::discover(s)?);
+        seqs.extend(ibri_dataset::discover(s)?);
     }
     anyhow::ensure!(
         seqs.len() >= 2,
@@ -120,12 +119,12 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         let mut sets = a.tracker.overrides.clone();
         sets.extend(c.iter().cloned());
         params.push(
-            crate::presets::load(&a.tracker.preset, &sets)
+            ibri_tracker::presets::load(&a.tracker.preset, &sets)
                 .with_context(|| format!("candidate {}", c.join(" ")))?,
         );
     }
-    params.push(crate::presets::load(&a.compare, &[]).context("--compare")?);
-    let table = Some(a.tracker.colornames()?);
+    params.push(ibri_tracker::presets::load(&a.compare, &[]).context("--compare")?);
+    let table = a.tracker.colornames()?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "{} candidates x {} sequences, and {} beside them, on {threads} threads",

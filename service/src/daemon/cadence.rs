@@ -3,7 +3,7 @@
 //!
 //! A worker that sleeps until the frame's event arrives pays the wake-up of
 //! an idle core: on a VM whose idle vCPUs halt, that is most of the
-//! service's overhead (README "Measured latency"). Cameras publish at a
+//! service's overhead (docs/service.md, "Waiting for frames"). Cameras publish at a
 //! steady rate, so a worker can instead stay awake for a short window
 //! around the due time and see the frame as soon as it lands. The window
 //! bounds the cost: at most its width per frame, and the worker yields the

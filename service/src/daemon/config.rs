@@ -62,7 +62,7 @@ impl Default for DaemonConfig {
             max_cameras: 8,
             max_targets: 32,
             max_frame_bytes: 3840 * 2160 * 4,
-            default_preset: crate::presets::DEFAULT.into(),
+            default_preset: ibri_tracker::presets::Preset::default().name().into(),
             colornames: None,
             start_timeout_ms: 3000,
             cleanup_interval_ms: 10_000,

@@ -19,7 +19,9 @@ use anyhow::Context;
 use ibri_proto::codec;
 use ibri_proto::control::{CameraInfo, DaemonStatus, StartRequest, TargetInfo};
 use ibri_proto::services::{self, Open};
-use ibri_proto::{CameraName, ControlError, Instance, Rect, Request, Response, TrackStatus};
+use ibri_proto::{
+    CameraName, ControlError, Instance, Rect, Request, Response, TargetId, TrackStatus,
+};
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::port::notifier::Notifier;
@@ -52,9 +54,11 @@ struct WorkerHandle {
 
 /// A start or re-initialise waiting for the camera's next frame.
 struct Pending {
-    target: u64,
+    target: TargetId,
     request: Request_,
     deadline: Instant,
+    /// How long it was given (for the error).
+    waited: Duration,
     camera: String,
     is_start: bool,
 }
@@ -65,11 +69,11 @@ struct Daemon {
     node: Node<ipc::Service>,
     registry: Registry,
     workers: Vec<WorkerHandle>,
-    owner: HashMap<u64, usize>,
+    owner: HashMap<TargetId, usize>,
     pending: Vec<Pending>,
     next_target: u64,
     /// Leased targets: lease length and when it runs out.
-    leases: HashMap<u64, (Duration, Instant)>,
+    leases: HashMap<TargetId, (Duration, Instant)>,
     started: Instant,
     requests: u64,
     request_errors: u64,
@@ -128,7 +132,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         .create()
         .map_err(|e| anyhow::anyhow!("daemon listener: {e:?}"))?;
 
-    let colornames = Some(crate::resources::colornames(config.colornames.as_deref())?);
+    let colornames = crate::resources::colornames(config.colornames.as_deref())?;
     let registry = Registry::default();
     // Bounded like every queue here: at most one completion per pending start.
     let (done_tx, done_rx) = mpsc::sync_channel::<Completion>(COMPLETION_QUEUE);
@@ -292,12 +296,18 @@ impl Daemon {
             }
         };
         let reply = match request {
-            Request::Start(s) => match self.start(s) {
-                Ok((target, camera)) => return self.defer(target, req, camera, true),
-                Err(e) => Response::Error(e),
-            },
+            Request::Start(s) => {
+                let wait = self.first_frame_wait(s.wait_ms);
+                match self.start(s) {
+                    Ok((target, camera)) => return self.defer(target, req, camera, true, wait),
+                    Err(e) => Response::Error(e),
+                }
+            }
             Request::Reinitialise { target, rect } => match self.reinitialise(target, rect) {
-                Ok(camera) => return self.defer(target, req, camera, false),
+                Ok(camera) => {
+                    let wait = self.first_frame_wait(None);
+                    return self.defer(target, req, camera, false, wait);
+                }
                 Err(e) => Response::Error(e),
             },
             Request::Renew { target } => match self.leases.get_mut(&target) {
@@ -323,14 +333,32 @@ impl Daemon {
         self.respond(req, &reply);
     }
 
+    /// How long a start waits for the camera's first frame: the start
+    /// timeout, cut to four fifths of what the client waits for the reply
+    /// (the rest is the reply's way back), so that no start the client has
+    /// given up on completes.
+    fn first_frame_wait(&self, client_wait_ms: Option<u64>) -> Duration {
+        let ms = client_wait_ms.map_or(self.config.start_timeout_ms, |c| {
+            self.config.start_timeout_ms.min(c / 5 * 4)
+        });
+        Duration::from_millis(ms)
+    }
+
     /// Answers later: when the worker has tried the camera's next frame, or
-    /// when the start timeout passes.
-    fn defer(&mut self, target: u64, request: Request_, camera: String, is_start: bool) {
-        let deadline = Instant::now() + Duration::from_millis(self.config.start_timeout_ms);
+    /// when `wait` passes.
+    fn defer(
+        &mut self,
+        target: TargetId,
+        request: Request_,
+        camera: String,
+        is_start: bool,
+        wait: Duration,
+    ) {
         self.pending.push(Pending {
             target,
             request,
-            deadline,
+            deadline: Instant::now() + wait,
+            waited: wait,
             camera,
             is_start,
         });
@@ -361,7 +389,7 @@ impl Daemon {
         Ok(())
     }
 
-    fn start(&mut self, s: StartRequest) -> Result<(u64, String), ControlError> {
+    fn start(&mut self, s: StartRequest) -> Result<(TargetId, String), ControlError> {
         let camera = CameraName::new(&s.camera).map_err(|e| ControlError::InvalidName {
             reason: e.to_string(),
         })?;
@@ -370,9 +398,16 @@ impl Daemon {
             .preset
             .clone()
             .unwrap_or_else(|| self.config.default_preset.clone());
-        let params = crate::presets::load(&preset, &[]).map_err(|e| ControlError::BadPreset {
-            preset: preset.clone(),
-            reason: e.to_string(),
+        let overrides: Vec<String> = s
+            .overrides
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        let params = ibri_tracker::presets::load(&preset, &overrides).map_err(|e| {
+            ControlError::BadPreset {
+                preset: preset.clone(),
+                reason: e.to_string(),
+            }
         })?;
         let (targets, in_use) = {
             let reg = self.registry.lock();
@@ -392,7 +427,7 @@ impl Daemon {
         if services::frames(&self.node, &self.instance, &camera, Open::Existing).is_err() {
             return Err(ControlError::UnknownCamera { camera: s.camera });
         }
-        let target = self.next_target;
+        let target = TargetId(self.next_target);
         self.next_target += 1;
         let worker = (0..self.workers.len())
             .min_by_key(|&i| self.workers[i].targets)
@@ -439,11 +474,11 @@ impl Daemon {
                 last_frame_sequence: 0,
             },
         );
-        info!(target, camera = %camera, "start requested");
+        info!(target = target.0, camera = %camera, "start requested");
         Ok((target, camera.to_string()))
     }
 
-    fn reinitialise(&mut self, target: u64, rect: Rect) -> Result<String, ControlError> {
+    fn reinitialise(&mut self, target: TargetId, rect: Rect) -> Result<String, ControlError> {
         let worker = *self
             .owner
             .get(&target)
@@ -460,7 +495,7 @@ impl Daemon {
         Ok(camera)
     }
 
-    fn forget(&mut self, target: u64) {
+    fn forget(&mut self, target: TargetId) {
         self.leases.remove(&target);
         if let Some(w) = self.owner.remove(&target) {
             self.workers[w].targets = self.workers[w].targets.saturating_sub(1);
@@ -476,7 +511,7 @@ impl Daemon {
         }
     }
 
-    fn stop(&mut self, target: u64) -> Result<(), ControlError> {
+    fn stop(&mut self, target: TargetId) -> Result<(), ControlError> {
         let worker = *self
             .owner
             .get(&target)
@@ -499,7 +534,7 @@ impl Daemon {
                 if is_start {
                     self.forget(c.target);
                 }
-                warn!(target = c.target, error = %e, "start refused");
+                warn!(target = c.target.0, error = %e, "start refused");
                 Response::Error(e)
             }
         };
@@ -510,7 +545,7 @@ impl Daemon {
     /// leased targets not renewed in time stop (true if one did).
     fn expire(&mut self) -> bool {
         let now = Instant::now();
-        let lapsed: Vec<u64> = self
+        let lapsed: Vec<TargetId> = self
             .leases
             .iter()
             .filter(|(_, (_, until))| *until <= now)
@@ -518,7 +553,7 @@ impl Daemon {
             .collect();
         let any_lapsed = !lapsed.is_empty();
         for target in lapsed {
-            info!(target, "lease expired; stopping");
+            info!(target = target.0, "lease expired; stopping");
             let _ = self.stop(target);
         }
         let mut i = 0;
@@ -536,9 +571,9 @@ impl Daemon {
             }
             let e = ControlError::NoFrames {
                 camera: p.camera.clone(),
-                waited_ms: self.config.start_timeout_ms,
+                waited_ms: p.waited.as_millis() as u64,
             };
-            warn!(target = p.target, error = %e, "start timed out");
+            warn!(target = p.target.0, error = %e, "start timed out");
             self.respond(p.request, &Response::Error(e));
         }
         any_lapsed

@@ -6,10 +6,11 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use ibri_proto::control::{CameraInfo, TargetInfo};
+use ibri_proto::TargetId;
 
 #[derive(Debug, Default)]
 pub(crate) struct State {
-    pub targets: BTreeMap<u64, TargetInfo>,
+    pub targets: BTreeMap<TargetId, TargetInfo>,
     pub cameras: BTreeMap<String, CameraInfo>,
     pub frames_received: u64,
     pub frames_rejected: u64,

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use ibri_proto::services::{self, Open};
 use ibri_proto::{
-    clock, CameraName, ControlError, FrameHeader, Instance, Rect, Telemetry, TrackStatus,
+    clock, CameraName, ControlError, FrameHeader, Instance, Rect, TargetId, Telemetry, TrackStatus,
     TrackUpdate,
 };
 use iceoryx2::identifiers::UniquePublisherId;
@@ -27,7 +27,7 @@ use tracing::{info, warn};
 
 use super::cadence::{soonest, Cadence};
 use super::registry::Registry;
-use crate::tracker::{ColorNames, Frame, Params, Tracker};
+use ibri_tracker::{ColorNames, Frame, Params, Tracker};
 
 /// Capture times older than this are implausible (a minute, in ns).
 const STALE_CAPTURE_NS: u64 = 60_000_000_000;
@@ -42,17 +42,17 @@ const WAIT_GRAIN: Duration = Duration::from_millis(1);
 #[derive(Debug)]
 pub(crate) enum Command {
     Start {
-        target: u64,
+        target: TargetId,
         camera: CameraName,
         params: Box<Params>,
         rect: Rect,
     },
     Reinitialise {
-        target: u64,
+        target: TargetId,
         rect: Rect,
     },
     Stop {
-        target: u64,
+        target: TargetId,
     },
     Shutdown,
 }
@@ -60,7 +60,7 @@ pub(crate) enum Command {
 /// A start or re-initialise that finished (or failed) on a frame.
 #[derive(Debug)]
 pub(crate) struct Completion {
-    pub target: u64,
+    pub target: TargetId,
     pub result: Result<(), ControlError>,
 }
 
@@ -71,7 +71,7 @@ pub(crate) struct WorkerSetup {
     pub commands: Receiver<Command>,
     pub completions: SyncSender<Completion>,
     pub registry: Registry,
-    pub colornames: Option<Arc<ColorNames>>,
+    pub colornames: Arc<ColorNames>,
     pub max_frame_bytes: u64,
     /// A camera silent this long has its targets reported `source-lost`.
     pub source_lost_after: Duration,
@@ -97,7 +97,7 @@ struct CameraPorts {
 }
 
 struct Target {
-    id: u64,
+    id: TargetId,
     camera: CameraName,
     params: Box<Params>,
     tracker: Option<Tracker>,
@@ -106,8 +106,6 @@ struct Target {
     last_sequence: Option<u64>,
     processed: u64,
     skipped: u64,
-    /// The last finite box, published while the tracker's numbers are bad.
-    last_rect: Rect,
 }
 
 /// The worker's ports besides its cameras.
@@ -214,7 +212,7 @@ pub(crate) fn run(setup: WorkerSetup) {
                 Ok(c) => cameras.push(c),
                 Err(e) => {
                     warn!(camera = %name, error = %e, "cannot open camera");
-                    let failed: Vec<u64> = w
+                    let failed: Vec<TargetId> = w
                         .targets
                         .iter()
                         .filter(|t| t.camera == name)
@@ -340,7 +338,6 @@ impl Worker {
                         last_sequence: None,
                         processed: 0,
                         skipped: 0,
-                        last_rect: rect,
                     });
                     changed = true;
                 }
@@ -358,11 +355,11 @@ impl Worker {
                             camera: t.camera,
                             frame_sequence: t.last_sequence.unwrap_or(0),
                             rect,
-                            status: TrackStatus::Stopped as u32,
+                            status_code: TrackStatus::Stopped as u32,
                             ..TrackUpdate::default()
                         };
                         self.publish(update);
-                        info!(target = t.id, camera = %t.camera, "target stopped");
+                        info!(target = t.id.0, camera = %t.camera, "target stopped");
                         changed = true;
                     }
                 }
@@ -372,14 +369,17 @@ impl Worker {
         changed
     }
 
-    fn complete(&self, target: u64, result: Result<(), ControlError>) {
+    fn complete(&self, target: TargetId, result: Result<(), ControlError>) {
         if self
             .setup
             .completions
             .try_send(Completion { target, result })
             .is_err()
         {
-            warn!(target, "completion queue full; the start will time out");
+            warn!(
+                target = target.0,
+                "completion queue full; the start will time out"
+            );
         }
         let _ = self.ports.done_event.notify();
     }
@@ -391,7 +391,7 @@ impl Worker {
                 let _ = self.ports.updates_event.notify();
                 self.setup.registry.lock().updates_published += 1;
             }
-            Err(e) => warn!(target = update.target, error = ?e, "cannot publish update"),
+            Err(e) => warn!(target = update.target.0, error = ?e, "cannot publish update"),
         }
     }
 
@@ -410,7 +410,7 @@ impl Worker {
                 camera: t.camera,
                 frame_sequence: t.last_sequence.unwrap_or(0),
                 rect: tracker.rect(),
-                status: TrackStatus::SourceLost as u32,
+                status_code: TrackStatus::SourceLost as u32,
                 ..TrackUpdate::default()
             });
         }
@@ -537,7 +537,7 @@ impl Worker {
         frame: &Frame<'_>,
         sequence: u64,
         base: Telemetry,
-        failed: &mut Vec<u64>,
+        failed: &mut Vec<TargetId>,
     ) -> Option<TrackUpdate> {
         let t = &mut self.targets[i];
         let mut telemetry = base;
@@ -550,17 +550,15 @@ impl Worker {
                     height: frame.height() as u32,
                 })
             } else {
-                Tracker::new(&t.params, self.setup.colornames.clone(), frame, rect).map_err(|e| {
-                    ControlError::TrackerFailed {
+                Tracker::with_colornames(&t.params, self.setup.colornames.clone(), frame, rect)
+                    .map_err(|e| ControlError::TrackerFailed {
                         reason: e.to_string(),
-                    }
-                })
+                    })
             };
             let id = t.id;
             match result {
                 Ok(tracker) => {
                     t.tracker = Some(tracker);
-                    t.last_rect = rect;
                     // A new tracker starts on the newest frame; for a new
                     // target the frames before it that arrived are skipped.
                     // Every frame of the camera before its first counts as
@@ -573,7 +571,7 @@ impl Worker {
                     t.skipped += telemetry.skipped_frames;
                     t.last_sequence = Some(sequence);
                     t.processed += 1;
-                    info!(target = id, camera = %t.camera, ?rect, "target started");
+                    info!(target = id.0, camera = %t.camera, ?rect, "target started");
                     self.complete(id, Ok(()));
                 }
                 Err(e) => {
@@ -604,12 +602,7 @@ impl Worker {
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
-            let status = status_of(e.status, &e.rect, e.peak, frame.width(), frame.height());
-            // Never a made-up box: a non-finite one is replaced by the last good one.
-            if e.rect.is_finite() {
-                t.last_rect = e.rect;
-            }
-            (t.last_rect, status, e.confidence, e.peak, e.scale)
+            (e.rect, e.status, e.confidence, e.peak, e.scale)
         };
         telemetry.processing_end_ns = clock::monotonic_ns();
         let t = &self.targets[i];
@@ -629,7 +622,7 @@ impl Worker {
             camera: t.camera,
             frame_sequence: sequence,
             rect,
-            status: status as u32,
+            status_code: status as u32,
             confidence,
             peak,
             reserved: 0,
@@ -642,7 +635,7 @@ impl Worker {
 /// Stays awake until a frame waits on one of the cameras or the clock
 /// reaches `end_ns` (see `cadence`). It yields rather than spins: on a
 /// 2-core machine the camera may need this core to publish the very frame
-/// waited for (README "Measured latency": a pure spin's p99 was 277-419 us
+/// waited for (docs/service.md, "Waiting for frames": a pure spin's p99 was 277-419 us
 /// with most window widths). Frames found here still raise their event;
 /// the next wait drains it and finds nothing more to take.
 fn spin_until_frame(cameras: &[CameraPorts], end_ns: u64) {
@@ -654,59 +647,5 @@ fn spin_until_frame(cameras: &[CameraPorts], end_ns: u64) {
             return;
         }
         std::thread::yield_now();
-    }
-}
-
-/// The tracker's own `status`, unless its numbers went bad (non-finite box
-/// or response) or its box left the image entirely: then it has lost its
-/// target.
-fn status_of(
-    status: TrackStatus,
-    rect: &Rect,
-    peak: f32,
-    width: usize,
-    height: usize,
-) -> TrackStatus {
-    if rect.is_finite() && peak.is_finite() && rect.overlaps_image(width, height) {
-        status
-    } else {
-        TrackStatus::Lost
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn bad_numbers_or_a_box_off_the_image_mean_lost() {
-        let r = Rect {
-            x: 10.0,
-            y: 10.0,
-            width: 20.0,
-            height: 20.0,
-        };
-        let of = |r: Rect, peak: f32| status_of(TrackStatus::Tracking, &r, peak, 640, 480);
-        assert_eq!(of(r, 0.5), TrackStatus::Tracking);
-        assert_eq!(of(Rect { x: f64::NAN, ..r }, 0.5), TrackStatus::Lost);
-        let wide = Rect {
-            width: f64::INFINITY,
-            ..r
-        };
-        assert_eq!(of(wide, 0.5), TrackStatus::Lost);
-        assert_eq!(of(r, f32::NAN), TrackStatus::Lost);
-        assert_eq!(of(Rect { x: 700.0, ..r }, 0.5), TrackStatus::Lost);
-        assert_eq!(of(Rect { x: -25.0, ..r }, 0.5), TrackStatus::Lost);
-        // Partly outside is still tracking.
-        assert_eq!(of(Rect { x: -15.0, ..r }, 0.5), TrackStatus::Tracking);
-        // Good numbers keep the tracker's own judgement; bad ones override it.
-        assert_eq!(
-            status_of(TrackStatus::Uncertain, &r, 0.5, 640, 480),
-            TrackStatus::Uncertain
-        );
-        assert_eq!(
-            status_of(TrackStatus::Uncertain, &r, f32::NAN, 640, 480),
-            TrackStatus::Lost
-        );
     }
 }

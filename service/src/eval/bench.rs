@@ -7,8 +7,8 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use super::run::{decode_all, run_decoded, RunError};
-use crate::dataset::Sequence;
-use crate::tracker::{ColorNames, Params, StageTimes};
+use ibri_dataset::Sequence;
+use ibri_tracker::{ColorNames, Params, StageTimes};
 
 /// Mean milliseconds per update of each stage.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
@@ -72,7 +72,7 @@ pub fn pin_to_core(core: Option<usize>) -> std::io::Result<usize> {
 /// Times the tracker on one sequence (decoding first, not timed).
 pub fn bench_sequence(
     params: &Params,
-    colornames: Option<Arc<ColorNames>>,
+    colornames: Arc<ColorNames>,
     seq: &Sequence,
 ) -> Result<SequenceSpeed, RunError> {
     let frames = decode_all(seq)?;

@@ -13,7 +13,7 @@ pub mod tune;
 
 use serde::Serialize;
 
-use crate::tracker::{Rect, TrackStatus};
+use ibri_tracker::{Rect, TrackStatus};
 
 /// Centre-error threshold of the precision score, in pixels.
 pub const PRECISION_THRESHOLD: f64 = 20.0;

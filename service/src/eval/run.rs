@@ -6,9 +6,11 @@ use std::time::{Duration, Instant};
 use thiserror::Error;
 
 use super::{LossFlags, Score};
-use crate::dataset::images::{self, Image, ImageError};
-use crate::dataset::Sequence;
-use crate::tracker::{ColorNames, Params, Rect, StageTimes, TrackStatus, Tracker, TrackerError};
+use ibri_dataset::images::{self, Image, ImageError};
+use ibri_dataset::Sequence;
+use ibri_tracker::{
+    ColorNames, Frame, FrameError, Params, Rect, StageTimes, TrackStatus, Tracker, TrackerError,
+};
 
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -67,7 +69,7 @@ impl Run {
 /// each frame with the number of frames done.
 pub fn run_sequence(
     params: &Params,
-    colornames: Option<Arc<ColorNames>>,
+    colornames: Arc<ColorNames>,
     seq: &Sequence,
     progress: impl FnMut(usize),
 ) -> Result<Run, RunError> {
@@ -78,12 +80,17 @@ pub fn run_sequence(
 /// Tracks `seq` over already decoded `frames` (all of them, the first included).
 pub fn run_decoded(
     params: &Params,
-    colornames: Option<Arc<ColorNames>>,
+    colornames: Arc<ColorNames>,
     seq: &Sequence,
     frames: &[Image],
 ) -> Result<Run, RunError> {
     let frames = frames.iter().map(Ok);
     run_frames(params, colornames, seq, frames, |_| {})
+}
+
+/// The tracker's view of a decoded image (borrowed, nothing copied).
+pub fn view(image: &Image) -> Result<Frame<'_>, FrameError> {
+    Frame::packed(&image.data, image.width, image.height, image.format)
 }
 
 /// Decodes every frame of `seq`.
@@ -93,7 +100,7 @@ pub fn decode_all(seq: &Sequence) -> Result<Vec<Image>, ImageError> {
 
 fn run_frames<I: std::borrow::Borrow<Image>>(
     params: &Params,
-    colornames: Option<Arc<ColorNames>>,
+    colornames: Arc<ColorNames>,
     seq: &Sequence,
     mut frames: impl Iterator<Item = Result<I, ImageError>>,
     mut progress: impl FnMut(usize),
@@ -105,16 +112,11 @@ fn run_frames<I: std::borrow::Borrow<Image>>(
     };
     let no_frames = || frame_err(1, "the sequence has no frames".into());
     let first = frames.next().ok_or_else(no_frames)??;
-    let view = first
-        .borrow()
-        .frame()
-        .map_err(|e| frame_err(1, e.to_string()))?;
-    let mut tracker =
-        Tracker::new(params, colornames, &view, seq.initial_box()).map_err(|source| {
-            RunError::Tracker {
-                sequence: seq.name.clone(),
-                source,
-            }
+    let first = view(first.borrow()).map_err(|e| frame_err(1, e.to_string()))?;
+    let mut tracker = Tracker::with_colornames(params, colornames, &first, seq.initial_box())
+        .map_err(|source| RunError::Tracker {
+            sequence: seq.name.clone(),
+            source,
         })?;
     let mut boxes = vec![seq.initial_box()];
     let mut statuses = vec![TrackStatus::Tracking];
@@ -123,12 +125,9 @@ fn run_frames<I: std::borrow::Borrow<Image>>(
     progress(1);
     for (k, img) in frames.enumerate() {
         let img = img?;
-        let view = img
-            .borrow()
-            .frame()
-            .map_err(|e| frame_err(k + 2, e.to_string()))?;
+        let frame = view(img.borrow()).map_err(|e| frame_err(k + 2, e.to_string()))?;
         let clock = Instant::now();
-        let e = tracker.update(&view);
+        let e = tracker.update(&frame);
         update_time += clock.elapsed();
         stages += e.times;
         boxes.push(e.rect);

@@ -14,11 +14,11 @@ use std::time::{Duration, Instant};
 use anyhow::{ensure, Context};
 use clap::Parser;
 use hdrhistogram::Histogram;
-use ibri_client::{Client, Updates};
-use ibri_proto::{Instance, PixelFormat, TargetId, TrackStatus};
-use ibri_service::dataset::Sequence;
+use ibri_client::Connection;
+use ibri_dataset::Sequence;
+use ibri_proto::{Instance, PixelFormat, TargetId};
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
-use ibri_service::live::latency::{Latency, STAGES};
+use ibri_service::follow::latency::{Latency, STAGES};
 use ibri_tests::{
     cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
 };
@@ -186,7 +186,8 @@ fn main() -> anyhow::Result<()> {
     let rss_start = rss_kib(daemon.pid());
     let cpu_start = cpu_seconds(daemon.pid());
 
-    let mut updates = Updates::subscribe(&instance, None)?;
+    let connection = Connection::open(&instance)?;
+    let mut updates = connection.updates()?;
     let mut cameras = Vec::new();
     for (k, scene) in scenes.iter().enumerate() {
         let child = Command::new(&bin)
@@ -205,7 +206,7 @@ fn main() -> anyhow::Result<()> {
             .context("spawning a camera")?;
         cameras.push(child);
     }
-    let mut client = Client::connect(&instance)?.with_timeout(Duration::from_secs(20));
+    let mut client = connection.control()?.with_timeout(Duration::from_secs(20));
     let mut camera_of: BTreeMap<TargetId, usize> = BTreeMap::new();
     for (k, scene) in scenes.iter().enumerate() {
         for _ in 0..a.targets {
@@ -245,9 +246,7 @@ fn main() -> anyhow::Result<()> {
     let mut drain_until: Option<Instant> = None;
     loop {
         if let Some(u) = updates.next_timeout(Duration::from_millis(20))? {
-            if camera_of.contains_key(&u.target)
-                && u.status().is_some_and(TrackStatus::carries_frame)
-            {
+            if camera_of.contains_key(&u.target) && u.status().carries_frame() {
                 latency.record(&u);
                 let e2e = Latency::stages(&u)[0] / 1000;
                 let _ = window.record(e2e);

@@ -1,0 +1,279 @@
+//! Tracking sequences on disk, in the OTB / UAV123 / UAVDT folder format:
+//! `img/` with the frames in file-name order (JPEG or PNG) and
+//! `groundtruth.txt`, one `x,y,w,h` line per frame (1-based pixels;
+//! separators comma, tab or space; `NaN` rows allowed after the first).
+
+pub mod images;
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use ibri_proto::Rect;
+
+#[derive(Debug, Error)]
+pub enum DatasetError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{0}: neither a sequence (img/ and groundtruth.txt) nor a folder of sequences")]
+    NotASequence(PathBuf),
+    #[error("{path}: no JPEG or PNG frames in img/")]
+    NoFrames { path: PathBuf },
+    #[error("{path} line {line}: expected four numbers x,y,w,h, got {text:?}")]
+    BadLine {
+        path: PathBuf,
+        line: usize,
+        text: String,
+    },
+    #[error("{path}: the first box must be a finite box of positive size")]
+    BadFirstBox { path: PathBuf },
+    #[error("{path}: {boxes} ground-truth boxes for {frames} frames")]
+    LengthMismatch {
+        path: PathBuf,
+        boxes: usize,
+        frames: usize,
+    },
+}
+
+/// One sequence: its frames and ground truth (`None` where the target is
+/// absent or the row is NaN).
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    pub name: String,
+    pub dir: PathBuf,
+    pub frames: Vec<PathBuf>,
+    pub groundtruth: Vec<Option<Rect>>,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
+    move |source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn is_sequence(dir: &Path) -> bool {
+    dir.join("img").is_dir() && dir.join("groundtruth.txt").is_file()
+}
+
+/// The sequences named by `path`: the sequence itself, or every sequence
+/// folder directly inside it (sorted by name).
+pub fn discover(path: &Path) -> Result<Vec<Sequence>, DatasetError> {
+    if is_sequence(path) {
+        return Ok(vec![Sequence::open(path)?]);
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(io_err(path))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_sequence(p))
+        .collect();
+    if dirs.is_empty() {
+        return Err(DatasetError::NotASequence(path.to_path_buf()));
+    }
+    dirs.sort();
+    dirs.iter().map(|d| Sequence::open(d)).collect()
+}
+
+impl Sequence {
+    pub fn open(dir: &Path) -> Result<Sequence, DatasetError> {
+        let img = dir.join("img");
+        let mut frames: Vec<PathBuf> = std::fs::read_dir(&img)
+            .map_err(io_err(&img))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| images::is_image(p))
+            .collect();
+        frames.sort();
+        if frames.is_empty() {
+            return Err(DatasetError::NoFrames { path: img });
+        }
+        let gt_path = dir.join("groundtruth.txt");
+        let text = std::fs::read_to_string(&gt_path).map_err(io_err(&gt_path))?;
+        let groundtruth = parse_groundtruth(&text, &gt_path)?;
+        if groundtruth.len() != frames.len() {
+            return Err(DatasetError::LengthMismatch {
+                path: gt_path,
+                boxes: groundtruth.len(),
+                frames: frames.len(),
+            });
+        }
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(Sequence {
+            name,
+            dir: dir.to_path_buf(),
+            frames,
+            groundtruth,
+        })
+    }
+
+    /// The initial box (the first ground-truth row, checked when parsed).
+    pub fn initial_box(&self) -> Rect {
+        self.groundtruth[0].expect("first box checked when parsed")
+    }
+}
+
+/// Parses `x,y,w,h` rows (1-based) into 0-based rects; rows with a NaN or a
+/// non-positive size are `None`. The first row must be a valid box.
+pub fn parse_groundtruth(text: &str, path: &Path) -> Result<Vec<Option<Rect>>, DatasetError> {
+    let mut boxes = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let values: Vec<f64> = line
+            .split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| DatasetError::BadLine {
+                path: path.into(),
+                line: i + 1,
+                text: line.into(),
+            })?;
+        let [x, y, w, h] = values[..] else {
+            return Err(DatasetError::BadLine {
+                path: path.into(),
+                line: i + 1,
+                text: line.into(),
+            });
+        };
+        let rect = Rect::from_one_based(x, y, w, h);
+        boxes.push((rect.is_finite() && w > 0.0 && h > 0.0).then_some(rect));
+    }
+    if boxes.first().copied().flatten().is_none() {
+        return Err(DatasetError::BadFirstBox { path: path.into() });
+    }
+    Ok(boxes)
+}
+
+/// Writes boxes as toolkit result lines (`x,y,w,h`, 1-based, full float
+/// precision): the format the OTB, UAV123 and UAVDT toolkits read.
+pub fn format_results(boxes: &[Rect]) -> String {
+    let mut out = String::new();
+    for b in boxes {
+        let [x, y, w, h] = b.to_one_based();
+        out.push_str(&format!("{x},{y},{w},{h}\n"));
+    }
+    out
+}
+
+/// Reads a result file written by [`format_results`] (or a toolkit's).
+pub fn read_results(path: &Path) -> Result<Vec<Option<Rect>>, DatasetError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    parse_groundtruth(&text, path)
+}
+
+/// Where the development data lives: `IBRI_DATA`, else `../shared/data`
+/// beside the workspace.
+pub fn data_root() -> PathBuf {
+    std::env::var_os("IBRI_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(beside_workspace)
+}
+
+/// `../shared/data` seen from the workspace root (two folders above this crate).
+fn beside_workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data")
+}
+
+/// The variable that makes missing development data a failure (CI sets it).
+pub const REQUIRE_DATA_ENV: &str = "IBRI_REQUIRE_DATA";
+
+/// `part` of the development data (a path under [`data_root`]) for a test:
+/// `None` when it is missing, after saying once per process that the tests
+/// needing it are skipped and why; a panic instead when
+/// [`REQUIRE_DATA_ENV`] is set, so that CI never skips them.
+pub fn dev_data(part: &str) -> Option<PathBuf> {
+    let path = data_root().join(part);
+    if path.exists() {
+        return Some(path);
+    }
+    let why = format!(
+        "{} not found: set IBRI_DATA to the development data folder",
+        path.display()
+    );
+    if std::env::var_os(REQUIRE_DATA_ENV).is_some() {
+        panic!("{why} ({REQUIRE_DATA_ENV} is set)");
+    }
+    static SAID: std::sync::Once = std::sync::Once::new();
+    // Written to the stream itself: the test harness hides what a passing
+    // test prints.
+    SAID.call_once(|| {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: the tests that need the development data ({why})"
+        );
+    });
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_data_root_lies_beside_the_workspace() {
+        let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let manifest = std::fs::read_to_string(workspace.join("Cargo.toml")).unwrap();
+        assert!(manifest.contains("[workspace]"));
+        assert_eq!(
+            beside_workspace().canonicalize().ok(),
+            workspace.join("../shared/data").canonicalize().ok()
+        );
+        assert!(beside_workspace().ends_with("shared/data"));
+    }
+
+    #[test]
+    fn parses_separators_nan_rows_and_rejects_garbage() {
+        let p = Path::new("gt.txt");
+        let b = parse_groundtruth(
+            "1,2,3,4\n5\t6\t7\t8\n9 10 11 12\nNaN,NaN,NaN,NaN\n1,1,0,0\n",
+            p,
+        )
+        .unwrap();
+        assert_eq!(b.len(), 5);
+        assert_eq!(
+            b[0],
+            Some(Rect {
+                x: 0.0,
+                y: 1.0,
+                width: 3.0,
+                height: 4.0
+            })
+        );
+        assert_eq!(b[2].unwrap().to_one_based(), [9.0, 10.0, 11.0, 12.0]);
+        assert_eq!((b[3], b[4]), (None, None));
+        assert!(matches!(
+            parse_groundtruth("NaN,NaN,NaN,NaN\n", p),
+            Err(DatasetError::BadFirstBox { .. })
+        ));
+        assert!(matches!(
+            parse_groundtruth("1,2,3\n", p),
+            Err(DatasetError::BadLine { line: 1, .. })
+        ));
+        assert!(matches!(
+            parse_groundtruth("1,2,3,4\na,b,c,d\n", p),
+            Err(DatasetError::BadLine { line: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn results_round_trip_at_full_precision() {
+        let r = Rect {
+            x: 561.4561767578125,
+            y: 125.39022827148438,
+            width: 20.0,
+            height: 23.000000000000004,
+        };
+        let text = format_results(&[r]);
+        let back = parse_groundtruth(&text, Path::new("r.txt")).unwrap();
+        assert_eq!(back[0], Some(r));
+    }
+}

@@ -1,0 +1,20 @@
+//! Tells the tests whether the building machine has the instruction sets
+//! the vector copies use: a test of a copy this machine cannot run is then
+//! reported as ignored rather than passed.
+
+fn main() {
+    println!("cargo::rustc-check-cfg=cfg(test_avx, test_avx2_fma)");
+    println!("cargo::rerun-if-changed=build.rs");
+    let native = std::env::var("HOST").ok() == std::env::var("TARGET").ok();
+    #[cfg(target_arch = "x86_64")]
+    if native {
+        if std::arch::is_x86_feature_detected!("avx") {
+            println!("cargo::rustc-cfg=test_avx");
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            println!("cargo::rustc-cfg=test_avx2_fma");
+        }
+    }
+    let _ = native;
+}

@@ -1,0 +1,923 @@
+//! The IBRI tracker (Fu et al., "Disruptor-Aware Interval-Based Response
+//! Inconsistency for Correlation Filters in Real-Time Aerial Tracking",
+//! IEEE TGRS 2020): pure computation on frames the caller owns.
+//!
+//! A [`Tracker`] is created from parameters, the first frame and the initial
+//! box (`initialize` in pytracking's terms), then [`Tracker::update`] takes
+//! each new frame (`track`) and returns the box, its status (tracking,
+//! uncertain, lost) and confidence. Everything it needs per frame is
+//! allocated at creation; the per-frame path only reuses buffers.
+//!
+//! ```
+//! use ibri_tracker::presets::Preset;
+//! use ibri_tracker::{Frame, PixelFormat, Rect, Tracker};
+//!
+//! // A grey 160 x 120 frame with a textured 20 x 16 target at column x.
+//! let frame_at = |x: usize| -> Vec<u8> {
+//!     let pixel = |r: usize, c: usize| match (r.wrapping_sub(50), c.wrapping_sub(x)) {
+//!         (dr, dc) if dr < 16 && dc < 20 => (40 + (dr * 37 + dc * 91) % 200) as u8,
+//!         _ => ((r * 13 + c * 7) % 31) as u8,
+//!     };
+//!     (0..120).flat_map(|r| (0..160).map(move |c| pixel(r, c))).collect()
+//! };
+//! let first = frame_at(60);
+//! let frame = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+//! let init = Rect { x: 60.0, y: 50.0, width: 20.0, height: 16.0 };
+//! let mut tracker = Tracker::new(&Preset::default().params(), &frame, init).unwrap();
+//! for x in (62..80).step_by(2) {
+//!     let pixels = frame_at(x);
+//!     let frame = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
+//!     let estimate = tracker.update(&frame);
+//!     println!("{:?} {:?} {:.1}", estimate.rect, estimate.status, estimate.confidence);
+//! }
+//! let rect = tracker.rect();
+//! assert!((rect.x + rect.width / 2.0 - 88.0).abs() < 2.0, "{rect:?}");
+//! ```
+//!
+//! Parameters come from named [`presets`]; the numbered steps follow the
+//! per-frame pipeline of `docs/algorithm.md` (section 13), whose section
+//! numbers the code's comments cite as "spec N".
+
+#[macro_use]
+mod simd;
+
+pub mod features;
+pub mod frame;
+pub mod params;
+pub mod presets;
+
+mod bucketing;
+#[cfg(test)]
+mod checkpoints;
+mod combine;
+mod crop_dft;
+pub mod detect;
+pub mod fft;
+pub mod filter;
+mod history;
+mod loss;
+mod planes;
+pub mod real_dft;
+mod resize;
+pub mod sample;
+mod scale;
+mod transpose;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ndarray::{Array2, Array3};
+use rustfft::num_complex::Complex32;
+use thiserror::Error;
+
+pub use features::ColorNames;
+pub use frame::{Frame, FrameError};
+pub use ibri_proto::{PixelFormat, Rect, TrackStatus};
+pub use params::{HistoryShift, HistoryTerm, LossHandling, Params, ParamsError};
+
+use bucketing::Buckets;
+use detect::{NewtonScratch, Peak};
+use features::Extractor;
+use fft::Fft2;
+use filter::{Admm, Crop};
+use history::History;
+use loss::{Candidate, Watch};
+use real_dft::RealDft2;
+use sample::Sampler;
+use scale::ScaleFilter;
+
+/// Side of a feature cell in pixels.
+const CELL: usize = 4;
+/// Half-width in cells of the window around the peak that the
+/// peak-to-sidelobe ratio leaves out.
+const PSR_EXCLUDE: i64 = 5;
+
+/// Time spent in each stage of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Sampling, resizing and feature extraction (search and training).
+    pub features: Duration,
+    /// The DFTs of the search and training features.
+    pub fft: Duration,
+    /// Response, peak refinement, bucketing and history alignment.
+    pub detection: Duration,
+    /// Scale sampling, detection and model update.
+    pub scale: Duration,
+    /// Model update and ADMM.
+    pub training: Duration,
+}
+
+impl std::ops::AddAssign for StageTimes {
+    fn add_assign(&mut self, o: StageTimes) {
+        self.features += o.features;
+        self.fft += o.fft;
+        self.detection += o.detection;
+        self.scale += o.scale;
+        self.training += o.training;
+    }
+}
+
+/// What the tracker reports for a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The target box.
+    pub rect: Rect,
+    /// Response at the refined peak (the integer peak where Newton fell back).
+    pub peak: f32,
+    /// Peak-to-sidelobe ratio of the response: (peak - mean) / std over the
+    /// response cells outside the 11 x 11 cells centred on the integer peak
+    /// (wrapping around); 0 when the sidelobe is flat.
+    pub confidence: f32,
+    /// Target size relative to the initial box.
+    pub scale: f64,
+    /// Tracking, uncertain or lost, judged against the target's history.
+    pub status: TrackStatus,
+    /// Extra windows the frozen filter was evaluated on while lost (at most
+    /// `redetect_windows`, with `loss_handling = "adapt"`; 0 on other
+    /// frames): the search's cost.
+    pub searched: usize,
+    pub times: StageTimes,
+}
+
+/// Why a tracker could not start.
+#[derive(Debug, Error, PartialEq)]
+pub enum TrackerError {
+    #[error("initial box {0:?} is not finite")]
+    NotFinite(Rect),
+    #[error("initial box {0:?} has a side shorter than 1 pixel")]
+    TooSmall(Rect),
+    #[error("initial box {rect:?} lies outside the {width}x{height} frame")]
+    OutsideFrame {
+        rect: Rect,
+        width: usize,
+        height: usize,
+    },
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+}
+
+/// Fixed sizes derived at initialisation (spec 3).
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    /// Target size at scale factor 1 (rows, cols).
+    base: [f64; 2],
+    /// Sample side in pixels after resizing.
+    support: usize,
+    /// Feature grid side.
+    n: usize,
+    /// Channels read from the frame: 3 (colour) or 1.
+    channels: usize,
+}
+
+/// The IBRI tracker.
+#[derive(Debug)]
+pub struct Tracker {
+    params: Params,
+    geometry: Geometry,
+    /// Target centre (1-based row, col) and scale factor.
+    pos: [f64; 2],
+    csf: f64,
+    initial_csf: f64,
+    /// Aspect ratio (width over height) relative to the first frame's.
+    aspect: f64,
+    /// 1-based index of the last frame seen (u64: it also tells the scale
+    /// samples of one frame from the next, so it must never stop counting).
+    frame_index: u64,
+    sampler: Sampler,
+    extractor: Extractor,
+    /// The samples' transforms, and the other ones (label, history).
+    dft: RealDft2,
+    fft: Fft2,
+    patch: Vec<u8>,
+    /// Feature maps of the latest sample, channels x n x n.
+    features: Array3<f32>,
+    /// Cosine window and label spectrum, n x n.
+    window: Array2<f32>,
+    yhat: Array2<Complex32>,
+    /// Spectrum of the latest search or training sample, with the centre
+    /// and scale factor it was taken at in the current frame.
+    sample: Array3<Complex32>,
+    sample_at: Option<([i64; 2], f64)>,
+    /// The appearance model's spectrum, channels x n x n.
+    model: Array3<Complex32>,
+    admm: Admm,
+    /// History term, response spectrum and scratch, n x n.
+    g: Array2<Complex32>,
+    rf: Array2<Complex32>,
+    work: Array2<Complex32>,
+    /// The response map and its fftshifted (then masked) copy, n x n.
+    resp: Array2<f32>,
+    shifted: Array2<f32>,
+    newton: NewtonScratch,
+    history: History,
+    buckets: Option<Buckets>,
+    scale: ScaleFilter,
+    /// The aspect filter, with `aspect_count > 0`.
+    aspect_filter: Option<ScaleFilter>,
+    watch: Watch,
+}
+
+/// MATLAB's `round` (half away from zero) of a 1-based position.
+fn round_pos(p: [f64; 2]) -> [i64; 2] {
+    [p[0].round() as i64, p[1].round() as i64]
+}
+
+impl Tracker {
+    /// Initialises on the first frame with the initial box (frame 1 of
+    /// spec 13), with the built-in Color Names table.
+    pub fn new(params: &Params, frame: &Frame<'_>, init: Rect) -> Result<Tracker, TrackerError> {
+        Tracker::with_colornames(params, ColorNames::builtin(), frame, init)
+    }
+
+    /// [`Tracker::new`] with another Color Names table.
+    pub fn with_colornames(
+        params: &Params,
+        colornames: Arc<ColorNames>,
+        frame: &Frame<'_>,
+        init: Rect,
+    ) -> Result<Tracker, TrackerError> {
+        params.validate()?;
+        if !init.is_finite() {
+            return Err(TrackerError::NotFinite(init));
+        }
+        if init.width < 1.0 || init.height < 1.0 {
+            return Err(TrackerError::TooSmall(init));
+        }
+        let (fw, fh) = (frame.width() as f64, frame.height() as f64);
+        if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0
+        {
+            return Err(TrackerError::OutsideFrame {
+                rect: init,
+                width: frame.width(),
+                height: frame.height(),
+            });
+        }
+        let colour = frame.is_colour();
+        let set = params.feature_set(colour);
+        let colornames = set.colornames.then_some(colornames);
+        let p = params.clone();
+
+        // Spec 3: derived quantities.
+        let target = [init.height, init.width];
+        let [x1, y1, ..] = init.to_one_based();
+        let pos = [y1 + (target[0] - 1.0) / 2.0, x1 + (target[1] - 1.0) / 2.0];
+        let area = (p.search_area_scale * target[0]) * (p.search_area_scale * target[1]);
+        let csf = if area > p.max_image_sample_size {
+            (area / p.max_image_sample_size).sqrt()
+        } else if area < p.min_image_sample_size {
+            (area / p.min_image_sample_size).sqrt()
+        } else {
+            1.0
+        };
+        let base = [target[0] / csf, target[1] / csf];
+        let side = ((p.search_area_scale * base[0]) * (p.search_area_scale * base[1])).sqrt();
+        let support = ((side / CELL as f64).round() as usize).max(1) * CELL;
+        let n = support / CELL;
+        let geometry = Geometry {
+            base,
+            support,
+            n,
+            channels: if colour { 3 } else { 1 },
+        };
+        let cells = [
+            (base[0] / CELL as f64).floor(),
+            (base[1] / CELL as f64).floor(),
+        ];
+        let crop = Crop::centred(n, cells[0] as usize, cells[1] as usize);
+        let sigma = (cells[0] * cells[1]).sqrt() * p.output_sigma_factor;
+
+        // Spec 7: cosine window and Gaussian label.
+        let hann: Vec<f64> = (0..n)
+            .map(|k| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * k as f64 / (n as f64 - 1.0)).cos()))
+            .collect();
+        let window = Array2::from_shape_fn((n, n), |(r, c)| (hann[r] * hann[c]) as f32);
+        let mut fft = Fft2::new(n);
+        let mut yhat = Array2::from_shape_fn((n, n), |(r, c)| {
+            let (r, c) = (
+                detect::signed_index(r, n) as f64,
+                detect::signed_index(c, n) as f64,
+            );
+            // Sigma 0 (a target under one cell) would divide by zero: a
+            // delta label is its limit.
+            let v = if sigma > 0.0 {
+                (-0.5 * (r * r + c * c) / (sigma * sigma)).exp()
+            } else {
+                (r == 0.0 && c == 0.0) as u8 as f64
+            };
+            Complex32::new(v as f32, 0.0)
+        });
+        fft.forward(flat_mut(&mut yhat));
+
+        let extractor = Extractor::new(set, colornames);
+        let d = extractor.channels();
+        let gammas: Vec<f64> = p.history_gammas().collect();
+        let history = History::new(n, gammas, p.history_shift, p.history_term);
+        let buckets = p
+            .bucketing
+            .then(|| Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor));
+        let scale = ScaleFilter::scale(&p, target, base, support, [frame.height(), frame.width()]);
+        let aspect_filter = (p.aspect_count > 0).then(|| ScaleFilter::aspect(&p, target));
+        // The search and training patches never exceed the largest scale
+        // factor's: reserved now, so that a growing target does not make the
+        // per-frame path allocate.
+        let mut sampler = Sampler::default();
+        let widest = (support as f64 * scale.max_factor.min(1e4)).ceil() as usize + 2;
+        sampler.reserve([widest, widest], [support, support], geometry.channels);
+        let z = Complex32::default();
+        let mut tracker = Tracker {
+            geometry,
+            pos,
+            csf,
+            initial_csf: csf,
+            aspect: 1.0,
+            frame_index: 1,
+            sampler,
+            extractor,
+            dft: RealDft2::new(n),
+            fft,
+            patch: Vec::new(),
+            features: Array3::zeros((d, n, n)),
+            window,
+            yhat,
+            sample: Array3::from_elem((d, n, n), z),
+            sample_at: None,
+            model: Array3::from_elem((d, n, n), z),
+            admm: Admm::new(n, d, crop),
+            g: Array2::from_elem((n, n), z),
+            rf: Array2::from_elem((n, n), z),
+            work: Array2::from_elem((n, n), z),
+            resp: Array2::zeros((n, n)),
+            shifted: Array2::zeros((n, n)),
+            newton: NewtonScratch::default(),
+            history,
+            buckets,
+            scale,
+            aspect_filter,
+            watch: Watch::new(&p),
+            params: p,
+        };
+        tracker.initialise(frame);
+        Ok(tracker)
+    }
+
+    fn initialise(&mut self, frame: &Frame<'_>) {
+        // Steps 2-3: training sample, model, filter with G = 0.
+        self.take_sample(
+            frame,
+            round_pos(self.pos),
+            self.csf,
+            &mut StageTimes::default(),
+        );
+        self.model.assign(&self.sample);
+        self.g.fill(Complex32::default());
+        self.train();
+        // Step 4: the filter's response on its own training sample (the
+        // model is that sample in frame 1).
+        self.respond();
+        history::fftshift(
+            flat(&self.resp),
+            flat_mut(&mut self.shifted),
+            self.geometry.n,
+        );
+        let q = detect::first_max(flat(&self.shifted), self.geometry.n);
+        self.history.start(flat(&self.shifted), q);
+        // Step 5: scale model (and the aspect model).
+        let size = self.size(self.csf, self.aspect);
+        let (index, channels) = (self.frame_index, self.geometry.channels);
+        self.scale.sample(frame, index, self.pos, size, channels);
+        self.scale.learn(1.0);
+        if let Some(a) = &mut self.aspect_filter {
+            a.sample(frame, index, self.pos, size, channels);
+            a.learn(1.0);
+        }
+    }
+
+    /// Target size (rows, cols) in pixels at scale factor `csf` and
+    /// relative aspect ratio `aspect`.
+    fn size(&self, csf: f64, aspect: f64) -> [f64; 2] {
+        let base = self.geometry.base;
+        // At aspect 1, r is exactly 1: the paper's base * csf to the bit.
+        let r = aspect.sqrt();
+        [base[0] * csf / r, base[1] * csf * r]
+    }
+
+    /// ADMM on the current model and history term into the filter.
+    fn train(&mut self) {
+        let c = self.history.c();
+        let (x, y, g) = (flat(&self.model), flat(&self.yhat), flat(&self.g));
+        self.admm.train(x, y, g, c, &self.params);
+    }
+
+    /// The filter's response to the current sample: `rf` and `resp`.
+    fn respond(&mut self) {
+        detect::response_spectrum(&self.admm.q, flat(&self.sample), flat_mut(&mut self.rf));
+        let (rf, work, resp) = (
+            flat(&self.rf),
+            flat_mut(&mut self.work),
+            flat_mut(&mut self.resp),
+        );
+        detect::symmetric_inverse(rf, self.geometry.n, &mut self.fft, work, resp);
+    }
+
+    /// Features of the patch centred at `centre` for scale factor `csf`,
+    /// windowed and transformed, into `self.sample`.
+    fn take_sample(
+        &mut self,
+        frame: &Frame<'_>,
+        centre: [i64; 2],
+        csf: f64,
+        times: &mut StageTimes,
+    ) {
+        if self.sample_at == Some((centre, csf)) {
+            return;
+        }
+        let clock = Instant::now();
+        let g = self.geometry;
+        // Spec 5.1: a raw side that rounds to 0 becomes 2.
+        let raw = match (g.support as f64 * csf).round() as usize {
+            0 => 2,
+            side => side,
+        };
+        self.sampler.sample(
+            frame,
+            centre,
+            [raw, raw],
+            [g.support, g.support],
+            g.channels,
+            &mut self.patch,
+        );
+        self.extractor.compute(
+            &self.patch,
+            g.support,
+            g.channels,
+            flat_mut(&mut self.features),
+        );
+        times.features += clock.elapsed();
+        let clock = Instant::now();
+        // Features are real: two channels per call.
+        let t = g.n * g.n;
+        let features = flat(&self.features).chunks(2 * t);
+        for (pair, out) in features.zip(flat_mut(&mut self.sample).chunks_mut(2 * t)) {
+            let (a, b) = pair.split_at(t.min(pair.len()));
+            // A lone last channel goes in both places; only the first is kept.
+            let b = if b.is_empty() { a } else { b };
+            self.dft.forward_pair((a, b), flat(&self.window), out);
+        }
+        self.sample_at = Some((centre, csf));
+        times.fft += clock.elapsed();
+    }
+
+    /// The current box.
+    pub fn rect(&self) -> Rect {
+        self.box_at(self.pos, self.csf)
+    }
+
+    /// The box of the current aspect ratio centred at `pos` (1-based row,
+    /// col) for scale factor `csf`.
+    fn box_at(&self, pos: [f64; 2], csf: f64) -> Rect {
+        let size = self.size(csf, self.aspect);
+        Rect {
+            x: pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
+            y: pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
+            width: size[1],
+            height: size[0],
+        }
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Evaluates the filter on the sample centred at `centre` for scale
+    /// factor `csf`: response, refined peak, the position it points at.
+    fn detect_at(
+        &mut self,
+        frame: &Frame<'_>,
+        centre: [i64; 2],
+        csf: f64,
+        times: &mut StageTimes,
+    ) -> Candidate {
+        self.take_sample(frame, centre, csf, times);
+        let clock = Instant::now();
+        let n = self.geometry.n;
+        self.respond();
+        let peak: Peak = detect::refine_peak(
+            flat(&self.rf),
+            flat(&self.resp),
+            n,
+            self.params.newton_iterations,
+            &mut self.newton,
+        );
+        let step = CELL as f64 * csf;
+        let pos = [
+            centre[0] as f64 + peak.disp[0] * step,
+            centre[1] as f64 + peak.disp[1] * step,
+        ];
+        let b = self.box_at(pos, csf);
+        let found = Candidate {
+            pos,
+            peak: peak.max,
+            psr: psr(&self.resp, n, peak.index),
+            in_view: b.inside_image(frame.width(), frame.height()),
+        };
+        times.detection += clock.elapsed();
+        found
+    }
+
+    /// Searches for a lost target around the prediction `around` with the
+    /// frozen filter: up to `redetect_windows` windows inside the image; the
+    /// one of the highest peak-to-sidelobe ratio if it passes the recovery
+    /// thresholds (the peak alone does not tell clutter from the target: a
+    /// clutter window's peak is as high as the target's as often as not),
+    /// and the number of windows evaluated.
+    fn search(
+        &mut self,
+        frame: &Frame<'_>,
+        around: [f64; 2],
+        times: &mut StageTimes,
+    ) -> (Option<Candidate>, usize) {
+        let step = self.params.redetect_spacing * self.geometry.support as f64 * self.csf;
+        let (rows, cols) = (frame.height() as f64, frame.width() as f64);
+        let mut best: Option<Candidate> = None;
+        let total = self.watch.windows(&self.params);
+        let (mut evaluated, mut tried) = (0, 0);
+        while evaluated < self.params.redetect_windows && tried < total {
+            tried += 1;
+            let o = self.watch.next_window(&self.params);
+            let at = [
+                around[0] + o[0] as f64 * step,
+                around[1] + o[1] as f64 * step,
+            ];
+            if !(1.0..=rows).contains(&at[0]) || !(1.0..=cols).contains(&at[1]) {
+                continue;
+            }
+            evaluated += 1;
+            let c = self.detect_at(frame, round_pos(at), self.csf, times);
+            if best.is_none_or(|b| c.psr > b.psr) {
+                best = Some(c);
+            }
+        }
+        let found = best.filter(|c| self.watch.recovers(&self.params, c));
+        (found, evaluated)
+    }
+
+    /// Tracks the target into the next frame (frame k >= 2 of spec 13).
+    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+        self.frame_index = self.frame_index.saturating_add(1);
+        let n = self.geometry.n;
+        let mut times = StageTimes::default();
+
+        // Steps 2-3: search sample at the previous position and scale,
+        // response, peak, the position it points at.
+        self.sample_at = None;
+        let prev_csf = self.csf;
+        let from = self.pos;
+        let mut found = self.detect_at(frame, round_pos(from), prev_csf, &mut times);
+
+        // Steps 5-6 (they depend on the response only, so they may come
+        // before the scale step): bucketing of the shifted response, and the
+        // peak the history is aligned to.
+        let clock = Instant::now();
+        history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
+        if let Some(b) = &mut self.buckets {
+            b.apply(flat_mut(&mut self.shifted));
+        }
+        let p = detect::first_max(flat(&self.shifted), n);
+        times.detection += clock.elapsed();
+
+        // Loss detection: the judgement is reported; with `adapt` it also
+        // sets how much is learnt, and a lost target is searched for.
+        let adapt = self.params.loss_handling == LossHandling::Adapt;
+        let was_lost = self.watch.status() == TrackStatus::Lost;
+        let mut status = self.watch.judge(&self.params, &found);
+        let mut searched = 0;
+        if adapt && status == TrackStatus::Lost {
+            let predicted = self.watch.predict(from, frame.height(), frame.width());
+            let (recovered, evaluated) = self.search(frame, predicted, &mut times);
+            searched = evaluated;
+            match recovered {
+                Some(c) => {
+                    found = c;
+                    status = TrackStatus::Tracking;
+                }
+                None => found.pos = predicted,
+            }
+        }
+        if !(found.peak.is_finite() && found.pos.iter().all(|v| v.is_finite())) {
+            // The numbers went bad (a degenerate frame or model): nothing is
+            // learnt and the box stays where it was.
+            return Estimate {
+                rect: self.rect(),
+                status: TrackStatus::Lost,
+                peak: found.peak as f32,
+                confidence: 0.0,
+                scale: self.csf / self.initial_csf,
+                searched,
+                times,
+            };
+        }
+        self.pos = found.pos;
+        self.watch.record(&self.params, status, from, &found);
+        // Not learnt with `adapt`: lost frames, and the frame a lost target
+        // is found again on (its sample may be a near miss).
+        let learning = match adapt {
+            false => 1.0,
+            true if was_lost => 0.0,
+            true => Watch::learning(&self.params, status),
+        };
+        if learning > 0.0 {
+            let before = (self.csf, self.aspect);
+            self.learn(frame, prev_csf, p, learning, &mut times);
+            if !(self.csf.is_finite() && self.aspect.is_finite()) {
+                (self.csf, self.aspect) = before;
+                status = TrackStatus::Lost;
+            }
+        }
+        let rect = self.rect();
+        if !rect.overlaps_image(frame.width(), frame.height()) {
+            status = TrackStatus::Lost;
+        }
+
+        Estimate {
+            rect,
+            status,
+            peak: found.peak as f32,
+            confidence: found.psr,
+            scale: self.csf / self.initial_csf,
+            searched,
+            times,
+        }
+    }
+
+    /// Steps 4 and 7-10 at the new position: scale, model, filter, history
+    /// and scale model. `p` is the current response's peak for the history;
+    /// the learning rates are the paper's times `learning`.
+    fn learn(
+        &mut self,
+        frame: &Frame<'_>,
+        prev_csf: f64,
+        p: (usize, usize),
+        learning: f64,
+        times: &mut StageTimes,
+    ) {
+        // Step 4: scale at the new position with the previous scale factor,
+        // then the aspect ratio at the new scale.
+        let clock = Instant::now();
+        let (index, channels) = (self.frame_index, self.geometry.channels);
+        let prev_aspect = self.aspect;
+        self.scale.sample(
+            frame,
+            index,
+            self.pos,
+            self.size(prev_csf, prev_aspect),
+            channels,
+        );
+        self.csf =
+            (prev_csf * self.scale.detect()).clamp(self.scale.min_factor, self.scale.max_factor);
+        let size = self.size(self.csf, prev_aspect);
+        if let Some(a) = &mut self.aspect_filter {
+            a.sample(frame, index, self.pos, size, channels);
+            let limit = self.params.aspect_limit;
+            self.aspect =
+                (prev_aspect * a.detect().powf(self.params.aspect_rate)).clamp(1.0 / limit, limit);
+        }
+        times.scale += clock.elapsed();
+
+        // Step 7: training sample and model update.
+        self.history.align(p);
+        self.take_sample(frame, round_pos(self.pos), self.csf, times);
+        let clock = Instant::now();
+        let eta = (self.params.learning_rate_at(self.frame_index) * learning) as f32;
+        self.model
+            .zip_mut_with(&self.sample, |m, x| *m = *m * (1.0 - eta) + x * eta);
+        // Steps 8-9: ADMM with the interval term, then the history push.
+        self.history.term(flat_mut(&mut self.g), &mut self.fft);
+        self.train();
+        self.history.push(flat(&self.shifted), p);
+        times.training += clock.elapsed();
+
+        // Step 10: scale (and aspect) model update at the new size; a
+        // detection sample is reused when it was taken at that size.
+        let clock = Instant::now();
+        let rate = self.params.scale_learning_rate * learning;
+        let size = self.size(self.csf, self.aspect);
+        if self.csf != prev_csf || self.aspect != prev_aspect {
+            self.scale.sample(frame, index, self.pos, size, channels);
+        }
+        self.scale.learn(rate);
+        if let Some(a) = &mut self.aspect_filter {
+            if self.aspect != prev_aspect {
+                a.sample(frame, index, self.pos, size, channels);
+            }
+            a.learn(rate);
+        }
+        times.scale += clock.elapsed();
+    }
+}
+
+/// The elements of an array in standard (row-major) layout, as the
+/// slice-based inner loops take them.
+fn flat<A, D: ndarray::Dimension>(a: &ndarray::Array<A, D>) -> &[A] {
+    a.as_slice().expect("tracker arrays are in standard layout")
+}
+
+fn flat_mut<A, D: ndarray::Dimension>(a: &mut ndarray::Array<A, D>) -> &mut [A] {
+    a.as_slice_mut()
+        .expect("tracker arrays are in standard layout")
+}
+
+/// Peak-to-sidelobe ratio of `resp` around its integer peak `at`.
+fn psr(resp: &Array2<f32>, n: usize, at: (usize, usize)) -> f32 {
+    let n_i = n as i64;
+    let near = |i: usize, c: usize| {
+        let d = (i as i64 - c as i64).rem_euclid(n_i);
+        d.min(n_i - d) <= PSR_EXCLUDE
+    };
+    let (mut s, mut s2, mut k) = (0.0f64, 0.0f64, 0usize);
+    for r in 0..n {
+        for c in 0..n {
+            if near(r, at.0) && near(c, at.1) {
+                continue;
+            }
+            let v = resp[[r, c]] as f64;
+            s += v;
+            s2 += v * v;
+            k += 1;
+        }
+    }
+    if k < 2 {
+        return 0.0;
+    }
+    let mean = s / k as f64;
+    let std = (s2 / k as f64 - mean * mean).max(0.0).sqrt();
+    let peak = resp[[at.0, at.1]] as f64;
+    if std > 0.0 {
+        ((peak - mean) / std) as f32
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> Params {
+        crate::presets::load("ibri-reference", &[]).unwrap()
+    }
+
+    fn rect(x: f64, y: f64, w: f64, h: f64) -> Rect {
+        Rect {
+            x,
+            y,
+            width: w,
+            height: h,
+        }
+    }
+
+    #[test]
+    fn bad_numbers_are_lost_and_leave_the_box_where_it_was() {
+        let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let mut t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        t.update(&f);
+        let before = t.rect();
+        t.window.fill(f32::NAN);
+        for _ in 0..3 {
+            let e = t.update(&f);
+            assert_eq!((e.status, e.rect), (TrackStatus::Lost, before));
+        }
+    }
+
+    #[test]
+    fn a_box_that_leaves_the_image_is_lost() {
+        let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let mut t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        t.pos = [-40.0, -40.0];
+        assert_eq!(t.update(&f).status, TrackStatus::Lost);
+    }
+
+    #[test]
+    fn grayscale_input_uses_32_channels_and_needs_no_table() {
+        let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        assert_eq!(t.extractor.channels(), 32);
+        // An RGB frame whose red equals green is grayscale too (spec 4).
+        let rgb: Vec<u8> = img.iter().flat_map(|&v| [v, v, 255 - v]).collect();
+        let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
+        assert_eq!(
+            Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0))
+                .unwrap()
+                .extractor
+                .channels(),
+            32
+        );
+    }
+
+    #[test]
+    fn colour_input_uses_the_built_in_table_unless_the_preset_leaves_it_out() {
+        let rgb: Vec<u8> = (0..100 * 80 * 3).map(|i| (i * 13 % 253) as u8).collect();
+        let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
+        let t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        assert_eq!(t.extractor.channels(), 42);
+        let mut no_cn = params();
+        no_cn.feature_colornames = false;
+        assert_eq!(
+            Tracker::new(&no_cn, &f, rect(40.0, 30.0, 12.0, 10.0))
+                .unwrap()
+                .extractor
+                .channels(),
+            32
+        );
+    }
+
+    #[test]
+    fn a_target_lost_in_a_corner_is_searched_with_the_whole_budget_inside_the_image() {
+        // A textured target in the top-left corner, then a blank scene: the
+        // target is lost where most ring windows fall outside the image.
+        let (w, h) = (320, 240);
+        let scene: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if x < 40 && y < 40 {
+                    ((x * 37 + y * 91) % 251) as u8
+                } else {
+                    128
+                }
+            })
+            .collect();
+        let blank = vec![128u8; w * h];
+        let mut p = params();
+        p.loss_handling = LossHandling::Adapt;
+        let first = Frame::packed(&scene, w, h, PixelFormat::Gray8).unwrap();
+        let mut t = Tracker::new(&p, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
+        // The target's history fills before it vanishes.
+        for _ in 0..p.loss_warmup_frames {
+            t.update(&first);
+        }
+        let blank = Frame::packed(&blank, w, h, PixelFormat::Gray8).unwrap();
+        let estimates: Vec<Estimate> = (0..30).map(|_| t.update(&blank)).collect();
+        let lost: Vec<&Estimate> = estimates
+            .iter()
+            .filter(|e| e.status == TrackStatus::Lost)
+            .collect();
+        assert!(lost.len() >= 20, "{} of 30 frames lost", lost.len());
+        for e in &estimates {
+            assert!(e.searched <= p.redetect_windows, "{e:?}");
+            if e.status != TrackStatus::Lost {
+                assert_eq!(e.searched, 0, "{e:?}");
+            }
+        }
+        // Once the rings reach past the corner's first three windows, every
+        // lost frame evaluates the whole budget inside the image.
+        let late = &lost[lost.len() - 10..];
+        assert!(
+            late.iter().all(|e| e.searched == p.redetect_windows),
+            "{:?}",
+            late.iter().map(|e| e.searched).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn bad_initial_boxes_are_rejected() {
+        let img = vec![100u8; 100 * 80];
+        let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
+        let p = params();
+        let err = |r: Rect| Tracker::new(&p, &f, r).unwrap_err();
+        assert!(matches!(
+            err(rect(f64::NAN, 1.0, 5.0, 5.0)),
+            TrackerError::NotFinite(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, f64::INFINITY, 5.0)),
+            TrackerError::NotFinite(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, 0.5, 5.0)),
+            TrackerError::TooSmall(_)
+        ));
+        assert!(matches!(
+            err(rect(1.0, 1.0, 5.0, -3.0)),
+            TrackerError::TooSmall(_)
+        ));
+        assert!(matches!(
+            err(rect(100.0, 10.0, 5.0, 5.0)),
+            TrackerError::OutsideFrame { .. }
+        ));
+        assert!(matches!(
+            err(rect(-10.0, 10.0, 5.0, 5.0)),
+            TrackerError::OutsideFrame { .. }
+        ));
+        // Partly outside is fine, and so are tiny and very elongated boxes (spec 14).
+        for r in [
+            rect(-2.0, -2.0, 5.0, 5.0),
+            rect(10.0, 10.0, 1.0, 1.0),
+            rect(5.0, 40.0, 90.0, 1.0),
+        ] {
+            let mut t = Tracker::new(&p, &f, r).unwrap();
+            assert!(t.update(&f).rect.is_finite(), "{r:?}");
+        }
+    }
+}

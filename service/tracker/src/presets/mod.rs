@@ -1,0 +1,329 @@
+//! Named parameter presets, stored as TOML data beside this file.
+//!
+//! A preset file may start from another (`base = "NAME"`) and override
+//! fields. `--set key=value` overrides work on the same tables, so every
+//! field of [`Params`] can be changed without recompiling.
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use thiserror::Error;
+use toml::{Table, Value};
+
+use crate::Params;
+
+/// The built-in presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Preset {
+    /// The authors' final code, to the bit (the default: it measures best
+    /// out of fold, docs/loss-detection.md).
+    #[default]
+    IbriReference,
+    /// `ibri-reference` that learns less while uncertain and searches for a
+    /// lost target.
+    IbriRedetect,
+    /// `ibri-redetect` with finer scale and aspect-ratio estimation.
+    IbriShape,
+    /// The paper's equations where the code departs from them.
+    Ibri,
+    /// `ibri` without the disruptor-aware bucketing.
+    IbriNoDa,
+    /// ARCF-HC: a single-frame history, no bucketing.
+    Arcf,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 6] = [
+        Preset::IbriReference,
+        Preset::IbriRedetect,
+        Preset::IbriShape,
+        Preset::Ibri,
+        Preset::IbriNoDa,
+        Preset::Arcf,
+    ];
+
+    /// The preset's name, as the CLI, the control messages and preset
+    /// files' `base` spell it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Preset::IbriReference => "ibri-reference",
+            Preset::IbriRedetect => "ibri-redetect",
+            Preset::IbriShape => "ibri-shape",
+            Preset::Ibri => "ibri",
+            Preset::IbriNoDa => "ibri-no-da",
+            Preset::Arcf => "arcf",
+        }
+    }
+
+    fn toml(self) -> &'static str {
+        match self {
+            Preset::IbriReference => include_str!("ibri-reference.toml"),
+            Preset::IbriRedetect => include_str!("ibri-redetect.toml"),
+            Preset::IbriShape => include_str!("ibri-shape.toml"),
+            Preset::Ibri => include_str!("ibri.toml"),
+            Preset::IbriNoDa => include_str!("ibri-no-da.toml"),
+            Preset::Arcf => include_str!("arcf.toml"),
+        }
+    }
+
+    /// The preset's parameters.
+    pub fn params(self) -> Params {
+        self.builder()
+            .build()
+            .expect("built-in presets are valid (tested)")
+    }
+
+    /// The preset's parameters with overrides, checked when built.
+    pub fn builder(self) -> ParamsBuilder {
+        ParamsBuilder {
+            preset: self,
+            overrides: Vec::new(),
+        }
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = PresetError;
+
+    fn from_str(name: &str) -> Result<Preset, PresetError> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| unknown(name))
+    }
+}
+
+impl Default for Params {
+    fn default() -> Params {
+        Preset::default().params()
+    }
+}
+
+/// Overrides on a preset, by parameter name:
+///
+/// ```
+/// use ibri_tracker::presets::Preset;
+///
+/// let params = Preset::Ibri
+///     .builder()
+///     .set("learning_rate", 0.02)
+///     .set("bucketing", false)
+///     .build()
+///     .unwrap();
+/// assert!(!params.bucketing);
+/// ```
+#[derive(Debug, Clone)]
+pub struct ParamsBuilder {
+    preset: Preset,
+    overrides: Vec<String>,
+}
+
+impl ParamsBuilder {
+    /// Sets parameter `key` (a field of [`Params`]) to `value`, written as
+    /// in a preset file (numbers, booleans, names such as `adapt`).
+    pub fn set(mut self, key: &str, value: impl fmt::Display) -> ParamsBuilder {
+        self.overrides.push(format!("{key}={value}"));
+        self
+    }
+
+    /// The parameters, or which override is wrong and why.
+    pub fn build(self) -> Result<Params, PresetError> {
+        load(self.preset.name(), &self.overrides)
+    }
+}
+
+fn unknown(name: &str) -> PresetError {
+    PresetError::Unknown {
+        name: name.into(),
+        known: Preset::ALL.map(Preset::name).join(", "),
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum PresetError {
+    #[error("unknown preset '{name}' (built-in: {known}; or a path to a .toml file)")]
+    Unknown { name: String, known: String },
+    #[error("cannot read preset file {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("preset {name}: {source}")]
+    Toml {
+        name: String,
+        source: toml::de::Error,
+    },
+    #[error("preset {0}: 'base' must be a preset name")]
+    BadBase(String),
+    #[error("preset {0}: its bases form a cycle")]
+    Cycle(String),
+    #[error("--set {0}: expected key=value")]
+    SetSyntax(String),
+    #[error("--set {key}: unknown parameter (known: {known})")]
+    SetUnknown { key: String, known: String },
+    #[error("invalid parameters: {0}")]
+    Invalid(String),
+}
+
+/// Loads a preset by built-in name or from a `.toml` path, applies
+/// `key=value` overrides and validates the result.
+pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
+    let mut table = resolve(name, 0)?;
+    let known: Vec<String> = table.keys().cloned().collect();
+    for o in overrides {
+        let (key, value) = o
+            .split_once('=')
+            .ok_or_else(|| PresetError::SetSyntax(o.clone()))?;
+        let key = key.trim();
+        if !table.contains_key(key) {
+            return Err(PresetError::SetUnknown {
+                key: key.into(),
+                known: known.join(", "),
+            });
+        }
+        table.insert(key.into(), parse_value(value.trim()));
+    }
+    let params: Params = Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| PresetError::Invalid(e.to_string()))?;
+    params
+        .validate()
+        .map_err(|e| PresetError::Invalid(e.to_string()))?;
+    Ok(params)
+}
+
+/// A value as TOML (numbers, booleans, quoted strings), else a bare string.
+fn parse_value(text: &str) -> Value {
+    let doc = format!("v = {text}");
+    match doc.parse::<Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or_else(|| Value::String(text.into())),
+        Err(_) => Value::String(text.into()),
+    }
+}
+
+fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
+    if depth > Preset::ALL.len() {
+        return Err(PresetError::Cycle(name.into()));
+    }
+    let text = match Preset::from_str(name) {
+        Ok(preset) => preset.toml().to_string(),
+        Err(_) if name.ends_with(".toml") => {
+            std::fs::read_to_string(Path::new(name)).map_err(|source| PresetError::Read {
+                path: name.into(),
+                source,
+            })?
+        }
+        Err(e) => return Err(e),
+    };
+    let mut table: Table = text.parse().map_err(|source| PresetError::Toml {
+        name: name.into(),
+        source,
+    })?;
+    match table.remove("base") {
+        None => Ok(table),
+        Some(Value::String(base)) => {
+            let mut merged = resolve(&base, depth + 1)?;
+            merged.extend(table);
+            Ok(merged)
+        }
+        Some(_) => Err(PresetError::BadBase(name.into())),
+    }
+}
+
+/// The fully resolved preset as TOML text (for `ibri presets`).
+pub fn to_toml(params: &Params) -> String {
+    toml::to_string(params).expect("parameters serialise")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{HistoryShift, HistoryTerm};
+
+    #[test]
+    fn every_builtin_loads_and_validates() {
+        for preset in Preset::ALL {
+            let params = load(preset.name(), &[]).unwrap_or_else(|e| panic!("{preset}: {e}"));
+            assert_eq!(preset.params(), params);
+            assert_eq!(preset.name().parse::<Preset>().unwrap(), preset);
+        }
+        assert_eq!(Params::default(), Preset::IbriReference.params());
+    }
+
+    #[test]
+    fn presets_differ_exactly_where_the_algorithm_document_says() {
+        let reference = load("ibri-reference", &[]).unwrap();
+        let paper = load("ibri", &[]).unwrap();
+        assert_eq!(paper.history_term, HistoryTerm::Spectrum);
+        assert_eq!(paper.history_shift, HistoryShift::ToPeak);
+        let back = Params {
+            history_term: HistoryTerm::Spatial,
+            history_shift: HistoryShift::Accumulate,
+            ..paper.clone()
+        };
+        assert_eq!(back, reference);
+        let no_da = load("ibri-no-da", &[]).unwrap();
+        assert_eq!(
+            Params {
+                bucketing: true,
+                ..no_da
+            },
+            paper
+        );
+        let arcf = load("arcf", &[]).unwrap();
+        assert_eq!(
+            (arcf.history_length, arcf.admm_lambda, arcf.bucketing),
+            (1, 0.01, false)
+        );
+    }
+
+    #[test]
+    fn overrides_apply_and_bad_ones_are_named() {
+        let p = load(
+            "ibri",
+            &["admm_lambda=2.5".into(), "bucketing=false".into()],
+        )
+        .unwrap();
+        assert_eq!((p.admm_lambda, p.bucketing), (2.5, false));
+        let p = load("ibri", &["history_term=spatial".into()]).unwrap();
+        assert_eq!(p.history_term, HistoryTerm::Spatial);
+        assert!(matches!(
+            load("ibri", &["nope=1".into()]),
+            Err(PresetError::SetUnknown { .. })
+        ));
+        assert!(matches!(
+            load("ibri", &["admm_lambda".into()]),
+            Err(PresetError::SetSyntax(_))
+        ));
+        assert!(matches!(
+            load("ibri", &["admm_lambda=x".into()]),
+            Err(PresetError::Invalid(_))
+        ));
+        assert!(matches!(
+            load("ibri", &["scale_step=0.5".into()]),
+            Err(PresetError::Invalid(_))
+        ));
+        assert!(matches!(
+            load("nope", &[]),
+            Err(PresetError::Unknown { .. })
+        ));
+    }
+
+    #[test]
+    fn printed_preset_loads_back_identically() {
+        let p = load("arcf", &[]).unwrap();
+        let dir = std::env::temp_dir().join(format!("ibri-preset-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("mine.toml");
+        std::fs::write(&file, to_toml(&p)).unwrap();
+        assert_eq!(load(file.to_str().unwrap(), &[]).unwrap(), p);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
