@@ -26,8 +26,9 @@ pub struct ReplayOptions {
     pub no_wait: bool,
     /// How long to wait for readers, targets and updates.
     pub timeout: Duration,
-    /// Replay the sequence in a loop for this long (its frames decoded
-    /// once, up front), instead of once.
+    /// Replay the sequence for this long (its frames decoded once, up
+    /// front), forwards then backwards (see [`looped_frame`]), instead of
+    /// once.
     pub duration: Option<Duration>,
 }
 
@@ -58,6 +59,18 @@ fn wait_until(
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(())
+}
+
+/// The frame (0-based) a looped replay of `frames` frames publishes as its
+/// `k`-th: forwards, then backwards, and so on, so that the target moves on
+/// smoothly instead of jumping back to its start at each turn.
+pub fn looped_frame(k: usize, frames: usize) -> usize {
+    if frames < 2 {
+        return 0;
+    }
+    let period = 2 * (frames - 1);
+    let at = k % period;
+    at.min(period - at)
 }
 
 fn sleep_until(t: Instant) {
@@ -135,7 +148,7 @@ pub fn replay(
         sleep_until(due.checked_sub(period / 2).unwrap_or(due));
         let img = match opts.duration {
             Some(d) if start.elapsed() >= d => break,
-            Some(_) => std::borrow::Cow::Borrowed(&looped[k % looped.len()]),
+            Some(_) => std::borrow::Cow::Borrowed(&looped[looped_frame(k, looped.len())]),
             None if k == 0 => std::borrow::Cow::Borrowed(&first),
             None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
         };
@@ -169,4 +182,19 @@ pub fn replay(
         }
     }
     Ok(published)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loop_turns_back_at_each_end_without_a_jump() {
+        let order: Vec<usize> = (0..10).map(|k| looped_frame(k, 4)).collect();
+        assert_eq!(order, [0, 1, 2, 3, 2, 1, 0, 1, 2, 3]);
+        assert_eq!(looped_frame(7, 1), 0);
+        for k in 0..100 {
+            assert!(looped_frame(k, 5).abs_diff(looped_frame(k + 1, 5)) == 1);
+        }
+    }
 }

@@ -40,6 +40,10 @@ pub struct SynthConfig {
     pub occlusion: Option<(usize, usize)>,
     /// A look-alike vehicle in the next lane.
     pub distractor: bool,
+    /// How much of the whole path (half the frame width across, a sine
+    /// wave up and down) the scene covers: 1 = all of it; less = the same
+    /// path's start, so the target moves slower per frame.
+    pub span: f64,
     /// Three-channel RGB frames (the gray scene in every channel) instead
     /// of gray ones: a colour camera's bytes per frame.
     pub rgb: bool,
@@ -57,6 +61,7 @@ impl Default for SynthConfig {
             aspect_change: 1.0,
             occlusion: None,
             distractor: true,
+            span: 1.0,
             rgb: false,
         }
     }
@@ -150,7 +155,7 @@ pub fn render(cfg: &SynthConfig) -> Scene {
     let sign_y = path_y(0.34);
     // The target's centre and size in world coordinates in frame k.
     let world_box = |k: usize| {
-        let t = k as f64 / (n.max(2) - 1) as f64;
+        let t = cfg.span * k as f64 / (n.max(2) - 1) as f64;
         let scale = 1.0 + (cfg.growth - 1.0) * t;
         let aspect = 1.0 + (cfg.aspect_change - 1.0) * t;
         let (w, h) = (
@@ -184,7 +189,7 @@ pub fn render(cfg: &SynthConfig) -> Scene {
     let mut frames = Vec::with_capacity(n);
     let mut truth = Vec::with_capacity(n);
     for k in 0..n {
-        let t = k as f64 / (n.max(2) - 1) as f64;
+        let t = cfg.span * k as f64 / (n.max(2) - 1) as f64;
         // Camera drift (integer, in world pixels).
         let cam = (
             (margin as f64 + 30.0 * (2.0 * t * std::f64::consts::TAU / 3.0 + phase).sin()).round()

@@ -191,11 +191,12 @@ pub fn wait_for_daemon(instance: &Instance, timeout: Duration) {
 
 /// Writes an `ibri synth` scene of `frames` frames into `dir/name`.
 pub fn synth(dir: &std::path::Path, name: &str, frames: usize, seed: u64) -> PathBuf {
-    synth_sized(dir, name, frames, seed, None, false).expect("ibri synth")
+    synth_sized(dir, name, frames, seed, None, false, 1.0).expect("ibri synth")
 }
 
-/// [`synth`] at a chosen frame size (width, height), in RGB or gray, as
-/// an error on failure.
+/// [`synth`] at a chosen frame size (width, height), in RGB or gray,
+/// covering `span` of the scene's path (`ibri synth --span`), as an error on
+/// failure.
 pub fn synth_sized(
     dir: &std::path::Path,
     name: &str,
@@ -203,6 +204,7 @@ pub fn synth_sized(
     seed: u64,
     size: Option<(usize, usize)>,
     rgb: bool,
+    span: f64,
 ) -> anyhow::Result<PathBuf> {
     let seq = dir.join(name);
     let mut cmd = Command::new(ibri_bin());
@@ -215,6 +217,7 @@ pub fn synth_sized(
     if rgb {
         cmd.arg("--rgb");
     }
+    cmd.args(["--span", &span.to_string()]);
     let ok = cmd
         .stdout(Stdio::null())
         .status()

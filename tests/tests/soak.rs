@@ -4,7 +4,7 @@
 use std::process::Command;
 
 #[test]
-fn a_short_soak_accounts_for_every_frame_and_passes_its_checks() {
+fn a_short_soak_accounts_for_every_frame_keeps_its_targets_and_passes_its_checks() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("soak.json");
     let plot = dir.path().join("soak.png");
@@ -37,6 +37,12 @@ fn a_short_soak_accounts_for_every_frame_and_passes_its_checks() {
         assert!((590..=610).contains(&p), "published {p}");
         assert_eq!(done + skipped, p);
         assert!(done > 0);
+        // The scene plays back and forth: its target stays on its object.
+        let status = |name: &str| t["statuses"][name].as_u64().unwrap_or(0);
+        let framed = status("tracking") + status("uncertain") + status("lost");
+        assert_eq!(framed, t["updates_received"].as_u64().unwrap());
+        assert!(status("tracking") as f64 >= 0.95 * framed as f64, "{t}");
+        assert!(t["precision"].as_f64().unwrap() >= 0.9, "{t}");
     }
     assert!(report["latency"]["end-to-end"]["p99_us"].as_u64().unwrap() > 0);
     assert!(report["timeline"].as_array().unwrap().len() >= 8);

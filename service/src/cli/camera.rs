@@ -33,8 +33,9 @@ pub(crate) struct CameraArgs {
     /// Seconds to wait for readers, targets and updates.
     #[arg(long, default_value_t = 30.0)]
     timeout: f64,
-    /// Replay the sequence in a loop for this many seconds instead of once
-    /// (its frames are decoded once, up front).
+    /// Replay the sequence for this many seconds instead of once, forwards
+    /// then backwards so the target never jumps (its frames are decoded
+    /// once, up front).
     #[arg(long)]
     duration: Option<f64>,
 }

@@ -61,6 +61,10 @@ pub(crate) struct SynthArgs {
     /// Leave out the look-alike vehicle in the next lane.
     #[arg(long)]
     no_distractor: bool,
+    /// The part of the whole path the scene covers (0 to 1; less moves the
+    /// target slower per frame).
+    #[arg(long, default_value_t = SynthConfig::default().span)]
+    span: f64,
 }
 
 fn parse_occlusion(s: &str) -> Result<(usize, usize), String> {
@@ -76,11 +80,13 @@ pub(crate) fn run(a: SynthArgs) -> anyhow::Result<()> {
         a.growth > 0.0 && a.aspect_change > 0.0,
         "--growth and --aspect-change must be positive"
     );
+    anyhow::ensure!(a.span > 0.0 && a.span <= 1.0, "--span must lie in (0, 1]");
     let cfg = SynthConfig {
         growth: a.growth,
         aspect_change: a.aspect_change,
         occlusion: a.occlusion,
         distractor: !a.no_distractor,
+        span: a.span,
         ..a.scene.config()?
     };
     synth::write(&a.dir, &cfg)?;

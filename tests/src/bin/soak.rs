@@ -1,10 +1,14 @@
 //! `ibri-soak`: the service under sustained load. N cameras x M targets,
-//! each camera looping a synthetic scene at a frame rate and size, for a
-//! duration; then latency histograms per stage and end to end, frame
-//! accounting per target, the daemon's CPU use and memory, as text, JSON
-//! and a PNG timeline. It checks itself and exits non-zero when a frame is
-//! unaccounted for, when p99 grows over the run beyond `--max-p99-growth`,
-//! or when the daemon's memory grows beyond `--max-rss-growth-mib`.
+//! each camera playing a synthetic scene forwards and backwards (the target
+//! never jumps) at a frame rate and size, for a duration; then latency
+//! histograms per stage and end to end, frame accounting, status counts and
+//! precision against the scene's truth per target, the daemon's CPU use and
+//! memory, as text, JSON and a PNG timeline. It checks itself and exits
+//! non-zero when a frame is unaccounted for, when a target is tracking in
+//! fewer than `--min-tracking` of its frames or its precision is below
+//! `--min-precision`, when p99 grows over the run beyond
+//! `--max-p99-growth`, or when the daemon's memory grows beyond
+//! `--max-rss-growth-mib`.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -16,9 +20,11 @@ use clap::Parser;
 use hdrhistogram::Histogram;
 use ibri_client::Connection;
 use ibri_dataset::Sequence;
-use ibri_proto::{Instance, PixelFormat, TargetId};
+use ibri_proto::{Instance, PixelFormat, TargetId, TrackStatus, TrackUpdate};
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
+use ibri_service::eval::{centre_error, PRECISION_THRESHOLD};
 use ibri_service::follow::latency::{Latency, STAGES};
+use ibri_service::replay::looped_frame;
 use ibri_tests::{
     cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
 };
@@ -65,6 +71,13 @@ struct Args {
     /// the first window (MiB).
     #[arg(long, default_value_t = 64.0)]
     max_rss_growth_mib: f64,
+    /// Fail if a target is tracking in fewer of its frames than this.
+    #[arg(long, default_value_t = 0.95)]
+    min_tracking: f64,
+    /// Fail if a target's precision (centre within 20 px of the scene's
+    /// truth) is below this.
+    #[arg(long, default_value_t = 0.9)]
+    min_precision: f64,
     /// Write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -89,6 +102,46 @@ struct TargetReport {
     processed: u64,
     skipped: u64,
     updates_received: u64,
+    /// Updates per status name.
+    statuses: BTreeMap<String, u64>,
+    /// Of the updates carrying a frame, the fraction reporting tracking.
+    tracking_fraction: f64,
+    /// Of the updates carrying a frame, the fraction whose centre lies
+    /// within 20 px of the scene's truth.
+    precision: f64,
+}
+
+/// What one target's updates said.
+#[derive(Debug, Default)]
+struct Seen {
+    statuses: BTreeMap<&'static str, u64>,
+    frames: u64,
+    tracking: u64,
+    within: u64,
+}
+
+impl Seen {
+    fn record(&mut self, u: &TrackUpdate, scene: &Sequence) {
+        let status = u.status();
+        *self.statuses.entry(status.name()).or_default() += 1;
+        if !status.carries_frame() {
+            return;
+        }
+        self.frames += 1;
+        self.tracking += (status == TrackStatus::Tracking) as u64;
+        // Frame sequence numbers count from 1 in publishing order.
+        let k = looped_frame(
+            u.frame_sequence.saturating_sub(1) as usize,
+            scene.frames.len(),
+        );
+        if let Some(truth) = scene.groundtruth[k] {
+            self.within += (centre_error(&truth, &u.rect) <= PRECISION_THRESHOLD) as u64;
+        }
+    }
+
+    fn fraction(&self, n: u64) -> f64 {
+        n as f64 / self.frames.max(1) as f64
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -132,11 +185,20 @@ fn quantiles(h: &Histogram<u64>) -> Quantiles {
 /// large frame sizes so that they stay within 256 MiB. A camera holds a few
 /// frame buffers, not gigabytes (60 RGB 4K frames would be 1.5 GB per
 /// camera), and streaming frames out of a large store loads the machine
-/// the service is measured on (README "Measured latency").
+/// the service is measured on (docs/performance.md).
 fn scene_frames(width: u32, height: u32, format: PixelFormat) -> usize {
     const SCENE_BYTES: usize = 256 << 20;
     let frame = width as usize * height as usize * format.bytes_per_pixel();
     (SCENE_BYTES / frame.max(1)).clamp(8, 60)
+}
+
+/// How much of the synthetic path a scene covers, so that its target moves
+/// as many pixels per frame as in the 60-frame, 640-wide scene whatever the
+/// frame size and count (the whole path at 1080p in 43 frames would be 23 px
+/// a frame for a 24 x 14 px vehicle, more than the tracker's search area
+/// allows).
+fn scene_span(frames: usize, width: u32) -> f64 {
+    ((frames.max(2) - 1) as f64 / 59.0 * 640.0 / width as f64).min(1.0)
 }
 
 fn mib(kib: u64) -> f64 {
@@ -168,7 +230,15 @@ fn main() -> anyhow::Result<()> {
     for k in 0..a.cameras {
         let name = format!("cam{k}");
         let size = Some((a.width as usize, a.height as usize));
-        let seq = synth_sized(dir.path(), &name, scene_frames, k as u64 + 1, size, !a.gray)?;
+        let seq = synth_sized(
+            dir.path(),
+            &name,
+            scene_frames,
+            k as u64 + 1,
+            size,
+            !a.gray,
+            scene_span(scene_frames, a.width),
+        )?;
         scenes.push(Sequence::open(&seq)?);
     }
 
@@ -199,29 +269,43 @@ fn main() -> anyhow::Result<()> {
             ])
             .args(["--name", &format!("cam{k}"), "--fps", &a.fps.to_string()])
             .args(["--duration", &a.duration.to_string()])
-            .arg("--no-wait")
+            // The first frame waits for every target, so that all start on
+            // it, with its box.
+            .args(["--wait-targets", &a.targets.to_string()])
             .stdin(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .context("spawning a camera")?;
         cameras.push(child);
     }
-    let mut client = connection.control()?.with_timeout(Duration::from_secs(20));
+    // Each start returns once its camera's first frame came, and the camera
+    // publishes it once all its targets are registered: start them at once.
+    let starts: Vec<_> = scenes
+        .iter()
+        .enumerate()
+        .flat_map(|(k, scene)| (0..a.targets).map(move |_| (k, scene.initial_box())))
+        .map(|(k, rect)| {
+            let instance = instance.clone();
+            std::thread::spawn(move || {
+                let mut control =
+                    ibri_tests::control(&instance).with_timeout(Duration::from_secs(20));
+                (
+                    k,
+                    start_target(&mut control, &format!("cam{k}"), rect, None, None),
+                )
+            })
+        })
+        .collect();
     let mut camera_of: BTreeMap<TargetId, usize> = BTreeMap::new();
-    for (k, scene) in scenes.iter().enumerate() {
-        for _ in 0..a.targets {
-            let id = start_target(
-                &mut client,
-                &format!("cam{k}"),
-                scene.initial_box(),
-                None,
-                None,
-            );
-            camera_of.insert(id, k);
-        }
+    for start in starts {
+        let (k, id) = start
+            .join()
+            .map_err(|_| anyhow::anyhow!("a start failed"))?;
+        camera_of.insert(id, k);
     }
+    let mut client = connection.control()?;
     println!(
-        "soak: {} camera(s) x {} target(s), {}x{} {} at {} fps for {} s, a {}-frame scene looped (instance {})",
+        "soak: {} camera(s) x {} target(s), {}x{} {} at {} fps for {} s, a {}-frame scene played back and forth (instance {})",
         a.cameras,
         a.targets,
         a.width,
@@ -234,7 +318,7 @@ fn main() -> anyhow::Result<()> {
     );
 
     let mut latency = Latency::default();
-    let mut received: BTreeMap<TargetId, u64> = BTreeMap::new();
+    let mut seen: BTreeMap<TargetId, Seen> = BTreeMap::new();
     let mut timeline = Vec::new();
     let mut window = Histogram::<u64>::new(3).expect("valid precision");
     let start = Instant::now();
@@ -246,11 +330,12 @@ fn main() -> anyhow::Result<()> {
     let mut drain_until: Option<Instant> = None;
     loop {
         if let Some(u) = updates.next_timeout(Duration::from_millis(20))? {
-            if camera_of.contains_key(&u.target) && u.status().carries_frame() {
-                latency.record(&u);
-                let e2e = Latency::stages(&u)[0] / 1000;
-                let _ = window.record(e2e);
-                *received.entry(u.target).or_default() += 1;
+            if let Some(&k) = camera_of.get(&u.target) {
+                seen.entry(u.target).or_default().record(&u, &scenes[k]);
+                if u.status().carries_frame() {
+                    latency.record(&u);
+                    let _ = window.record(Latency::stages(&u)[0] / 1000);
+                }
             }
         }
         if start.elapsed() >= next_tick {
@@ -305,13 +390,35 @@ fn main() -> anyhow::Result<()> {
         let Some(&k) = camera_of.get(&info.target) else {
             continue;
         };
+        let got = seen.remove(&info.target).unwrap_or_default();
         let r = TargetReport {
             camera: info.camera.clone(),
             published: published[k],
             processed: info.frames_processed,
             skipped: info.frames_skipped,
-            updates_received: received.get(&info.target).copied().unwrap_or(0),
+            updates_received: got.frames,
+            statuses: got
+                .statuses
+                .iter()
+                .map(|(s, n)| (s.to_string(), *n))
+                .collect(),
+            tracking_fraction: got.fraction(got.tracking),
+            precision: got.fraction(got.within),
         };
+        if r.tracking_fraction < a.min_tracking {
+            failures.push(format!(
+                "target {}: tracking in {:.1} % of its frames (at least {:.1} % wanted)",
+                info.target,
+                100.0 * r.tracking_fraction,
+                100.0 * a.min_tracking
+            ));
+        }
+        if r.precision < a.min_precision {
+            failures.push(format!(
+                "target {}: precision {:.3} against the scene's truth (at least {} wanted)",
+                info.target, r.precision, a.min_precision
+            ));
+        }
         if r.processed + r.skipped != r.published {
             failures.push(format!(
                 "target {}: published {} != processed {} + skipped {}",
@@ -417,11 +524,21 @@ fn print_report(r: &Report) {
             q.p50_us, q.p90_us, q.p99_us, q.p999_us, q.max_us
         );
     }
-    println!("target   camera   published processed  skipped  received");
+    println!(
+        "target   camera   published processed  skipped  received  tracking precision  statuses"
+    );
     for (id, t) in &r.targets {
+        let statuses: Vec<String> = t.statuses.iter().map(|(s, n)| format!("{s} {n}")).collect();
         println!(
-            "  {id:<6} {:<8} {:>9} {:>9} {:>8} {:>9}",
-            t.camera, t.published, t.processed, t.skipped, t.updates_received
+            "  {id:<6} {:<8} {:>9} {:>9} {:>8} {:>9} {:>8.1}% {:>9.3}  {}",
+            t.camera,
+            t.published,
+            t.processed,
+            t.skipped,
+            t.updates_received,
+            100.0 * t.tracking_fraction,
+            t.precision,
+            statuses.join(", ")
         );
     }
     let m = &r.daemon_memory;
