@@ -50,7 +50,7 @@ impl Crop {
 }
 
 /// ADMM state and buffers, sized once per tracker. The iterations run on
-/// [`Planes`]; the inputs and the filter are interleaved like every other
+/// `Planes`; the inputs and the filter are interleaved like every other
 /// spectrum of the tracker.
 ///
 /// The iterations of spec 8.4 are rewritten so that no spectrum but the
