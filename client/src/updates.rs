@@ -79,12 +79,20 @@ impl Updates {
 
     /// The next queued update, if any.
     pub fn try_next(&mut self) -> Result<Option<TrackUpdate>, ClientError> {
-        // Events first, samples second: an update published after the
-        // samples were read leaves its event pending, so neither a wait
-        // here nor a caller's wait set sleeps through it.
+        if let Some(u) = self.receive()? {
+            return Ok(Some(u));
+        }
+        // None queued: consume the events, then look once more. An update
+        // published after that look leaves its event pending, so neither a
+        // wait here nor a caller's wait set sleeps through it.
         self.listener
             .try_wait(|_| {})
             .map_err(|e| ClientError::Transport(format!("track listener: {e:?}")))?;
+        self.receive()
+    }
+
+    /// The next queued update of the filter's target, if any.
+    fn receive(&mut self) -> Result<Option<TrackUpdate>, ClientError> {
         loop {
             let sample = self
                 .subscriber

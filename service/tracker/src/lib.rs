@@ -603,24 +603,20 @@ impl Tracker {
                 None => found.pos = predicted,
             }
         }
-        if !(found.peak.is_finite() && found.pos.iter().all(|v| v.is_finite())) {
-            // The numbers went bad (a degenerate frame or model): nothing is
-            // learnt and the box stays where it was.
-            return Estimate {
-                rect: self.rect(),
-                status: TrackStatus::Lost,
-                peak: found.peak as f32,
-                confidence: 0.0,
-                scale: self.csf / self.initial_csf,
-                searched,
-                times,
-            };
+        // Numbers gone bad (a degenerate frame or model): nothing is learnt
+        // and the box stays where it was.
+        let finite = found.peak.is_finite() && found.pos.iter().all(|v| v.is_finite());
+        if finite {
+            self.pos = found.pos;
+            self.watch.record(&self.params, status, from, &found);
+        } else {
+            status = TrackStatus::Lost;
+            found.psr = 0.0;
         }
-        self.pos = found.pos;
-        self.watch.record(&self.params, status, from, &found);
         // Not learnt with `adapt`: lost frames, and the frame a lost target
         // is found again on (its sample may be a near miss).
         let learning = match adapt {
+            _ if !finite => 0.0,
             false => 1.0,
             true if was_lost => 0.0,
             true => Watch::learning(&self.params, status),

@@ -103,7 +103,7 @@ struct TargetReport {
     skipped: u64,
     updates_received: u64,
     /// Updates per status name.
-    statuses: BTreeMap<String, u64>,
+    statuses: BTreeMap<&'static str, u64>,
     /// Of the updates carrying a frame, the fraction reporting tracking.
     tracking_fraction: f64,
     /// Of the updates carrying a frame, the fraction whose centre lies
@@ -397,13 +397,9 @@ fn main() -> anyhow::Result<()> {
             processed: info.frames_processed,
             skipped: info.frames_skipped,
             updates_received: got.frames,
-            statuses: got
-                .statuses
-                .iter()
-                .map(|(s, n)| (s.to_string(), *n))
-                .collect(),
             tracking_fraction: got.fraction(got.tracking),
             precision: got.fraction(got.within),
+            statuses: got.statuses,
         };
         if r.tracking_fraction < a.min_tracking {
             failures.push(format!(
