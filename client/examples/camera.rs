@@ -33,7 +33,7 @@ fn main() -> anyhow::Result<()> {
         // The pixels go straight into shared memory: no intermediate copy.
         let mut loan = camera.loan(img.width as u32, img.height as u32, row as u32, img.format)?;
         loan.write_rows(&img.data, row)?;
-        let sequence = loan.publish(capture_ns)?;
+        let sequence = camera.publish(loan, capture_ns)?;
         println!(
             "published frame {sequence} ({} readers)",
             camera.subscribers()

@@ -30,11 +30,14 @@ impl std::fmt::Debug for Camera {
     }
 }
 
-/// A frame buffer loaned from shared memory. Write the pixels with
-/// [`FrameLoan::write_rows`] (or through [`FrameLoan::pixels_mut`], then
-/// [`FrameLoan::assume_written`]), then [`FrameLoan::publish`].
-pub struct FrameLoan<'c> {
-    camera: &'c mut Camera,
+/// A frame buffer loaned from a camera's shared memory. Write the pixels
+/// with [`FrameLoan::write_rows`] (or through [`FrameLoan::pixels_mut`],
+/// then [`FrameLoan::assume_written`]), then hand it to
+/// [`Camera::publish`]. The loan owns its buffer, so a binding can keep it
+/// beside its camera; a camera holds one loan at a time.
+pub struct FrameLoan {
+    /// The camera that loaned it: only that one publishes it.
+    camera: CameraName,
     sample: SampleMutUninit<ipc::Service, [MaybeUninit<u8>], FrameHeader>,
     header: FrameHeader,
     /// Bytes of pixels in a row.
@@ -42,7 +45,7 @@ pub struct FrameLoan<'c> {
     written: bool,
 }
 
-impl std::fmt::Debug for FrameLoan<'_> {
+impl std::fmt::Debug for FrameLoan {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FrameLoan")
             .field("header", &self.header)
@@ -106,7 +109,7 @@ impl Camera {
         height: u32,
         stride: u32,
         format: PixelFormat,
-    ) -> Result<FrameLoan<'_>, ClientError> {
+    ) -> Result<FrameLoan, ClientError> {
         let row = width as u64 * format.bytes_per_pixel() as u64;
         if width == 0 || height == 0 || (stride as u64) < row {
             return Err(ClientError::Frame(format!(
@@ -126,7 +129,7 @@ impl Camera {
             ..FrameHeader::default()
         };
         Ok(FrameLoan {
-            camera: self,
+            camera: self.name.clone(),
             sample,
             header,
             row: row as usize,
@@ -135,7 +138,7 @@ impl Camera {
     }
 
     /// Loans a buffer and copies a frame held elsewhere into it, once;
-    /// [`FrameLoan::publish`] then hands it over. Copying ahead of the
+    /// [`Camera::publish`] then hands it over. Copying ahead of the
     /// frame's due time keeps the copy away from the moment its readers
     /// wake (see `ibri camera`).
     pub fn loan_copy(
@@ -145,10 +148,51 @@ impl Camera {
         height: u32,
         stride: u32,
         format: PixelFormat,
-    ) -> Result<FrameLoan<'_>, ClientError> {
+    ) -> Result<FrameLoan, ClientError> {
         let mut loan = self.loan(width, height, stride, format)?;
         loan.write_rows(pixels, stride as usize)?;
         Ok(loan)
+    }
+
+    /// Publishes a loan of this camera's with its capture time
+    /// (CLOCK_MONOTONIC ns) and wakes the readers; returns the frame's
+    /// sequence number. A loan whose bytes were not written, or that
+    /// another camera loaned, is refused (and returned to its pool).
+    pub fn publish(&mut self, loan: FrameLoan, capture_ns: u64) -> Result<u64, ClientError> {
+        let FrameLoan {
+            camera,
+            sample,
+            mut header,
+            written,
+            ..
+        } = loan;
+        if camera != self.name {
+            return Err(ClientError::Frame(format!(
+                "a frame loaned by {camera} published on {}",
+                self.name
+            )));
+        }
+        if !written {
+            return Err(ClientError::Frame(format!(
+                "frame on {} published before its pixels were written",
+                self.name
+            )));
+        }
+        self.sequence += 1;
+        header.sequence = self.sequence;
+        header.capture_ns = capture_ns;
+        // SAFETY: `written` is set only once every payload byte was written
+        // (`write_rows`) or the caller vouched for it (`assume_written`).
+        let mut sample = unsafe { sample.assume_init() };
+        header.publish_ns = clock::monotonic_ns();
+        *sample.user_header_mut() = header;
+        sample
+            .send()
+            .map_err(|e| ClientError::Transport(format!("sending on {}: {e:?}", self.name)))?;
+        self.notifier
+            .notify()
+            .map_err(|e| ClientError::Transport(format!("notifying on {}: {e:?}", self.name)))?;
+        Ok(header.sequence)
     }
 }
 
@@ -202,7 +246,7 @@ fn copy_cached(dst: &mut [MaybeUninit<u8>], src: &[u8]) {
     }
 }
 
-impl FrameLoan<'_> {
+impl FrameLoan {
     /// Copies the frame's rows from `pixels`, whose rows lie `stride` bytes
     /// apart (the loan's own stride or any other at least a row long); the
     /// loan's padding bytes between rows are zeroed.
@@ -248,41 +292,6 @@ impl FrameLoan<'_> {
     pub unsafe fn assume_written(&mut self) {
         self.written = true;
     }
-
-    /// Publishes the frame with its capture time (CLOCK_MONOTONIC ns) and
-    /// wakes the readers; returns its sequence number. A loan whose bytes
-    /// were not written is refused (and returned to the pool).
-    pub fn publish(self, capture_ns: u64) -> Result<u64, ClientError> {
-        let FrameLoan {
-            camera,
-            sample,
-            mut header,
-            written,
-            ..
-        } = self;
-        if !written {
-            return Err(ClientError::Frame(format!(
-                "frame on {} published before its pixels were written",
-                camera.name
-            )));
-        }
-        camera.sequence += 1;
-        header.sequence = camera.sequence;
-        header.capture_ns = capture_ns;
-        // SAFETY: `written` is set only once every payload byte was written
-        // (`write_rows`) or the caller vouched for it (`assume_written`).
-        let mut sample = unsafe { sample.assume_init() };
-        header.publish_ns = clock::monotonic_ns();
-        *sample.user_header_mut() = header;
-        sample
-            .send()
-            .map_err(|e| ClientError::Transport(format!("sending on {}: {e:?}", camera.name)))?;
-        camera
-            .notifier
-            .notify()
-            .map_err(|e| ClientError::Transport(format!("notifying on {}: {e:?}", camera.name)))?;
-        Ok(header.sequence)
-    }
 }
 
 #[cfg(test)]
@@ -314,9 +323,13 @@ mod tests {
                 15, 16, 17, 18, 19, // row 2: pixels only
             ];
             assert_eq!(got, want);
-            assert_eq!(loan.publish(1).unwrap(), 1);
+            assert_eq!(camera.publish(loan, 1).unwrap(), 1);
             let loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
-            assert!(matches!(loan.publish(2), Err(ClientError::Frame(_))));
+            assert!(matches!(camera.publish(loan, 2), Err(ClientError::Frame(_))));
+            let mut other = connection.camera("other", 1024).unwrap();
+            let mut loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
+            loan.write_rows(&src, 7).unwrap();
+            assert!(matches!(other.publish(loan, 3), Err(ClientError::Frame(_))));
         }
         instance.remove_leftovers();
     }

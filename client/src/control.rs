@@ -119,8 +119,18 @@ impl Control {
 
     /// Sets how long each call waits for its reply.
     pub fn with_timeout(mut self, timeout: Duration) -> Control {
-        self.timeout = timeout;
+        self.set_timeout(timeout);
         self
+    }
+
+    /// Sets how long each call from now on waits for its reply.
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.timeout = timeout;
+    }
+
+    /// How long each call waits for its reply.
+    pub fn timeout(&self) -> Duration {
+        self.timeout
     }
 
     /// Starts tracking `rect` on the next frame of `camera`: add options to

@@ -165,8 +165,8 @@ pub fn replay(
         sleep_until(due);
         // A replayed frame is captured when it is published: its pixels
         // are already in memory, as after a camera's readout.
-        let sequence = loan
-            .publish(clock::monotonic_ns())
+        let sequence = camera
+            .publish(loan, clock::monotonic_ns())
             .with_context(|| format!("publishing frame {}", k + 1))?;
         published += 1;
         if let Some(u) = &mut updates {

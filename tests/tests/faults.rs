@@ -557,7 +557,7 @@ fn a_start_the_client_gave_up_on_leaves_no_target_behind() {
         camera.connect_readers().unwrap();
         let mut loan = camera.loan(w, h, w, PixelFormat::Gray8).unwrap();
         loan.write_rows(&texture, w as usize).unwrap();
-        loan.publish(clock::monotonic_ns()).unwrap();
+        camera.publish(loan, clock::monotonic_ns()).unwrap();
     };
     let mut updates = connection.updates().unwrap();
     let rect = Rect {
