@@ -129,7 +129,7 @@ impl Camera {
             ..FrameHeader::default()
         };
         Ok(FrameLoan {
-            camera: self.name.clone(),
+            camera: self.name,
             sample,
             header,
             row: row as usize,
@@ -325,7 +325,10 @@ mod tests {
             assert_eq!(got, want);
             assert_eq!(camera.publish(loan, 1).unwrap(), 1);
             let loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
-            assert!(matches!(camera.publish(loan, 2), Err(ClientError::Frame(_))));
+            assert!(matches!(
+                camera.publish(loan, 2),
+                Err(ClientError::Frame(_))
+            ));
             let mut other = connection.camera("other", 1024).unwrap();
             let mut loan = camera.loan(w, h, stride, PixelFormat::Gray8).unwrap();
             loan.write_rows(&src, 7).unwrap();

@@ -50,6 +50,22 @@ impl PixelFormat {
     pub fn from_code(code: u32) -> Option<PixelFormat> {
         PixelFormat::ALL.into_iter().find(|f| f.code() == code)
     }
+
+    /// The name used by the client bindings and the docs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            PixelFormat::Rgb8 => "rgb8",
+            PixelFormat::Bgr8 => "bgr8",
+            PixelFormat::Rgba8 => "rgba8",
+            PixelFormat::Bgra8 => "bgra8",
+            PixelFormat::Gray8 => "gray8",
+        }
+    }
+
+    /// The format of a name, if it is one.
+    pub fn from_name(name: &str) -> Option<PixelFormat> {
+        PixelFormat::ALL.into_iter().find(|f| f.name() == name)
+    }
 }
 
 #[cfg(test)]
@@ -63,5 +79,13 @@ mod tests {
         }
         assert_eq!(PixelFormat::from_code(0), None);
         assert_eq!(PixelFormat::from_code(6), None);
+    }
+
+    #[test]
+    fn names_round_trip_and_unknown_names_are_rejected() {
+        for f in PixelFormat::ALL {
+            assert_eq!(PixelFormat::from_name(f.name()), Some(f));
+        }
+        assert_eq!(PixelFormat::from_name("yuv420"), None);
     }
 }

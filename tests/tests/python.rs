@@ -1,0 +1,64 @@
+//! The Python client's pytest suite (client/python/tests): the package is
+//! built with `pip install ./client/python` into a virtual environment
+//! under `target/`, as a user installs it, then run against the `ibri`
+//! binary this workspace built.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ lies in the workspace")
+        .to_path_buf()
+}
+
+fn run(what: &str, cmd: &mut Command) {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot run {cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{what}: ok\n{}", String::from_utf8_lossy(&out.stdout));
+}
+
+#[test]
+fn the_python_client_passes_its_pytest_suite() {
+    let root = workspace();
+    let target = root.join("target");
+    let venv = target.join("python-venv");
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        run(
+            "creating the virtual environment",
+            Command::new("python3").arg("-m").arg("venv").arg(&venv),
+        );
+    }
+    // The extension builds in a target folder of its own: this `cargo
+    // test` holds the workspace's.
+    run(
+        "pip install ./client/python[test]",
+        Command::new(&python)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .arg(format!("{}[test]", root.join("client/python").display()))
+            .env("CARGO_TARGET_DIR", target.join("python-build")),
+    );
+    run(
+        "pytest",
+        Command::new(&python)
+            .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+            .arg(root.join("client/python/tests"))
+            .env("IBRI_BIN", ibri_tests::ibri_bin()),
+    );
+}
