@@ -3,7 +3,9 @@
     python bench/publish.py [--width 1920 --height 1080 --rounds 300]
 
 Times, per frame: NumPy copying the frame into another array (the floor
-for any copy), `camera.loan()` + `np.copyto(loan.array, frame)` +
+for any copy; once into the same array, whose memory stays cached, and
+once into one of eight in turn, which, like the camera's pool of buffers,
+are out of cache when their turn comes), `camera.loan()` + `np.copyto(loan.array, frame)` +
 `publish()`, the loan's overhead without the fill (loan + publish), and
 `camera.publish_array(frame)`. No daemon reads the frames (delivery to a
 reader adds a few microseconds, measured in docs/service.md). Prints median
@@ -41,6 +43,12 @@ def main():
     camera = connection.camera("bench", w * h * 3)
     frame = np.random.default_rng(1).integers(0, 256, (h, w, 3), dtype=np.uint8)
     other = np.empty_like(frame)
+    turns = [np.empty_like(frame) for _ in range(8)]
+    turn = [0]
+
+    def copy_in_turn():
+        turn[0] = (turn[0] + 1) % len(turns)
+        np.copyto(turns[turn[0]], frame)
 
     def loan_fill_publish():
         loan = camera.loan(w, h, "rgb8")
@@ -52,10 +60,11 @@ def main():
         _ = loan.array  # taken, not filled
         loan.publish()
 
-    for f in (loan_fill_publish, lambda: np.copyto(other, frame)):
-        timed(20, f)  # warm the pages and caches
+    for f in (loan_fill_publish, lambda: np.copyto(other, frame), copy_in_turn):
+        timed(20, f)  # touch every page once
     results = [
-        ("numpy copy (np.copyto)", timed(a.rounds, lambda: np.copyto(other, frame))),
+        ("numpy copy, same array", timed(a.rounds, lambda: np.copyto(other, frame))),
+        ("numpy copy, 8 in turn", timed(a.rounds, copy_in_turn)),
         ("loan + fill + publish", timed(a.rounds, loan_fill_publish)),
         ("loan + publish, no fill", timed(a.rounds, loan_publish)),
         ("publish_array", timed(a.rounds, lambda: camera.publish_array(frame))),

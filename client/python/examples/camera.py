@@ -7,8 +7,9 @@ synthetic moving scene, into a camera stream at a frame rate.
 It takes the options of ``ibri camera`` (``--wait-targets``, ``--lockstep``,
 ``--duration`` replaying forwards then backwards), so either can feed the
 daemon, and prints the same final line. Frames go straight into loaned
-shared memory: a decoded frame is copied once into the loan, a synthetic one
-is drawn there.
+shared memory: a decoded frame is copied once into the loan (`loan.write`,
+whose streaming stores leave the caches to the daemon), a synthetic one is
+drawn in the loan's array.
 """
 
 import argparse
@@ -81,7 +82,7 @@ def main():
     p.add_argument("sequence", nargs="?", help="sequence folder (img/ inside)")
     p.add_argument("--synthetic", metavar="WxH", help="a synthetic scene instead")
     p.add_argument("--frames", type=int, default=90, help="frames of the synthetic scene")
-    p.add_argument("--instance", default="default")
+    p.add_argument("--instance", help="daemon instance (the default one if not given)")
     p.add_argument("--name", default="camera0")
     p.add_argument("--fps", type=float, default=30.0, help="0: as fast as possible")
     p.add_argument("--wait-targets", type=int, default=0)
@@ -143,8 +144,7 @@ def main():
         if a.synthetic:
             scene.draw(index, loan.array)
         else:
-            img = frames[index] if frames else ibri.read_image(paths[index])
-            np.copyto(loan.array, img.reshape(loan.array.shape))
+            loan.write(frames[index] if frames else ibri.read_image(paths[index]))
         time.sleep(max(0.0, due - time.monotonic()))
         sequence = loan.publish()
         published += 1

@@ -17,7 +17,7 @@ import ibri
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--instance", default="default")
+    p.add_argument("--instance", help="daemon instance (the default one if not given)")
     p.add_argument("--camera", default="camera0")
     p.add_argument("--box", required=True, help="x,y,width,height of the detection")
     p.add_argument("--preset", help="a built-in preset (the daemon's default if not given)")

@@ -102,6 +102,42 @@ impl Camera {
         format: Option<&str>,
         capture_ns: Option<u64>,
     ) -> PyResult<u64> {
+        let pixels = Pixels::of(&pixels)?;
+        let format = pixels.format(format)?;
+        let capture = capture_ns.unwrap_or_else(ibri_proto::clock::monotonic_ns);
+        let loan = self
+            .camera
+            .loan_copy(
+                &pixels.bytes,
+                pixels.width,
+                pixels.height,
+                pixels.stride as u32,
+                format,
+            )
+            .map_err(to_py)?;
+        self.camera.publish(loan, capture).map_err(to_py)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Camera(name={:?})", self.name())
+    }
+}
+
+/// A NumPy frame's bytes as the client copies them: rows of contiguous
+/// pixels `stride` bytes apart.
+struct Pixels<'a> {
+    bytes: Cow<'a, [u8]>,
+    stride: usize,
+    width: u32,
+    height: u32,
+    channels: usize,
+}
+
+impl<'a> Pixels<'a> {
+    /// An H x W or H x W x C uint8 array. Rows of contiguous pixels at any
+    /// positive row stride are read in place; any other layout is made
+    /// contiguous first.
+    fn of(pixels: &'a PyReadonlyArrayDyn<'_, u8>) -> PyResult<Pixels<'a>> {
         let shape = pixels.shape();
         let (height, width, channels) = match *shape {
             [h, w] => (h, w, 1),
@@ -117,32 +153,14 @@ impl Camera {
                 "empty frame of shape {shape:?}"
             )));
         }
-        let format = match format {
-            Some(name) => format_named(name)?,
-            None => match channels {
-                1 => PixelFormat::Gray8,
-                3 => PixelFormat::Rgb8,
-                4 => PixelFormat::Rgba8,
-                c => return Err(FrameError::new_err(format!("{c} channels: 1, 3 or 4"))),
-            },
-        };
-        if format.bytes_per_pixel() != channels {
-            return Err(FrameError::new_err(format!(
-                "{channels} channels for a {} frame",
-                format.name()
-            )));
-        }
         let dims = |n: usize| u32::try_from(n).map_err(|_| FrameError::new_err("frame too large"));
-        let (w, h) = (dims(width)?, dims(height)?);
         let row = width * channels;
-        // Rows of contiguous pixels at any positive row stride are copied
-        // straight from the array; any other layout is made contiguous first.
         let strides = pixels.strides();
         let row_stride = usize::try_from(strides[0]).unwrap_or(0);
         let packed_rows = strides[strides.len() - 1] == 1
             && (strides.len() == 2 || strides[1] == channels as isize)
             && row_stride >= row;
-        let (bytes, stride): (Cow<'_, [u8]>, usize) = if packed_rows {
+        let (bytes, stride) = if packed_rows {
             let len = (height - 1) * row_stride + row;
             // SAFETY: the array's rows start `row_stride` bytes apart from
             // its data pointer and each holds `row` contiguous bytes, so the
@@ -153,16 +171,35 @@ impl Camera {
             let owned = pixels.as_array().as_standard_layout().into_owned();
             (Cow::Owned(owned.into_raw_vec_and_offset().0), row)
         };
-        let capture = capture_ns.unwrap_or_else(ibri_proto::clock::monotonic_ns);
-        let loan = self
-            .camera
-            .loan_copy(&bytes, w, h, stride as u32, format)
-            .map_err(to_py)?;
-        self.camera.publish(loan, capture).map_err(to_py)
+        Ok(Pixels {
+            bytes,
+            stride,
+            width: dims(width)?,
+            height: dims(height)?,
+            channels,
+        })
     }
 
-    fn __repr__(&self) -> String {
-        format!("Camera(name={:?})", self.name())
+    /// The format named, or the one its channel count implies (gray8,
+    /// rgb8, rgba8); refused if the two disagree.
+    fn format(&self, name: Option<&str>) -> PyResult<PixelFormat> {
+        let format = match name {
+            Some(name) => format_named(name)?,
+            None => match self.channels {
+                1 => PixelFormat::Gray8,
+                3 => PixelFormat::Rgb8,
+                4 => PixelFormat::Rgba8,
+                c => return Err(FrameError::new_err(format!("{c} channels: 1, 3 or 4"))),
+            },
+        };
+        if format.bytes_per_pixel() != self.channels {
+            return Err(FrameError::new_err(format!(
+                "{} channels for a {} frame",
+                self.channels,
+                format.name()
+            )));
+        }
+        Ok(format)
     }
 }
 
@@ -242,6 +279,28 @@ impl FrameLoan {
         Ok(array)
     }
 
+    /// Copies `pixels` (H x W x C, or H x W for grey, uint8, the loan's
+    /// size) into the loan with streaming stores, which leave the caches to
+    /// the daemon (docs/service.md): the way to fill a loan from a frame
+    /// held elsewhere ahead of its publish time.
+    fn write(&mut self, pixels: PyReadonlyArrayDyn<'_, u8>) -> PyResult<()> {
+        let pixels = Pixels::of(&pixels)?;
+        let format = pixels.format(Some(self.format.name()))?;
+        if (pixels.width, pixels.height) != (self.width, self.height) {
+            return Err(FrameError::new_err(format!(
+                "a {}x{} frame for a {}x{} {} loan",
+                pixels.width,
+                pixels.height,
+                self.width,
+                self.height,
+                format.name()
+            )));
+        }
+        self.live()?
+            .write_rows(&pixels.bytes, pixels.stride)
+            .map_err(to_py)
+    }
+
     /// The pixel format's name.
     #[getter]
     fn format(&self) -> &'static str {
@@ -258,7 +317,7 @@ impl FrameLoan {
         let loan = self.loan.take().expect("checked live");
         self.seal(py)?;
         let capture = capture_ns.unwrap_or_else(ibri_proto::clock::monotonic_ns);
-        let mut camera = self.camera.bind(py).borrow_mut();
+        let mut camera = self.camera.bind(py).try_borrow_mut()?;
         camera.camera.publish(loan, capture).map_err(to_py)
     }
 
@@ -283,9 +342,9 @@ impl FrameLoan {
 impl Drop for FrameLoan {
     fn drop(&mut self) {
         if self.array.is_some() {
-            // Dropped by Python's collector, which holds the GIL; a failure
-            // to seal leaves a stale view writable, which is all it can do.
-            Python::attach(|py| {
+            // Dropped by Python's collector, which holds the GIL; at
+            // interpreter shutdown nothing can use the view any more.
+            Python::try_attach(|py| {
                 let _ = self.seal(py);
             });
         }

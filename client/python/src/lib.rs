@@ -31,10 +31,15 @@ struct Connection {
 
 #[pymethods]
 impl Connection {
+    /// `instance` names the daemon instance (the daemon's default, "ibri",
+    /// if not given).
     #[new]
-    #[pyo3(signature = (instance = "default"))]
-    fn new(instance: &str) -> PyResult<Connection> {
-        let instance = Instance::new(instance).map_err(|e| to_py(e.into()))?;
+    #[pyo3(signature = (instance = None))]
+    fn new(instance: Option<&str>) -> PyResult<Connection> {
+        let instance = match instance {
+            Some(name) => Instance::new(name).map_err(|e| to_py(e.into()))?,
+            None => Instance::default(),
+        };
         let connection = ibri_client::Connection::open(&instance).map_err(to_py)?;
         Ok(Connection { connection })
     }

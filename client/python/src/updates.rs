@@ -50,15 +50,15 @@ impl Status {
     fn wire(self) -> TrackStatus {
         TrackStatus::from_code(self as u32).expect("every Status is a TrackStatus")
     }
-}
 
-#[pymethods]
-impl Status {
     /// The name used in logs, the CLI and the docs ("tracking", "lost", ...).
     pub fn name(&self) -> &'static str {
         self.wire().name()
     }
+}
 
+#[pymethods]
+impl Status {
     /// Whether an update with this status carries a processed frame's box
     /// (tracking, uncertain, lost) rather than a notice about the target.
     #[getter]
@@ -66,6 +66,7 @@ impl Status {
         self.wire().carries_frame()
     }
 
+    /// The name used in logs, the CLI and the docs ("tracking", "lost", ...).
     fn __str__(&self) -> &'static str {
         self.name()
     }

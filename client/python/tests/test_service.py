@@ -151,6 +151,25 @@ def test_the_loan_array_is_the_shared_memory(instance):
     assert loan.array.shape == (48, 64, 1)
     loan.discard()
     assert camera.publish_array(np.zeros((48, 64), np.uint8)) == 2
+    # A frame held elsewhere, copied in by the loan itself.
+    loan = camera.loan(64, 48, "rgb8", stride=64 * 3 + 8)
+    with pytest.raises(ibri.FrameError, match="64x48"):
+        loan.write(np.zeros((48, 63, 3), np.uint8))
+    with pytest.raises(ibri.FrameError, match="channels"):
+        loan.write(np.zeros((48, 64), np.uint8))
+    frame = np.arange(48 * 64 * 3, dtype=np.uint32).astype(np.uint8).reshape(48, 64, 3)
+    loan.write(frame)
+    assert np.array_equal(loan.array, frame)
+    assert loan.publish() == 3
+
+
+def test_statuses_are_the_protocols():
+    names = [str(s) for s in (ibri.Status.TRACKING, ibri.Status.UNCERTAIN, ibri.Status.LOST,
+                              ibri.Status.SOURCE_LOST, ibri.Status.STOPPED, ibri.Status.STARTING)]
+    assert names == ["tracking", "uncertain", "lost", "source-lost", "stopped", "starting"]
+    assert [int(s) for s in (ibri.Status.TRACKING, ibri.Status.STARTING)] == [1, 6]
+    assert ibri.Status.LOST.carries_frame and not ibri.Status.STOPPED.carries_frame
+    assert ibri.Status.LOST != ibri.Status.TRACKING
 
 
 def test_frame_errors_are_typed(instance):

@@ -78,6 +78,11 @@ struct Args {
     /// truth) is below this.
     #[arg(long, default_value_t = 0.9)]
     min_precision: f64,
+    /// A camera program to run instead of `ibri camera`, given the same
+    /// arguments: a whitespace-separated command such as `python3
+    /// client/python/examples/camera.py`.
+    #[arg(long)]
+    camera_command: Option<String>,
     /// Write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -260,13 +265,22 @@ fn main() -> anyhow::Result<()> {
     let mut updates = connection.updates()?;
     let mut cameras = Vec::new();
     for (k, scene) in scenes.iter().enumerate() {
-        let child = Command::new(&bin)
-            .args([
-                "camera",
-                scene.dir.to_str().unwrap(),
-                "--instance",
-                instance.as_str(),
-            ])
+        let mut camera = match &a.camera_command {
+            Some(command) => {
+                let mut words = command.split_whitespace();
+                let program = words.next().context("--camera-command is empty")?;
+                let mut c = Command::new(program);
+                c.args(words);
+                c
+            }
+            None => {
+                let mut c = Command::new(&bin);
+                c.arg("camera");
+                c
+            }
+        };
+        let child = camera
+            .args([scene.dir.to_str().unwrap(), "--instance", instance.as_str()])
             .args(["--name", &format!("cam{k}"), "--fps", &a.fps.to_string()])
             .args(["--duration", &a.duration.to_string()])
             // The first frame waits for every target, so that all start on

@@ -5,7 +5,7 @@ targets on them; perception modules start, stop and follow targets::
 
     import ibri
 
-    connection = ibri.Connection()              # the "default" instance
+    connection = ibri.Connection()              # the daemon's default instance
     camera = connection.camera("front")
     loan = camera.loan(1920, 1080, "rgb8")
     loan.array[:] = frame                       # the shared memory itself

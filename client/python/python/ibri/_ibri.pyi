@@ -21,7 +21,8 @@ def read_image(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint8]:
 class Connection:
     """A process's connection to one daemon instance."""
 
-    def __init__(self, instance: str = "default") -> None: ...
+    def __init__(self, instance: Optional[str] = None) -> None:
+        """The daemon instance `instance` (the daemon's default, "ibri", if None)."""
     @property
     def instance(self) -> str: ...
     def camera(self, name: str, initial_frame_bytes: int = 1 << 20) -> Camera: ...
@@ -60,6 +61,8 @@ class FrameLoan:
     @property
     def array(self) -> npt.NDArray[np.uint8]:
         """The buffer itself as H x W x C uint8; read-only once published."""
+    def write(self, pixels: npt.NDArray[np.uint8]) -> None:
+        """Copies a frame of the loan's size into it (streaming stores)."""
     def publish(self, capture_ns: Optional[int] = None) -> int: ...
     def discard(self) -> None: ...
 
@@ -93,7 +96,8 @@ class Status:
     SOURCE_LOST: Status
     STOPPED: Status
     STARTING: Status
-    def name(self) -> str: ...
+    def __str__(self) -> str:
+        """The name used in logs, the CLI and the docs: "tracking", "lost", ..."""
     @property
     def carries_frame(self) -> bool: ...
     def __int__(self) -> int: ...
