@@ -53,6 +53,13 @@ impl Start<'_> {
         self
     }
 
+    /// The box is in fractions of the frame's width and height (0..1),
+    /// converted to pixels on the first frame.
+    pub fn normalized(mut self) -> Self {
+        self.request.normalized = true;
+        self
+    }
+
     /// A name for logs and listings.
     pub fn name(mut self, name: &str) -> Self {
         self.request.name = Some(name.into());
@@ -141,6 +148,7 @@ impl Control {
             request: StartRequest {
                 camera: camera.into(),
                 rect,
+                normalized: false,
                 preset: None,
                 name: None,
                 lease_ms: None,

@@ -9,7 +9,7 @@ use thiserror::Error;
 use crate::control::{Request, Response};
 
 /// Version of the control envelope; bumped on any message change.
-pub const CONTROL_VERSION: u16 = 2;
+pub const CONTROL_VERSION: u16 = 3;
 const MAGIC: &[u8; 4] = b"IBRI";
 const HEADER: usize = 6;
 /// Largest control message (bytes): bounds decoding of hostile input.
@@ -100,6 +100,7 @@ mod tests {
                 width: 10.0,
                 height: 20.0,
             },
+            normalized: false,
             preset: Some("ibri".into()),
             name: None,
             lease_ms: Some(500),

@@ -49,6 +49,10 @@ pub enum Request {
 pub struct StartRequest {
     pub camera: String,
     pub rect: Rect,
+    /// `rect` is in fractions of the frame's width and height (each
+    /// coordinate 0..1, as MAVLink's camera protocol gives boxes); the
+    /// daemon converts it to pixels on the first frame.
+    pub normalized: bool,
     /// Parameter preset (built-in name); the daemon's default when absent.
     pub preset: Option<String>,
     /// A name for logs and listings.
@@ -122,6 +126,9 @@ pub struct TargetInfo {
     pub frames_processed: u64,
     pub frames_skipped: u64,
     pub last_frame_sequence: u64,
+    /// Size of the target's newest frame (0 before its first).
+    pub frame_width: u32,
+    pub frame_height: u32,
 }
 
 /// A camera as the daemon sees it.

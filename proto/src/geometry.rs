@@ -29,6 +29,17 @@ impl Rect {
         }
     }
 
+    /// This box, in fractions of a `width x height` frame, in pixels.
+    pub fn from_fractions(self, width: usize, height: usize) -> Rect {
+        let (w, h) = (width as f64, height as f64);
+        Rect {
+            x: self.x * w,
+            y: self.y * h,
+            width: self.width * w,
+            height: self.height * h,
+        }
+    }
+
     /// As a 1-based toolkit box `[x, y, w, h]`.
     pub fn to_one_based(self) -> [f64; 4] {
         [self.x + 1.0, self.y + 1.0, self.width, self.height]

@@ -1,6 +1,8 @@
-//! The Python client's pytest suite (client/python/tests): the package is
-//! built with `pip install ./client/python` into a virtual environment
-//! under `target/`, as a user installs it, then run against the `ibri`
+//! The pytest suites: the Python client's (client/python/tests) and the
+//! service's own tests written in Python (tests/python: `ibri mavlink`
+//! against pymavlink as the ground station). The package is built with
+//! `pip install ./client/python` into a virtual environment under
+//! `target/`, as a user installs it, and the suites run against the `ibri`
 //! binary this workspace built.
 
 use std::path::{Path, PathBuf};
@@ -28,7 +30,7 @@ fn run(what: &str, cmd: &mut Command) {
 }
 
 #[test]
-fn the_python_client_passes_its_pytest_suite() {
+fn the_pytest_suites_pass() {
     let root = workspace();
     let target = root.join("target");
     let venv = target.join("python-venv");
@@ -42,7 +44,7 @@ fn the_python_client_passes_its_pytest_suite() {
     // The extension builds in a target folder of its own: this `cargo
     // test` holds the workspace's.
     run(
-        "pip install ./client/python[test]",
+        "pip install ./client/python[test] pymavlink",
         Command::new(&python)
             .args([
                 "-m",
@@ -52,6 +54,7 @@ fn the_python_client_passes_its_pytest_suite() {
                 "--disable-pip-version-check",
             ])
             .arg(format!("{}[test]", root.join("client/python").display()))
+            .arg("pymavlink")
             .env("CARGO_TARGET_DIR", target.join("python-build")),
     );
     run(
@@ -59,6 +62,7 @@ fn the_python_client_passes_its_pytest_suite() {
         Command::new(&python)
             .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
             .arg(root.join("client/python/tests"))
+            .arg(root.join("tests/python"))
             .env("IBRI_BIN", ibri_tests::ibri_bin()),
     );
 }

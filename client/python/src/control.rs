@@ -78,8 +78,9 @@ impl Control {
     /// preset (the daemon's default if not given), `name` labels the target
     /// in listings, `lease` (seconds) stops it unless `renew()` is called
     /// within each lease, `overrides` sets parameters of the preset for this
-    /// target. A start that fails or times out leaves no target behind.
-    #[pyo3(signature = (camera, rect, *, preset = None, name = None, lease = None, overrides = None, timeout = None))]
+    /// target; `normalized` takes `rect` in fractions of the frame (0..1).
+    /// A start that fails or times out leaves no target behind.
+    #[pyo3(signature = (camera, rect, *, preset = None, name = None, lease = None, overrides = None, normalized = false, timeout = None))]
     #[allow(clippy::too_many_arguments)]
     fn start(
         &mut self,
@@ -90,6 +91,7 @@ impl Control {
         name: Option<&str>,
         lease: Option<f64>,
         overrides: Option<BTreeMap<String, Bound<'_, PyAny>>>,
+        normalized: bool,
         timeout: Option<f64>,
     ) -> PyResult<u64> {
         let lease = lease.map(seconds).transpose()?;
@@ -100,6 +102,9 @@ impl Control {
             .collect::<PyResult<Vec<_>>>()?;
         let target = self.call(py, timeout, |c| {
             let mut start = c.start(camera, crate::rect(rect));
+            if normalized {
+                start = start.normalized();
+            }
             if let Some(p) = preset {
                 start = start.preset(p);
             }
@@ -179,6 +184,9 @@ pub struct TargetInfo {
     frames_processed: u64,
     frames_skipped: u64,
     last_frame_sequence: u64,
+    /// Size of the target's newest frame (0 before its first).
+    frame_width: u32,
+    frame_height: u32,
 }
 
 impl From<WireTarget> for TargetInfo {
@@ -195,6 +203,8 @@ impl From<WireTarget> for TargetInfo {
             frames_processed: t.frames_processed,
             frames_skipped: t.frames_skipped,
             last_frame_sequence: t.last_frame_sequence,
+            frame_width: t.frame_width,
+            frame_height: t.frame_height,
         }
     }
 }

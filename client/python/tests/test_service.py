@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -14,7 +13,13 @@ import numpy as np
 import pytest
 
 import ibri
-from conftest import EXAMPLES, ibri_bin, sequence, start_when_camera_exists
+from service_fixtures import (
+    EXAMPLES,
+    read_boxes,
+    sequence,
+    start_when_camera_exists,
+    track_boxes,
+)
 
 PRESET = "ibri-reference"
 
@@ -30,18 +35,8 @@ def collect(updates, target, frames, timeout=60):
     return got
 
 
-def read_results(path):
-    """A toolkit result file (1-based x,y,w,h) as 0-based boxes."""
-    boxes = []
-    for line in Path(path).read_text().split("\n"):
-        if line.strip():
-            x, y, w, h = (float(v) for v in line.replace(",", " ").split())
-            boxes.append((x - 1.0, y - 1.0, w, h))
-    return boxes
-
-
 def groundtruth_first(seq):
-    return read_results(seq / "groundtruth.txt")[0]
+    return read_boxes(seq / "groundtruth.txt")[0]
 
 
 def test_boxes_equal_ibri_track_frame_for_frame(instance):
@@ -58,13 +53,7 @@ def test_boxes_equal_ibri_track_frame_for_frame(instance):
     got = collect(updates, target, frames)
     assert f"published {frames} frames" in camera.finish(60)
 
-    with tempfile.TemporaryDirectory() as out:
-        subprocess.run(
-            [ibri_bin(), "track", seq, "--preset", PRESET, "--out", out],
-            check=True,
-            capture_output=True,
-        )
-        track = read_results(Path(out) / "S0601.txt")
+    track = track_boxes(seq, PRESET)
     assert len(track) == frames
     for k, (u, r) in enumerate(zip(got, track)):
         assert u.frame_sequence == k + 1, "frame order"

@@ -28,7 +28,7 @@ pub(crate) struct DaemonArgs {
 
 /// Logs go to standard error; `RUST_LOG` filters (default `info`), and
 /// iceoryx2's own records arrive through the same subscriber.
-fn init_logging(format: LogFormat) {
+pub(crate) fn init_logging(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let builder = tracing_subscriber::fmt()

@@ -7,6 +7,7 @@ mod daemon;
 mod demo;
 mod eval;
 mod follow;
+mod mavlink;
 mod presets;
 mod synth;
 mod top;
@@ -60,6 +61,9 @@ enum Command {
     Follow(follow::FollowArgs),
     /// Live view of a running daemon's targets.
     Top(top::TopArgs),
+    /// Bridge MAVLink's camera tracking commands (a ground station selecting
+    /// targets) to the daemon, and its boxes back as tracking status.
+    Mavlink(mavlink::MavlinkArgs),
 }
 
 /// Tracker selection shared by the commands that run a tracker.
@@ -102,6 +106,7 @@ pub fn main() -> ExitCode {
         Command::Camera(a) => camera::run(a),
         Command::Follow(a) => follow::run(a),
         Command::Top(a) => top::run(a),
+        Command::Mavlink(a) => mavlink::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -378,6 +378,18 @@ impl Daemon {
         Ok(())
     }
 
+    /// A box in fractions of the frame: inside it, of positive size (its
+    /// size in pixels is checked on the frame).
+    fn check_fractions(rect: &Rect) -> Result<(), ControlError> {
+        let inside = |lo: f64, len: f64| lo >= 0.0 && len > 0.0 && lo + len <= 1.0;
+        if !rect.is_finite() || !inside(rect.x, rect.width) || !inside(rect.y, rect.height) {
+            return Err(ControlError::InvalidBox {
+                reason: format!("{rect:?} is not a positive box within 0..1 of the frame"),
+            });
+        }
+        Ok(())
+    }
+
     fn send(&mut self, worker: usize, cmd: Command) -> Result<(), ControlError> {
         let w = &self.workers[worker];
         w.commands
@@ -393,7 +405,11 @@ impl Daemon {
         let camera = CameraName::new(&s.camera).map_err(|e| ControlError::InvalidName {
             reason: e.to_string(),
         })?;
-        Self::check_rect(&s.rect)?;
+        if s.normalized {
+            Self::check_fractions(&s.rect)?;
+        } else {
+            Self::check_rect(&s.rect)?;
+        }
         let preset = s
             .preset
             .clone()
@@ -439,6 +455,7 @@ impl Daemon {
                 camera,
                 params: Box::new(params),
                 rect: s.rect,
+                normalized: s.normalized,
             },
         )?;
         self.workers[worker].targets += 1;
@@ -472,6 +489,8 @@ impl Daemon {
                 frames_processed: 0,
                 frames_skipped: 0,
                 last_frame_sequence: 0,
+                frame_width: 0,
+                frame_height: 0,
             },
         );
         info!(target = target.0, camera = %camera, "start requested");

@@ -46,6 +46,8 @@ pub(crate) enum Command {
         camera: CameraName,
         params: Box<Params>,
         rect: Rect,
+        /// `rect` is in fractions of the frame.
+        normalized: bool,
     },
     Reinitialise {
         target: TargetId,
@@ -103,6 +105,8 @@ struct Target {
     tracker: Option<Tracker>,
     /// A box to (re)start from on the next frame.
     pending: Option<Rect>,
+    /// `pending` is in fractions of the frame.
+    pending_normalized: bool,
     last_sequence: Option<u64>,
     processed: u64,
     skipped: u64,
@@ -328,6 +332,7 @@ impl Worker {
                     camera,
                     params,
                     rect,
+                    normalized,
                 } => {
                     self.targets.push(Target {
                         id: target,
@@ -335,6 +340,7 @@ impl Worker {
                         params,
                         tracker: None,
                         pending: Some(rect),
+                        pending_normalized: normalized,
                         last_sequence: None,
                         processed: 0,
                         skipped: 0,
@@ -344,6 +350,7 @@ impl Worker {
                 Command::Reinitialise { target, rect } => {
                     if let Some(t) = self.targets.iter_mut().find(|t| t.id == target) {
                         t.pending = Some(rect);
+                        t.pending_normalized = false;
                     }
                 }
                 Command::Stop { target } => {
@@ -543,7 +550,16 @@ impl Worker {
         let mut telemetry = base;
         telemetry.processing_start_ns = clock::monotonic_ns();
         let (rect, status, confidence, peak, scale) = if let Some(rect) = t.pending.take() {
-            let result = if !rect.overlaps_image(frame.width(), frame.height()) {
+            let rect = if t.pending_normalized {
+                rect.from_fractions(frame.width(), frame.height())
+            } else {
+                rect
+            };
+            let result = if t.pending_normalized && (rect.width < 1.0 || rect.height < 1.0) {
+                Err(ControlError::InvalidBox {
+                    reason: format!("{rect:?} has a side shorter than 1 pixel on this frame"),
+                })
+            } else if !rect.overlaps_image(frame.width(), frame.height()) {
                 Err(ControlError::BoxOutsideFrame {
                     rect,
                     width: frame.width() as u32,
@@ -615,6 +631,8 @@ impl Worker {
                 info.frames_processed = t.processed;
                 info.frames_skipped = t.skipped;
                 info.last_frame_sequence = sequence;
+                info.frame_width = frame.width() as u32;
+                info.frame_height = frame.height() as u32;
             }
         }
         Some(TrackUpdate {

@@ -79,6 +79,7 @@ class Control:
         name: Optional[str] = None,
         lease: Optional[float] = None,
         overrides: Optional[Mapping[str, Value]] = None,
+        normalized: bool = False,
         timeout: Optional[float] = None,
     ) -> int: ...
     def stop(self, target: int, *, timeout: Optional[float] = None) -> None: ...
@@ -154,6 +155,8 @@ class TargetInfo:
     frames_processed: int
     frames_skipped: int
     last_frame_sequence: int
+    frame_width: int
+    frame_height: int
 
 class CameraInfo:
     name: str
