@@ -6,6 +6,8 @@ pub mod cli;
 pub mod daemon;
 pub mod eval;
 pub mod follow;
+#[cfg(feature = "gstreamer")]
+pub mod pipeline;
 pub mod replay;
 pub mod resources;
 pub mod synth;

@@ -1,4 +1,5 @@
-//! `ibri camera`: publish a sequence folder as a camera stream.
+//! `ibri camera`: publish a sequence folder, or a GStreamer pipeline's
+//! frames (feature `gstreamer`), as a camera stream.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -12,7 +13,15 @@ use ibri_dataset::Sequence;
 #[derive(Debug, Args)]
 pub(crate) struct CameraArgs {
     /// Sequence folder (img/ and groundtruth.txt), e.g. `ibri synth` output.
-    sequence: PathBuf,
+    #[arg(required_unless_present = "pipeline", conflicts_with = "pipeline")]
+    sequence: Option<PathBuf>,
+    /// A GStreamer pipeline whose frames to publish instead, e.g.
+    /// "v4l2src device=/dev/video0" (a conversion and the sink are appended).
+    #[arg(long)]
+    pipeline: Option<String>,
+    /// Pixel format a pipeline's frames are published in: rgb8 or gray8.
+    #[arg(long, default_value = "rgb8", requires = "pipeline")]
+    format: String,
     #[arg(long, default_value = ibri_proto::names::DEFAULT_INSTANCE)]
     instance: String,
     /// Camera name.
@@ -47,7 +56,15 @@ fn seconds(v: f64, what: &str) -> anyhow::Result<Duration> {
 
 pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
     let instance = Instance::new(&a.instance)?;
-    let seq = Sequence::open(&a.sequence)?;
+    let Some(sequence) = &a.sequence else {
+        let format = ibri_proto::PixelFormat::from_name(&a.format)
+            .ok_or_else(|| anyhow::anyhow!("--format {}: rgb8 or gray8", a.format))?;
+        let description = a.pipeline.as_deref().unwrap_or_default();
+        let n = run_pipeline(&instance, &a.name, description, format)?;
+        eprintln!("camera {}: published {n} frames of the pipeline", a.name);
+        return Ok(());
+    };
+    let seq = Sequence::open(sequence)?;
     let opts = ReplayOptions {
         fps: a.fps,
         wait_targets: a.wait_targets,
@@ -59,4 +76,23 @@ pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
     let n = replay(&instance, &a.name, &seq, &opts)?;
     eprintln!("camera {}: published {n} frames of {}", a.name, seq.name);
     Ok(())
+}
+
+#[cfg(feature = "gstreamer")]
+fn run_pipeline(
+    instance: &Instance,
+    name: &str,
+    description: &str,
+    format: ibri_proto::PixelFormat,
+) -> anyhow::Result<u64> {
+    crate::pipeline::run(instance, name, description, format)
+}
+
+#[cfg(not(feature = "gstreamer"))]
+fn run_pipeline(_: &Instance, _: &str, _: &str, _: ibri_proto::PixelFormat) -> anyhow::Result<u64> {
+    anyhow::bail!(
+        "this ibri was built without GStreamer: build it with `cargo build --release -p \
+         ibri-service --features gstreamer` (needs libgstreamer1.0-dev and \
+         libgstreamer-plugins-base1.0-dev)"
+    )
 }
