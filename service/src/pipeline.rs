@@ -5,13 +5,14 @@
 //! into a loaned shared-memory frame at its own stride, with the capture
 //! time of the buffer's timestamp.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use gstreamer as gst;
 use gstreamer::prelude::*;
 use gstreamer_app::AppSink;
 use gstreamer_video::{VideoFrameExt, VideoFrameRef, VideoInfo};
+use hdrhistogram::Histogram;
 use ibri_client::Connection;
 use ibri_proto::{clock, Instance, PixelFormat};
 use tracing::{info, warn};
@@ -36,15 +37,24 @@ fn full_description(description: &str, format: PixelFormat) -> anyhow::Result<St
     ))
 }
 
+/// What a pipeline camera did.
+#[derive(Debug)]
+pub struct PipelineStats {
+    pub published: u64,
+    /// Microseconds from a buffer's arrival to its frame's publication
+    /// (mapping, the copy into shared memory, the publish).
+    pub write_us: Histogram<u64>,
+}
+
 /// Publishes the pipeline's frames as camera `name` until the pipeline
-/// ends (end of stream: `Ok` with the number of frames published) or fails
-/// (an error naming the element and the reason).
+/// ends (end of stream: `Ok`) or fails (an error naming the element and the
+/// reason).
 pub fn run(
     instance: &Instance,
     name: &str,
     description: &str,
     format: PixelFormat,
-) -> anyhow::Result<u64> {
+) -> anyhow::Result<PipelineStats> {
     gst::init().context("initialising GStreamer")?;
     let pipeline = gst::parse::launch(&full_description(description, format)?)
         .with_context(|| format!("parsing the pipeline {description:?}"))?
@@ -69,13 +79,19 @@ pub fn run(
         bail!("starting the pipeline {description:?}: {reason}");
     }
     let result = (|| {
-        let mut published = 0u64;
+        let mut stats = PipelineStats {
+            published: 0,
+            write_us: Histogram::new(3).expect("valid precision"),
+        };
         loop {
             if let Some(msg) = bus.pop_filtered(&[gst::MessageType::Error, gst::MessageType::Eos]) {
                 match msg.view() {
                     gst::MessageView::Eos(_) => {
-                        info!(camera = name, published, "pipeline ended (end of stream)");
-                        return Ok(published);
+                        info!(
+                            camera = name,
+                            stats.published, "pipeline ended (end of stream)"
+                        );
+                        return Ok(stats);
                     }
                     gst::MessageView::Error(e) => bail!(
                         "pipeline failed in {}: {} ({})",
@@ -92,14 +108,19 @@ pub fn run(
                 sink.try_pull_sample(gst::ClockTime::from_nseconds(PULL.as_nanos() as u64))
             else {
                 if sink.is_eos() {
-                    info!(camera = name, published, "pipeline ended (end of stream)");
-                    return Ok(published);
+                    info!(
+                        camera = name,
+                        stats.published, "pipeline ended (end of stream)"
+                    );
+                    return Ok(stats);
                 }
                 continue;
             };
+            let arrived = Instant::now();
             camera.connect_readers()?;
             publish_sample(&mut camera, &sample, format, capture_ns(&pipeline, &sample))?;
-            published += 1;
+            let _ = stats.write_us.record(arrived.elapsed().as_micros() as u64);
+            stats.published += 1;
         }
     })();
     let _ = pipeline.set_state(gst::State::Null);

@@ -60,9 +60,7 @@ pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
         let format = ibri_proto::PixelFormat::from_name(&a.format)
             .ok_or_else(|| anyhow::anyhow!("--format {}: rgb8 or gray8", a.format))?;
         let description = a.pipeline.as_deref().unwrap_or_default();
-        let n = run_pipeline(&instance, &a.name, description, format)?;
-        eprintln!("camera {}: published {n} frames of the pipeline", a.name);
-        return Ok(());
+        return run_pipeline(&instance, &a.name, description, format);
     };
     let seq = Sequence::open(sequence)?;
     let opts = ReplayOptions {
@@ -84,8 +82,16 @@ fn run_pipeline(
     name: &str,
     description: &str,
     format: ibri_proto::PixelFormat,
-) -> anyhow::Result<u64> {
-    crate::pipeline::run(instance, name, description, format)
+) -> anyhow::Result<()> {
+    let s = crate::pipeline::run(instance, name, description, format)?;
+    let q = |p: f64| s.write_us.value_at_quantile(p);
+    eprintln!(
+        "camera {name}: published {} frames of the pipeline; buffer to published frame p50 {} us, p99 {} us",
+        s.published,
+        q(0.5),
+        q(0.99)
+    );
+    Ok(())
 }
 
 #[cfg(not(feature = "gstreamer"))]
