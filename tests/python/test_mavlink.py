@@ -288,3 +288,24 @@ def test_the_daemon_restarting_under_the_bridge(instance):
     listed = ibri.Connection(instance.name).control().list_targets()
     assert [t.name for t in listed] == ["mavlink"]
     gcs.close()
+
+
+def test_a_listening_bridge_answers_whoever_commands_it(instance):
+    # `udpin`: the bridge listens (as on a router's endpoint) and answers the
+    # last sender; a ground station that sends first is heard and answered.
+    instance.daemon()
+    port = free_port()
+    instance.ibri("mavlink", "--connect", f"udpin:127.0.0.1:{port}")
+    gcs = mavutil.mavlink_connection(
+        f"udpout:127.0.0.1:{port}", source_system=255, source_component=190, dialect="common"
+    )
+    deadline = time.monotonic() + 10
+    ack = None
+    while ack is None and time.monotonic() < deadline:
+        gcs.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        gcs.mav.command_long_send(1, CAMERA_COMPONENT, M.MAV_CMD_REQUEST_MESSAGE, 0, 259, 0, 0, 0, 0, 0, 0)
+        ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    info = gcs.recv_match(type="CAMERA_INFORMATION", blocking=True, timeout=5)
+    assert info is not None and info.flags & M.CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE
+    gcs.close()
