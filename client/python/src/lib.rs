@@ -5,7 +5,7 @@
 //!
 //! Every object belongs to the thread that made it (iceoryx2's ports are
 //! not `Send`): a Python program that uses several threads opens a
-//! [`Connection`] in each.
+//! `Connection` in each.
 
 mod camera;
 mod control;
