@@ -95,7 +95,7 @@ fn run_pipeline(
 }
 
 #[cfg(not(feature = "gstreamer"))]
-fn run_pipeline(_: &Instance, _: &str, _: &str, _: ibri_proto::PixelFormat) -> anyhow::Result<u64> {
+fn run_pipeline(_: &Instance, _: &str, _: &str, _: ibri_proto::PixelFormat) -> anyhow::Result<()> {
     anyhow::bail!(
         "this ibri was built without GStreamer: build it with `cargo build --release -p \
          ibri-service --features gstreamer` (needs libgstreamer1.0-dev and \
