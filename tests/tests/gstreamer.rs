@@ -7,7 +7,7 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use ibri_client::{ClientError, TrackStatus};
+use ibri_client::{ClientError, Control, TargetId, TrackStatus};
 use ibri_proto::{ControlError, Rect};
 use ibri_tests::{control, daemon, ibri_bin, updates, TestInstance};
 
@@ -19,6 +19,22 @@ fn pipeline_camera(t: &TestInstance, name: &str, pipeline: &str, format: &str) -
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     c
+}
+
+/// Starts `rect` on `camera`, waiting for the camera process to create
+/// its stream.
+fn start_once_published(c: &mut Control, camera: &str, rect: Rect) -> TargetId {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match c.start(camera, rect).send() {
+            Err(ClientError::Rejected(ControlError::UnknownCamera { .. }))
+                if Instant::now() < deadline =>
+            {
+                std::thread::sleep(Duration::from_millis(20))
+            }
+            r => return r.unwrap(),
+        }
+    }
 }
 
 #[test]
@@ -41,17 +57,7 @@ fn a_1080p_test_source_feeds_a_followed_target_at_its_frame_rate() {
         width: 120.0,
         height: 100.0,
     };
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let target = loop {
-        match c.start("gst", rect).send() {
-            Err(ClientError::Rejected(ControlError::UnknownCamera { .. }))
-                if Instant::now() < deadline =>
-            {
-                std::thread::sleep(Duration::from_millis(20))
-            }
-            r => break r.unwrap(),
-        }
-    };
+    let target = start_once_published(&mut c, "gst", rect);
     let mut got = Vec::new();
     let mut ended = false;
     while let Some(u) = updates.next_timeout(Duration::from_secs(10)).unwrap() {
@@ -132,11 +138,7 @@ fn gray_frames_at_a_padded_stride_are_accepted() {
         width: 60.0,
         height: 60.0,
     };
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while let Err(e) = c.start("gray", rect).send() {
-        assert!(Instant::now() < deadline, "{e}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    start_once_published(&mut c, "gray", rect);
     assert!(camera.wait().unwrap().success());
     let status = c.status().unwrap();
     assert!(status.frames_received > 30, "{status:?}");
