@@ -52,6 +52,20 @@ impl Rect {
             && self.height.is_finite()
     }
 
+    /// Overlap with `other`: intersection over union (0 for empty boxes).
+    pub fn iou(&self, other: &Rect) -> f64 {
+        let (a, b) = (self, other);
+        let w = ((a.x + a.width).min(b.x + b.width) - a.x.max(b.x)).max(0.0);
+        let h = ((a.y + a.height).min(b.y + b.height) - a.y.max(b.y)).max(0.0);
+        let inter = w * h;
+        let union = a.width * a.height + b.width * b.height - inter;
+        if union > 0.0 {
+            inter / union
+        } else {
+            0.0
+        }
+    }
+
     /// Whether the box overlaps the `width x height` image at all.
     pub fn overlaps_image(&self, width: usize, height: usize) -> bool {
         self.x < width as f64

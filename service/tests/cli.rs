@@ -182,6 +182,8 @@ fn bad_presets_and_overrides_are_explained() {
         "ibri-no-da",
         "ibri-shape",
         "arcf",
+        "autotrack",
+        "ibri-fused",
     ] {
         assert!(t.contains(name), "{name} missing from: {t}");
     }

@@ -120,6 +120,16 @@ fn scale_and_aspect_estimation_do_not_allocate() {
 }
 
 #[test]
+fn autotrack_and_the_fused_experts_do_not_allocate() {
+    for preset in ["autotrack", "ibri-fused"] {
+        for colour in [false, true] {
+            let allocations = allocations_in_steady_state(colour, preset, false).0;
+            assert_eq!(allocations, 0, "{preset}, colour {colour}");
+        }
+    }
+}
+
+#[test]
 fn the_counter_sees_allocations() {
     COUNT.with(|c| c.set(0));
     COUNTING.with(|c| c.set(true));

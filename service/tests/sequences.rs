@@ -2,7 +2,8 @@
 //! (`$IBRI_DATA/sequences`, else `../shared/data/sequences`):
 //!
 //! * `ibri-reference` against the authors' own code on the same sequences;
-//! * `arcf` against the original ARCF-HC results;
+//! * `arcf` against the original ARCF-HC results, `autotrack` against the
+//!   original AutoTrack results;
 //! * every preset against the checked-in regression table
 //!   (`regression.toml` beside this file), so a change in behaviour shows.
 //!
@@ -215,6 +216,37 @@ fn ibri_reference_agrees_with_the_authors_code() {
 fn arcf_agrees_with_the_original_arcf_results() {
     if let Some(run) = run_preset("arcf") {
         check_table("arcf", &run, Some("ARCF"));
+    }
+}
+
+/// `autotrack` follows the original AutoTrack code's boxes: mean IoU 0.9 or
+/// more on most dev sequences. The others part where the two meet a near
+/// tie (a scale bin or a half-pixel step decided by the last digits, which
+/// the reference's JPEG decoder and single-precision arithmetic break the
+/// other way) and then track on their own; docs/autotrack.md.
+#[test]
+fn autotrack_agrees_with_the_original_autotrack_results() {
+    let Some(run) = run_preset("autotrack") else {
+        return;
+    };
+    check_table("autotrack", &run, Some("AutoTrack"));
+    let agreeing = run
+        .seqs
+        .iter()
+        .zip(&run.boxes)
+        .filter(|(seq, boxes)| mean_iou(boxes, &reference("AutoTrack", &seq.name)) >= 0.9)
+        .count();
+    assert!(
+        2 * agreeing > run.seqs.len(),
+        "{agreeing} of {} sequences agree",
+        run.seqs.len()
+    );
+}
+
+#[test]
+fn ibri_fused_holds_its_scores() {
+    if let Some(run) = run_preset("ibri-fused") {
+        check_table("ibri-fused", &run, None);
     }
 }
 

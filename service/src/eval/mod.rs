@@ -24,15 +24,7 @@ pub const SUCCESS_STEPS: usize = 21;
 
 /// Overlap of two boxes (intersection over union).
 pub fn iou(a: &Rect, b: &Rect) -> f64 {
-    let w = ((a.x + a.width).min(b.x + b.width) - a.x.max(b.x)).max(0.0);
-    let h = ((a.y + a.height).min(b.y + b.height) - a.y.max(b.y)).max(0.0);
-    let inter = w * h;
-    let union = a.width * a.height + b.width * b.height - inter;
-    if union > 0.0 {
-        inter / union
-    } else {
-        0.0
-    }
+    a.iou(b)
 }
 
 /// Distance between box centres.

@@ -29,7 +29,7 @@ fn f(v: &Value) -> f64 {
 
 struct Run {
     seq: dataset::Sequence,
-    tracker: Tracker,
+    tracker: Expert,
     first: images::Image,
 }
 
@@ -38,7 +38,7 @@ fn start() -> Run {
         .expect("the S0601 sequence beside the checkpoint file");
     let first = images::decode(&seq.frames[0]).unwrap();
     let params = crate::presets::load("ibri-reference", &[]).unwrap();
-    let tracker = Tracker::new(
+    let tracker = Expert::new(
         &params,
         &Frame::packed(&first.data, first.width, first.height, first.format).unwrap(),
         seq.initial_box(),
@@ -77,10 +77,10 @@ fn derived_quantities_and_frame_one() {
     assert_eq!((g.support, g.n), (152, 38));
     assert_eq!(
         (
-            t.admm.crop().rows,
-            t.admm.crop().cols,
-            t.admm.crop().r0,
-            t.admm.crop().c0
+            t.interval().admm.crop().rows,
+            t.interval().admm.crop().cols,
+            t.interval().admm.crop().r0,
+            t.interval().admm.crop().c0
         ),
         (8, 6, 15, 16)
     );
@@ -162,12 +162,17 @@ fn derived_quantities_and_frame_one() {
     );
     for (ch, want) in j["xlf"]["dc"].as_object().unwrap() {
         let ch: usize = ch.parse().unwrap();
-        close(t.model[[ch, 0, 0]].re as f64, f(&want[0]), 1e-4, "X DC");
+        close(
+            t.interval().model[[ch, 0, 0]].re as f64,
+            f(&want[0]),
+            1e-4,
+            "X DC",
+        );
     }
     let sxx: Vec<f64> = (0..plane)
         .map(|i| {
             (0..42)
-                .map(|d| t.model[[d, i / 38, i % 38]].norm_sqr() as f64)
+                .map(|d| t.interval().model[[d, i / 38, i % 38]].norm_sqr() as f64)
                 .sum()
         })
         .collect();
@@ -176,6 +181,7 @@ fn derived_quantities_and_frame_one() {
 
     // Filter and frame-1 response (1e-3 relative).
     let fro: f64 = t
+        .interval()
         .admm
         .q
         .iter()
@@ -185,13 +191,13 @@ fn derived_quantities_and_frame_one() {
     let fq = &j["filter_frame1"];
     close(fro, f(&fq["fro_norm"]), 1e-3, "filter norm");
     close(
-        t.admm.q[0].re as f64,
+        t.interval().admm.q[0].re as f64,
         f(&fq["q_000"][0]),
         1e-3,
         "Q[0][0][0]",
     );
     close(
-        t.admm.q[plane].re as f64,
+        t.interval().admm.q[plane].re as f64,
         f(&fq["q_001"][0]),
         1e-3,
         "Q[0][0][1]",

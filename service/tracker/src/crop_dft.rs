@@ -145,6 +145,18 @@ impl CropDft {
         }
     }
 
+    /// The cell (row, col, untransposed) of element `k` of the support's
+    /// values in the layout of [`Self::inverse`].
+    pub(crate) fn support_cell(&self, k: usize) -> (usize, usize) {
+        let (i, j) = (k / self.crop.cols, k % self.crop.cols);
+        let (r, c) = (self.crop.r0 + i, self.crop.c0 + j);
+        if self.transposed {
+            (c, r)
+        } else {
+            (r, c)
+        }
+    }
+
     /// Values in the support, `rows x cols` in the layout of [`Self::load`].
     pub(crate) fn support_len(&self) -> usize {
         self.crop.rows * self.crop.cols

@@ -41,6 +41,7 @@
 #[macro_use]
 mod simd;
 
+mod autotrack;
 pub mod features;
 pub mod frame;
 pub mod params;
@@ -54,6 +55,7 @@ mod crop_dft;
 pub mod detect;
 pub mod fft;
 pub mod filter;
+mod fused;
 mod history;
 mod loss;
 mod planes;
@@ -73,13 +75,17 @@ use thiserror::Error;
 pub use features::ColorNames;
 pub use frame::{Frame, FrameError};
 pub use ibri_proto::{PixelFormat, Rect, TrackStatus};
-pub use params::{HistoryShift, HistoryTerm, LossHandling, Params, ParamsError};
+pub use params::{
+    Algorithm, CosineWindow, HistoryShift, HistoryTerm, LossHandling, Params, ParamsError,
+};
 
+use autotrack::SpatioTemporal;
 use bucketing::Buckets;
 use detect::{NewtonScratch, Peak};
 use features::Extractor;
 use fft::Fft2;
 use filter::{Admm, Crop};
+use fused::Fused;
 use history::History;
 use loss::{Candidate, Watch};
 use real_dft::RealDft2;
@@ -169,9 +175,66 @@ struct Geometry {
     channels: usize,
 }
 
-/// The IBRI tracker.
+/// A tracker: one expert, or several fused (`Params::algorithm`).
 #[derive(Debug)]
-pub struct Tracker {
+pub struct Tracker(Kind);
+
+#[derive(Debug)]
+enum Kind {
+    Single(Box<Expert>),
+    Fused(Box<Fused>),
+}
+
+impl Tracker {
+    /// Initialises on the first frame with the initial box (frame 1 of
+    /// spec 13), with the built-in Color Names table.
+    pub fn new(params: &Params, frame: &Frame<'_>, init: Rect) -> Result<Tracker, TrackerError> {
+        Tracker::with_colornames(params, ColorNames::builtin(), frame, init)
+    }
+
+    /// [`Tracker::new`] with another Color Names table.
+    pub fn with_colornames(
+        params: &Params,
+        colornames: Arc<ColorNames>,
+        frame: &Frame<'_>,
+        init: Rect,
+    ) -> Result<Tracker, TrackerError> {
+        Ok(Tracker(match params.algorithm {
+            Algorithm::Fused => Kind::Fused(Box::new(Fused::new(params, colornames, frame, init)?)),
+            _ => Kind::Single(Box::new(Expert::with_colornames(
+                params, colornames, frame, init,
+            )?)),
+        }))
+    }
+
+    /// Tracks the target into the next frame.
+    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+        match &mut self.0 {
+            Kind::Single(e) => e.update(frame),
+            Kind::Fused(f) => f.update(frame),
+        }
+    }
+
+    /// The current box.
+    pub fn rect(&self) -> Rect {
+        match &self.0 {
+            Kind::Single(e) => e.rect(),
+            Kind::Fused(f) => f.rect(),
+        }
+    }
+
+    pub fn params(&self) -> &Params {
+        match &self.0 {
+            Kind::Single(e) => &e.params,
+            Kind::Fused(f) => f.params(),
+        }
+    }
+}
+
+/// One correlation-filter tracker: IBRI, or AutoTrack on the same
+/// machinery.
+#[derive(Debug)]
+struct Expert {
     params: Params,
     geometry: Geometry,
     /// Target centre (1-based row, col) and scale factor.
@@ -198,23 +261,63 @@ pub struct Tracker {
     /// and scale factor it was taken at in the current frame.
     sample: Array3<Complex32>,
     sample_at: Option<([i64; 2], f64)>,
-    /// The appearance model's spectrum, channels x n x n.
-    model: Array3<Complex32>,
-    admm: Admm,
-    /// History term, response spectrum and scratch, n x n.
-    g: Array2<Complex32>,
+    learner: Learner,
+    /// Response spectrum and scratch, n x n.
     rf: Array2<Complex32>,
     work: Array2<Complex32>,
-    /// The response map and its fftshifted (then masked) copy, n x n.
+    /// The response map, n x n, and the displacement (cells) its refined
+    /// peak points at.
     resp: Array2<f32>,
-    shifted: Array2<f32>,
+    disp: [f64; 2],
     newton: NewtonScratch,
-    history: History,
-    buckets: Option<Buckets>,
     scale: ScaleFilter,
     /// The aspect filter, with `aspect_count > 0`.
     aspect_filter: Option<ScaleFilter>,
     watch: Watch,
+}
+
+/// The filter a tracker trains, with what it learns from
+/// (`Params::algorithm`).
+// One per tracker, made once: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+enum Learner {
+    Ibri(Interval),
+    Autotrack(SpatioTemporal),
+}
+
+/// IBRI's learning state (spec 8, 11, 12).
+#[derive(Debug)]
+struct Interval {
+    /// The appearance model's spectrum, channels x n x n.
+    model: Array3<Complex32>,
+    admm: Admm,
+    /// History term, n x n.
+    g: Array2<Complex32>,
+    /// The response fftshifted (then masked), n x n, and its first maximum.
+    shifted: Array2<f32>,
+    peak: (usize, usize),
+    history: History,
+    buckets: Option<Buckets>,
+}
+
+impl Interval {
+    /// ADMM on the current model and history term into the filter.
+    fn train(&mut self, yhat: &Array2<Complex32>, p: &Params) {
+        let c = self.history.c();
+        self.admm
+            .train(flat(&self.model), flat(yhat), flat(&self.g), c, p);
+    }
+}
+
+impl Learner {
+    /// The filter's spectra, channels x n x n.
+    fn filter(&self) -> &[Complex32] {
+        match self {
+            Learner::Ibri(i) => &i.admm.q,
+            Learner::Autotrack(a) => &a.filter,
+        }
+    }
 }
 
 /// MATLAB's `round` (half away from zero) of a 1-based position.
@@ -222,20 +325,15 @@ fn round_pos(p: [f64; 2]) -> [i64; 2] {
     [p[0].round() as i64, p[1].round() as i64]
 }
 
-impl Tracker {
+impl Expert {
     /// Initialises on the first frame with the initial box (frame 1 of
-    /// spec 13), with the built-in Color Names table.
-    pub fn new(params: &Params, frame: &Frame<'_>, init: Rect) -> Result<Tracker, TrackerError> {
-        Tracker::with_colornames(params, ColorNames::builtin(), frame, init)
-    }
-
-    /// [`Tracker::new`] with another Color Names table.
-    pub fn with_colornames(
+    /// spec 13).
+    fn with_colornames(
         params: &Params,
         colornames: Arc<ColorNames>,
         frame: &Frame<'_>,
         init: Rect,
-    ) -> Result<Tracker, TrackerError> {
+    ) -> Result<Expert, TrackerError> {
         params.validate()?;
         if !init.is_finite() {
             return Err(TrackerError::NotFinite(init));
@@ -258,9 +356,21 @@ impl Tracker {
         let p = params.clone();
 
         // Spec 3: derived quantities.
-        let target = [init.height, init.width];
         let [x1, y1, ..] = init.to_one_based();
-        let pos = [y1 + (target[0] - 1.0) / 2.0, x1 + (target[1] - 1.0) / 2.0];
+        let autotrack = p.algorithm == Algorithm::Autotrack;
+        let (target, pos) = if autotrack {
+            // AutoTrack keeps whole pixels: the size's floor, and the centre
+            // at the floor of half the size from the corner.
+            let (h, w) = (init.height, init.width);
+            let pos = [
+                (y1 + (h / 2.0).floor()).floor(),
+                (x1 + (w / 2.0).floor()).floor(),
+            ];
+            ([h.floor(), w.floor()], pos)
+        } else {
+            let t = [init.height, init.width];
+            (t, [y1 + (t[0] - 1.0) / 2.0, x1 + (t[1] - 1.0) / 2.0])
+        };
         let area = (p.search_area_scale * target[0]) * (p.search_area_scale * target[1]);
         let csf = if area > p.max_image_sample_size {
             (area / p.max_image_sample_size).sqrt()
@@ -287,9 +397,15 @@ impl Tracker {
         let sigma = (cells[0] * cells[1]).sqrt() * p.output_sigma_factor;
 
         // Spec 7: cosine window and Gaussian label.
-        let hann: Vec<f64> = (0..n)
-            .map(|k| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * k as f64 / (n as f64 - 1.0)).cos()))
-            .collect();
+        let tau = 2.0 * std::f64::consts::PI;
+        let hann: Vec<f64> = match p.cosine_window {
+            CosineWindow::Hann => (0..n)
+                .map(|k| 0.5 * (1.0 - (tau * k as f64 / (n as f64 - 1.0)).cos()))
+                .collect(),
+            CosineWindow::HannInterior => (1..=n)
+                .map(|k| 0.5 * (1.0 - (tau * k as f64 / (n as f64 + 1.0)).cos()))
+                .collect(),
+        };
         let window = Array2::from_shape_fn((n, n), |(r, c)| (hann[r] * hann[c]) as f32);
         let mut fft = Fft2::new(n);
         let mut yhat = Array2::from_shape_fn((n, n), |(r, c)| {
@@ -310,11 +426,23 @@ impl Tracker {
 
         let extractor = Extractor::new(set, colornames);
         let d = extractor.channels();
-        let gammas: Vec<f64> = p.history_gammas().collect();
-        let history = History::new(n, gammas, p.history_shift, p.history_term);
-        let buckets = p
-            .bucketing
-            .then(|| Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor));
+        let z = Complex32::default();
+        let learner = if autotrack {
+            Learner::Autotrack(SpatioTemporal::new(n, d, crop, &p))
+        } else {
+            let gammas: Vec<f64> = p.history_gammas().collect();
+            Learner::Ibri(Interval {
+                model: Array3::from_elem((d, n, n), z),
+                admm: Admm::new(n, d, crop),
+                g: Array2::from_elem((n, n), z),
+                shifted: Array2::zeros((n, n)),
+                peak: (0, 0),
+                history: History::new(n, gammas, p.history_shift, p.history_term),
+                buckets: p.bucketing.then(|| {
+                    Buckets::new(n, p.bucket_count, p.disruptor_threshold, p.disruptor_factor)
+                }),
+            })
+        };
         let scale = ScaleFilter::scale(&p, target, base, support, [frame.height(), frame.width()]);
         let aspect_filter = (p.aspect_count > 0).then(|| ScaleFilter::aspect(&p, target));
         // The search and training patches never exceed the largest scale
@@ -323,8 +451,7 @@ impl Tracker {
         let mut sampler = Sampler::default();
         let widest = (support as f64 * scale.max_factor.min(1e4)).ceil() as usize + 2;
         sampler.reserve([widest, widest], [support, support], geometry.channels);
-        let z = Complex32::default();
-        let mut tracker = Tracker {
+        let mut tracker = Expert {
             geometry,
             pos,
             csf,
@@ -341,16 +468,12 @@ impl Tracker {
             yhat,
             sample: Array3::from_elem((d, n, n), z),
             sample_at: None,
-            model: Array3::from_elem((d, n, n), z),
-            admm: Admm::new(n, d, crop),
-            g: Array2::from_elem((n, n), z),
+            learner,
             rf: Array2::from_elem((n, n), z),
             work: Array2::from_elem((n, n), z),
             resp: Array2::zeros((n, n)),
-            shifted: Array2::zeros((n, n)),
+            disp: [0.0; 2],
             newton: NewtonScratch::default(),
-            history,
-            buckets,
             scale,
             aspect_filter,
             watch: Watch::new(&p),
@@ -368,19 +491,27 @@ impl Tracker {
             self.csf,
             &mut StageTimes::default(),
         );
-        self.model.assign(&self.sample);
-        self.g.fill(Complex32::default());
-        self.train();
-        // Step 4: the filter's response on its own training sample (the
-        // model is that sample in frame 1).
-        self.respond();
-        history::fftshift(
-            flat(&self.resp),
-            flat_mut(&mut self.shifted),
-            self.geometry.n,
-        );
-        let q = detect::first_max(flat(&self.shifted), self.geometry.n);
-        self.history.start(flat(&self.shifted), q);
+        match &mut self.learner {
+            Learner::Ibri(i) => {
+                i.model.assign(&self.sample);
+                i.g.fill(Complex32::default());
+                i.train(&self.yhat, &self.params);
+                // Step 4: the filter's response on its own training sample
+                // (the model is that sample in frame 1).
+                self.respond();
+                let Learner::Ibri(i) = &mut self.learner else {
+                    unreachable!()
+                };
+                let n = self.geometry.n;
+                history::fftshift(flat(&self.resp), flat_mut(&mut i.shifted), n);
+                let q = detect::first_max(flat(&i.shifted), n);
+                i.history.start(flat(&i.shifted), q);
+            }
+            Learner::Autotrack(a) => {
+                let (x, y) = (flat(&self.sample), flat(&self.yhat));
+                a.train(x, y, &self.params, true);
+            }
+        }
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
         let (index, channels) = (self.frame_index, self.geometry.channels);
@@ -401,16 +532,10 @@ impl Tracker {
         [base[0] * csf / r, base[1] * csf * r]
     }
 
-    /// ADMM on the current model and history term into the filter.
-    fn train(&mut self) {
-        let c = self.history.c();
-        let (x, y, g) = (flat(&self.model), flat(&self.yhat), flat(&self.g));
-        self.admm.train(x, y, g, c, &self.params);
-    }
-
     /// The filter's response to the current sample: `rf` and `resp`.
     fn respond(&mut self) {
-        detect::response_spectrum(&self.admm.q, flat(&self.sample), flat_mut(&mut self.rf));
+        let q = self.learner.filter();
+        detect::response_spectrum(q, flat(&self.sample), flat_mut(&mut self.rf));
         let (rf, work, resp) = (
             flat(&self.rf),
             flat_mut(&mut self.work),
@@ -468,24 +593,56 @@ impl Tracker {
     }
 
     /// The current box.
-    pub fn rect(&self) -> Rect {
+    fn rect(&self) -> Rect {
         self.box_at(self.pos, self.csf)
+    }
+
+    /// Whether this is AutoTrack (whole pixels, shifted samples).
+    fn autotrack(&self) -> bool {
+        matches!(self.learner, Learner::Autotrack(_))
+    }
+
+    /// Moves the target's centre onto `rect`'s, the inverse of
+    /// [`Self::box_at`] (whole pixels for AutoTrack).
+    fn recentre(&mut self, rect: &Rect) {
+        let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0];
+        self.pos = match self.learner {
+            Learner::Ibri(_) => centre.map(|c| c + 0.5),
+            Learner::Autotrack(_) => centre.map(|c| (c + 1.0).round()),
+        };
     }
 
     /// The box of the current aspect ratio centred at `pos` (1-based row,
     /// col) for scale factor `csf`.
     fn box_at(&self, pos: [f64; 2], csf: f64) -> Rect {
         let size = self.size(csf, self.aspect);
-        Rect {
-            x: pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
-            y: pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
-            width: size[1],
-            height: size[0],
+        if self.autotrack() {
+            // AutoTrack reports whole-pixel sizes, the corner half of them
+            // from the centre.
+            let [h, w] = size.map(f64::round);
+            Rect {
+                x: pos[1] - w / 2.0 - 1.0,
+                y: pos[0] - h / 2.0 - 1.0,
+                width: w,
+                height: h,
+            }
+        } else {
+            Rect {
+                x: pos[1] - (size[1] - 1.0) / 2.0 - 1.0,
+                y: pos[0] - (size[0] - 1.0) / 2.0 - 1.0,
+                width: size[1],
+                height: size[0],
+            }
         }
     }
 
-    pub fn params(&self) -> &Params {
-        &self.params
+    /// IBRI's learning state (the checkpoints' view).
+    #[cfg(test)]
+    fn interval(&self) -> &Interval {
+        match &self.learner {
+            Learner::Ibri(i) => i,
+            Learner::Autotrack(_) => panic!("not an IBRI tracker"),
+        }
     }
 
     /// Evaluates the filter on the sample centred at `centre` for scale
@@ -509,10 +666,15 @@ impl Tracker {
             &mut self.newton,
         );
         let step = CELL as f64 * csf;
-        let pos = [
-            centre[0] as f64 + peak.disp[0] * step,
-            centre[1] as f64 + peak.disp[1] * step,
-        ];
+        let offset = peak.disp.map(|d| d * step);
+        // AutoTrack moves by whole pixels.
+        let offset = if self.autotrack() {
+            offset.map(f64::round)
+        } else {
+            offset
+        };
+        let pos = [centre[0] as f64 + offset[0], centre[1] as f64 + offset[1]];
+        self.disp = peak.disp;
         let b = self.box_at(pos, csf);
         let found = Candidate {
             pos,
@@ -562,7 +724,7 @@ impl Tracker {
     }
 
     /// Tracks the target into the next frame (frame k >= 2 of spec 13).
-    pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+    fn update(&mut self, frame: &Frame<'_>) -> Estimate {
         self.frame_index = self.frame_index.saturating_add(1);
         let n = self.geometry.n;
         let mut times = StageTimes::default();
@@ -572,17 +734,24 @@ impl Tracker {
         self.sample_at = None;
         let prev_csf = self.csf;
         let from = self.pos;
-        let mut found = self.detect_at(frame, round_pos(from), prev_csf, &mut times);
+        let centre = round_pos(from);
+        let mut found = self.detect_at(frame, centre, prev_csf, &mut times);
 
-        // Steps 5-6 (they depend on the response only, so they may come
-        // before the scale step): bucketing of the shifted response, and the
-        // peak the history is aligned to.
+        // What the learner takes from the response. IBRI's steps 5-6 (they
+        // depend on the response only, so they may come before the scale
+        // step): bucketing of the shifted response, and the peak the
+        // history is aligned to. AutoTrack's: the response's variation.
         let clock = Instant::now();
-        history::fftshift(flat(&self.resp), flat_mut(&mut self.shifted), n);
-        if let Some(b) = &mut self.buckets {
-            b.apply(flat_mut(&mut self.shifted));
+        match &mut self.learner {
+            Learner::Ibri(i) => {
+                history::fftshift(flat(&self.resp), flat_mut(&mut i.shifted), n);
+                if let Some(b) = &mut i.buckets {
+                    b.apply(flat_mut(&mut i.shifted));
+                }
+                i.peak = detect::first_max(flat(&i.shifted), n);
+            }
+            Learner::Autotrack(a) => a.observe(flat(&self.resp), self.disp, &self.params),
         }
-        let p = detect::first_max(flat(&self.shifted), n);
         times.detection += clock.elapsed();
 
         // Loss detection: the judgement is reported; with `adapt` it also
@@ -623,7 +792,7 @@ impl Tracker {
         };
         if learning > 0.0 {
             let before = (self.csf, self.aspect);
-            self.learn(frame, prev_csf, p, learning, &mut times);
+            self.learn(frame, prev_csf, centre, learning, &mut times);
             if !(self.csf.is_finite() && self.aspect.is_finite()) {
                 (self.csf, self.aspect) = before;
                 status = TrackStatus::Lost;
@@ -646,13 +815,13 @@ impl Tracker {
     }
 
     /// Steps 4 and 7-10 at the new position: scale, model, filter, history
-    /// and scale model. `p` is the current response's peak for the history;
-    /// the learning rates are the paper's times `learning`.
+    /// and scale model. `centre` is where the search sample was taken; the
+    /// learning rates are the paper's times `learning`.
     fn learn(
         &mut self,
         frame: &Frame<'_>,
         prev_csf: f64,
-        p: (usize, usize),
+        centre: [i64; 2],
         learning: f64,
         times: &mut StageTimes,
     ) {
@@ -679,26 +848,66 @@ impl Tracker {
         }
         times.scale += clock.elapsed();
 
-        // Step 7: training sample and model update.
-        self.history.align(p);
-        self.take_sample(frame, round_pos(self.pos), self.csf, times);
+        // Step 7: training sample (IBRI samples the new position).
+        if let Learner::Ibri(_) = self.learner {
+            self.take_sample(frame, round_pos(self.pos), self.csf, times);
+        }
         let clock = Instant::now();
-        let eta = (self.params.learning_rate_at(self.frame_index) * learning) as f32;
-        self.model
-            .zip_mut_with(&self.sample, |m, x| *m = *m * (1.0 - eta) + x * eta);
-        // Steps 8-9: ADMM with the interval term, then the history push.
-        self.history.term(flat_mut(&mut self.g), &mut self.fft);
-        self.train();
-        self.history.push(flat(&self.shifted), p);
+        match &mut self.learner {
+            Learner::Ibri(i) => {
+                // Model update, ADMM with the interval term (steps 8-9),
+                // then the history push.
+                i.history.align(i.peak);
+                let eta = (self.params.learning_rate_at(self.frame_index) * learning) as f32;
+                i.model
+                    .zip_mut_with(&self.sample, |m, x| *m = *m * (1.0 - eta) + x * eta);
+                i.history.term(flat_mut(&mut i.g), &mut self.fft);
+                i.train(&self.yhat, &self.params);
+                i.history.push(flat(&i.shifted), i.peak);
+            }
+            Learner::Autotrack(a) => {
+                // AutoTrack trains on the search sample moved onto the new
+                // position (in the Fourier domain, over the new scale's
+                // patch side, as its code does) instead of sampling again.
+                let side = self.csf * self.geometry.support as f64;
+                let tau = 2.0 * std::f64::consts::PI;
+                let moved = [
+                    tau * (self.pos[0] - centre[0] as f64) / side,
+                    tau * (self.pos[1] - centre[1] as f64) / side,
+                ];
+                let sample = flat_mut(&mut self.sample);
+                autotrack::shift_spectra(sample, self.geometry.n, moved, &mut a.phases);
+                self.sample_at = None;
+                if a.learn {
+                    let (x, y) = (flat(&self.sample), flat(&self.yhat));
+                    a.train(x, y, &self.params, false);
+                }
+            }
+        }
         times.training += clock.elapsed();
 
         // Step 10: scale (and aspect) model update at the new size; a
         // detection sample is reused when it was taken at that size.
+        // AutoTrack moves the detection sample's columns by the detected
+        // scale change and samples only the ones that come in.
         let clock = Instant::now();
         let rate = self.params.scale_learning_rate * learning;
         let size = self.size(self.csf, self.aspect);
-        if self.csf != prev_csf || self.aspect != prev_aspect {
-            self.scale.sample(frame, index, self.pos, size, channels);
+        let shift = self.scale.best_offset();
+        match self.learner {
+            Learner::Autotrack(_) if self.aspect == prev_aspect => {
+                if shift != 0 {
+                    let before = self.size(prev_csf, prev_aspect);
+                    let pos = self.pos;
+                    self.scale
+                        .sample_shifted(frame, index, pos, before, size, shift, channels);
+                }
+            }
+            _ => {
+                if self.csf != prev_csf || self.aspect != prev_aspect {
+                    self.scale.sample(frame, index, self.pos, size, channels);
+                }
+            }
         }
         self.scale.learn(rate);
         if let Some(a) = &mut self.aspect_filter {
@@ -758,6 +967,16 @@ fn psr(resp: &Array2<f32>, n: usize, at: (usize, usize)) -> f32 {
 mod tests {
     use super::*;
 
+    impl Expert {
+        pub(crate) fn new(
+            params: &Params,
+            frame: &Frame<'_>,
+            init: Rect,
+        ) -> Result<Expert, TrackerError> {
+            Expert::with_colornames(params, ColorNames::builtin(), frame, init)
+        }
+    }
+
     fn params() -> Params {
         crate::presets::load("ibri-reference", &[]).unwrap()
     }
@@ -775,7 +994,7 @@ mod tests {
     fn bad_numbers_are_lost_and_leave_the_box_where_it_was() {
         let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
-        let mut t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        let mut t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
         t.update(&f);
         let before = t.rect();
         t.window.fill(f32::NAN);
@@ -789,7 +1008,7 @@ mod tests {
     fn a_box_that_leaves_the_image_is_lost() {
         let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
-        let mut t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        let mut t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
         t.pos = [-40.0, -40.0];
         assert_eq!(t.update(&f).status, TrackStatus::Lost);
     }
@@ -798,13 +1017,13 @@ mod tests {
     fn grayscale_input_uses_32_channels_and_needs_no_table() {
         let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
-        let t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        let t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
         assert_eq!(t.extractor.channels(), 32);
         // An RGB frame whose red equals green is grayscale too (spec 4).
         let rgb: Vec<u8> = img.iter().flat_map(|&v| [v, v, 255 - v]).collect();
         let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
         assert_eq!(
-            Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0))
+            Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0))
                 .unwrap()
                 .extractor
                 .channels(),
@@ -816,12 +1035,12 @@ mod tests {
     fn colour_input_uses_the_built_in_table_unless_the_preset_leaves_it_out() {
         let rgb: Vec<u8> = (0..100 * 80 * 3).map(|i| (i * 13 % 253) as u8).collect();
         let f = Frame::packed(&rgb, 100, 80, PixelFormat::Rgb8).unwrap();
-        let t = Tracker::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
+        let t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
         assert_eq!(t.extractor.channels(), 42);
         let mut no_cn = params();
         no_cn.feature_colornames = false;
         assert_eq!(
-            Tracker::new(&no_cn, &f, rect(40.0, 30.0, 12.0, 10.0))
+            Expert::new(&no_cn, &f, rect(40.0, 30.0, 12.0, 10.0))
                 .unwrap()
                 .extractor
                 .channels(),
@@ -848,7 +1067,7 @@ mod tests {
         let mut p = params();
         p.loss_handling = LossHandling::Adapt;
         let first = Frame::packed(&scene, w, h, PixelFormat::Gray8).unwrap();
-        let mut t = Tracker::new(&p, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
+        let mut t = Expert::new(&p, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
         // The target's history fills before it vanishes.
         for _ in 0..p.loss_warmup_frames {
             t.update(&first);
@@ -876,12 +1095,62 @@ mod tests {
         );
     }
 
+    /// A textured target sliding right on a textured background.
+    fn sliding(x: usize) -> Vec<u8> {
+        (0..120 * 160usize)
+            .map(|i| {
+                let (r, c) = (i / 160, i % 160);
+                match (r.wrapping_sub(50), c.wrapping_sub(x)) {
+                    (dr, dc) if dr < 16 && dc < 20 => (40 + (dr * 37 + dc * 91) % 200) as u8,
+                    _ => ((r * 13 + c * 7) % 31) as u8,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_algorithm_follows_a_sliding_target() {
+        for name in ["ibri-reference", "autotrack", "ibri-fused"] {
+            let p = crate::presets::load(name, &[]).unwrap();
+            let first = sliding(60);
+            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+            let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
+            assert_eq!(t.params(), &p);
+            for x in (62..80).step_by(2) {
+                let pixels = sliding(x);
+                let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
+                let e = t.update(&f);
+                assert_eq!(e.status, TrackStatus::Tracking, "{name} at {x}");
+                assert_eq!(e.rect, t.rect());
+            }
+            let r = t.rect();
+            assert!((r.x + r.width / 2.0 - 88.0).abs() < 2.0, "{name}: {r:?}");
+        }
+    }
+
+    #[test]
+    fn a_fused_expert_that_parts_from_the_chosen_box_is_moved_onto_it() {
+        let p = crate::presets::load("ibri-fused", &[]).unwrap();
+        let first = sliding(60);
+        let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+        let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
+        let Kind::Fused(fused) = &mut t.0 else {
+            panic!("not fused")
+        };
+        // The second expert is pushed off the target; the first holds it.
+        fused.experts[1].pos[1] += 30.0;
+        let e = fused.update(&f);
+        let (a, b) = (fused.experts[0].rect(), fused.experts[1].rect());
+        assert!(a.iou(&e.rect) > 0.9, "{a:?} {e:?}");
+        assert!(b.iou(&e.rect) > 0.8, "the drifted expert stays at {b:?}");
+    }
+
     #[test]
     fn bad_initial_boxes_are_rejected() {
         let img = vec![100u8; 100 * 80];
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
         let p = params();
-        let err = |r: Rect| Tracker::new(&p, &f, r).unwrap_err();
+        let err = |r: Rect| Expert::new(&p, &f, r).unwrap_err();
         assert!(matches!(
             err(rect(f64::NAN, 1.0, 5.0, 5.0)),
             TrackerError::NotFinite(_)
@@ -912,7 +1181,7 @@ mod tests {
             rect(10.0, 10.0, 1.0, 1.0),
             rect(5.0, 40.0, 90.0, 1.0),
         ] {
-            let mut t = Tracker::new(&p, &f, r).unwrap();
+            let mut t = Expert::new(&p, &f, r).unwrap();
             assert!(t.update(&f).rect.is_finite(), "{r:?}");
         }
     }

@@ -41,11 +41,40 @@ pub enum LossHandling {
     Adapt,
 }
 
+/// Which correlation filter is trained, and how it follows the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// IBRI (spec 13): an averaged appearance model, a filter cropped to the
+    /// target and the interval term over past responses.
+    Ibri,
+    /// AutoTrack (Li et al., CVPR 2020, docs/autotrack.md): the current
+    /// sample only, a spatial weight and a temporal term to the previous
+    /// filter, both refined from the response's variation.
+    Autotrack,
+    /// Several of these (`experts`) on every frame, and a per-frame choice
+    /// of whose box to report (docs/fusion.md).
+    Fused,
+}
+
+/// The cosine window over the feature grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CosineWindow {
+    /// Symmetric Hann of length n, zero at both ends (spec 7).
+    Hann,
+    /// Hann of length n + 2 without its two zero ends (AutoTrack, STRCF).
+    HannInterior,
+}
+
 /// Parameters of the IBRI tracker (spec 2). Field names are the keys of the
 /// preset files and of `--set key=value`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Params {
+    /// The filter and its per-frame pipeline.
+    pub algorithm: Algorithm,
+
     /// Grayscale feature channel (1 channel).
     pub feature_gray: bool,
     /// fHOG feature channels (31 channels).
@@ -61,6 +90,8 @@ pub struct Params {
     pub max_image_sample_size: f64,
     /// Label sigma as a fraction of the target size in cells.
     pub output_sigma_factor: f64,
+    /// Window applied to every feature channel before its DFT.
+    pub cosine_window: CosineWindow,
 
     /// Model learning rate from frame `learning_rate_early_frames + 1` on.
     pub learning_rate: f64,
@@ -79,6 +110,45 @@ pub struct Params {
     pub admm_mu_max: f64,
     /// Filter regularisation lambda of the w-step.
     pub admm_lambda: f64,
+
+    /// AutoTrack: reference temporal penalty (zeta); the first update
+    /// learns with it, later ones with it lowered by the response's
+    /// global variation.
+    pub temporal_reference: f64,
+    /// AutoTrack: sensitivity of the temporal penalty to the global
+    /// variation (nu).
+    pub temporal_nu: f64,
+    /// AutoTrack: step size of the penalty's ADMM subproblem (epsilon).
+    pub temporal_epsilon: f64,
+    /// AutoTrack: a frame whose global response variation reaches this is
+    /// not learnt (phi, the code's occlusion test).
+    pub variation_threshold: f64,
+    /// AutoTrack: scale of the spatial weight inside the target, from the
+    /// local response variation (delta).
+    pub spatial_delta: f64,
+    /// AutoTrack: spatial weight outside the target.
+    pub spatial_weight_max: f64,
+    /// AutoTrack: spatial weight inside the target on the first two frames.
+    pub spatial_weight_min: f64,
+
+    /// Fused: the experts, as built-in preset names of a single algorithm;
+    /// the first is the one a tie goes to.
+    pub experts: Vec<String>,
+    /// Fused: rate of the running mean of each expert's peak-to-sidelobe
+    /// ratio, its response quality's baseline.
+    pub fusion_rate: f64,
+    /// Fused: experts whose boxes overlap by less than this IoU disagree,
+    /// and the ones not chosen are moved onto the chosen box.
+    pub fusion_agree_iou: f64,
+    /// Fused: weight of the distance from the fused track's
+    /// constant-velocity prediction, in target sizes, against the log
+    /// quality ratio.
+    pub fusion_motion_weight: f64,
+    /// Fused: what an expert's score is lowered by while its loss detector
+    /// judges it uncertain.
+    pub fusion_status_weight: f64,
+    /// Fused: what the first expert's score is raised by.
+    pub fusion_bias: f64,
 
     /// Interval length F: how many past response maps are kept.
     pub history_length: usize,
@@ -178,6 +248,8 @@ pub enum ParamsError {
     },
     #[error("no feature is enabled")]
     NoFeatures,
+    #[error("experts: {0}")]
+    Experts(String),
 }
 
 impl Params {
@@ -282,6 +354,65 @@ impl Params {
             self.admm_lambda >= 0.0,
             ">= 0",
         )?;
+        for (name, v) in [
+            ("temporal_reference", self.temporal_reference),
+            ("temporal_nu", self.temporal_nu),
+            ("temporal_epsilon", self.temporal_epsilon),
+            ("variation_threshold", self.variation_threshold),
+            ("spatial_delta", self.spatial_delta),
+            ("spatial_weight_min", self.spatial_weight_min),
+        ] {
+            check(name, v, v > 0.0, "> 0")?;
+        }
+        check(
+            "spatial_weight_max",
+            self.spatial_weight_max,
+            self.spatial_weight_max >= self.spatial_weight_min,
+            ">= spatial_weight_min",
+        )?;
+        if self.algorithm == Algorithm::Fused {
+            if self.experts.len() < 2 {
+                return Err(ParamsError::Experts(format!(
+                    "a fused tracker needs two experts or more, not {}",
+                    self.experts.len()
+                )));
+            }
+            for name in &self.experts {
+                let preset: crate::presets::Preset = name
+                    .parse()
+                    .map_err(|e| ParamsError::Experts(format!("{e}")))?;
+                if preset.params().algorithm == Algorithm::Fused {
+                    return Err(ParamsError::Experts(format!(
+                        "expert {name} is itself fused"
+                    )));
+                }
+            }
+        }
+        check(
+            "fusion_rate",
+            self.fusion_rate,
+            self.fusion_rate > 0.0 && self.fusion_rate <= 1.0,
+            "0 < rate <= 1",
+        )?;
+        check(
+            "fusion_agree_iou",
+            self.fusion_agree_iou,
+            unit(self.fusion_agree_iou),
+            "0..=1",
+        )?;
+        check(
+            "fusion_motion_weight",
+            self.fusion_motion_weight,
+            self.fusion_motion_weight >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "fusion_status_weight",
+            self.fusion_status_weight,
+            self.fusion_status_weight >= 0.0,
+            ">= 0",
+        )?;
+        check("fusion_bias", self.fusion_bias, true, "finite")?;
         check(
             "history_length",
             self.history_length as f64,

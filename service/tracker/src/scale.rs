@@ -66,6 +66,26 @@ impl Axis {
     }
 }
 
+/// Where a sample is taken: the frame, its index, the centre (1-based) and
+/// the frame's channels.
+struct Site<'a, 'f> {
+    frame: &'a Frame<'f>,
+    frame_index: u64,
+    pos: [f64; 2],
+    channels: usize,
+}
+
+impl<'a, 'f> Site<'a, 'f> {
+    fn new(frame: &'a Frame<'f>, frame_index: u64, pos: [f64; 2], channels: usize) -> Self {
+        Site {
+            frame,
+            frame_index,
+            pos,
+            channels,
+        }
+    }
+}
+
 /// A 1-D correlation filter over patch sizes: the scale filter of one
 /// tracker, or its aspect filter.
 pub(crate) struct ScaleFilter {
@@ -100,6 +120,8 @@ pub(crate) struct ScaleFilter {
     /// The response spectrum zero-padded to `count * interp` bins.
     response: Vec<Complex64>,
     interp: usize,
+    /// The last detection's best bin (of `count * interp`).
+    best: usize,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     scratch: Vec<Complex64>,
@@ -333,6 +355,7 @@ impl ScaleFilter {
             pairs: vec![Complex64::default(); len.div_ceil(2) * count],
             response: vec![Complex64::default(); count * interp],
             interp,
+            best: 0,
             forward,
             inverse,
             scratch,
@@ -366,71 +389,113 @@ impl ScaleFilter {
         size: [f64; 2],
         channels: usize,
     ) {
+        let at = Site::new(frame, frame_index, pos, channels);
+        for j in 0..self.sides.len() {
+            self.column(&at, j, size, j, self.window[j]);
+        }
+        self.transform();
+    }
+
+    /// AutoTrack's model-update sample after the detection sample (taken at
+    /// `before`) moved `shift` bins (`shift_sample_scale.m`): each column
+    /// is the detection's column `shift` further on, its window divided out
+    /// (plus 1e-5, as the code does) and this column's put in; the columns
+    /// that move in from outside are sampled at `after`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sample_shifted(
+        &mut self,
+        frame: &Frame<'_>,
+        frame_index: u64,
+        pos: [f64; 2],
+        before: [f64; 2],
+        after: [f64; 2],
+        shift: isize,
+        channels: usize,
+    ) {
+        let at = Site::new(frame, frame_index, pos, channels);
         let count = self.sides.len();
-        let centre = [pos[0].floor() as i64, pos[1].floor() as i64];
         for j in 0..count {
-            let w = self.window[j];
-            if w == 0.0 {
-                // The window zeroes the extreme scales: their features never count.
-                for pair in self.pairs.chunks_exact_mut(count) {
-                    pair[j] = Complex64::default();
-                }
-                continue;
-            }
-            let [sy, sx] = self.sides[j];
-            let exact = [size[0] * sy, size[1] * sx];
-            let whole = exact.map(|v| (v.floor() as usize).max(1));
-            // What the patch is a function of (besides the frame).
-            let key = if self.subpixel {
-                [pos[0], pos[1], exact[0], exact[1]].map(f64::to_bits)
+            let from = j as isize + shift;
+            if (0..count as isize).contains(&from) {
+                let (wf, wj) = (self.window[from as usize], self.window[j]);
+                self.column(&at, j, before, from as usize, wf / (wf + 1e-5) * wj);
             } else {
-                [
-                    centre[0] as u64,
-                    centre[1] as u64,
-                    whole[0] as u64,
-                    whole[1] as u64,
-                ]
-            };
-            let i = match self.hogs.find(frame_index, key) {
-                Some(i) => i,
-                None => {
-                    if self.subpixel {
-                        self.sampler.sample_exact(
-                            frame,
-                            pos,
-                            exact,
-                            self.model,
-                            channels,
-                            &mut self.patch,
-                        );
-                    } else {
-                        self.sampler.sample(
-                            frame,
-                            centre,
-                            whole,
-                            self.model,
-                            channels,
-                            &mut self.patch,
-                        );
-                    }
-                    let i = self.hogs.insert(key);
-                    let hog = self.hogs.features_mut(i);
-                    self.fhog
-                        .compute(&self.patch, self.model[0], self.model[1], channels, hog);
-                    i
-                }
-            };
-            let hog = self.hogs.features(i);
-            for (pair, v) in self.pairs.chunks_exact_mut(count).zip(hog.chunks(2)) {
-                let im = v.get(1).map_or(0.0, |&v| v as f64 * w);
-                pair[j] = Complex64::new(v[0] as f64 * w, im);
+                self.column(&at, j, after, j, self.window[j]);
             }
         }
+        self.transform();
+    }
+
+    /// Column `j` of the sample: the fHOG of the patch of scale `scale`
+    /// around a target of size `size`, times `weight`.
+    fn column(&mut self, at: &Site<'_, '_>, j: usize, size: [f64; 2], scale: usize, weight: f64) {
+        let count = self.sides.len();
+        if weight == 0.0 {
+            // The window zeroes the extreme scales: their features never count.
+            for pair in self.pairs.chunks_exact_mut(count) {
+                pair[j] = Complex64::default();
+            }
+            return;
+        }
+        let pos = at.pos;
+        let centre = [pos[0].floor() as i64, pos[1].floor() as i64];
+        let [sy, sx] = self.sides[scale];
+        let exact = [size[0] * sy, size[1] * sx];
+        let whole = exact.map(|v| (v.floor() as usize).max(1));
+        // What the patch is a function of (besides the frame).
+        let key = if self.subpixel {
+            [pos[0], pos[1], exact[0], exact[1]].map(f64::to_bits)
+        } else {
+            [
+                centre[0] as u64,
+                centre[1] as u64,
+                whole[0] as u64,
+                whole[1] as u64,
+            ]
+        };
+        let i = match self.hogs.find(at.frame_index, key) {
+            Some(i) => i,
+            None => {
+                if self.subpixel {
+                    self.sampler.sample_exact(
+                        at.frame,
+                        pos,
+                        exact,
+                        self.model,
+                        at.channels,
+                        &mut self.patch,
+                    );
+                } else {
+                    self.sampler.sample(
+                        at.frame,
+                        centre,
+                        whole,
+                        self.model,
+                        at.channels,
+                        &mut self.patch,
+                    );
+                }
+                let i = self.hogs.insert(key);
+                let hog = self.hogs.features_mut(i);
+                self.fhog
+                    .compute(&self.patch, self.model[0], self.model[1], at.channels, hog);
+                i
+            }
+        };
+        let hog = self.hogs.features(i);
+        for (pair, v) in self.pairs.chunks_exact_mut(count).zip(hog.chunks(2)) {
+            let im = v.get(1).map_or(0.0, |&v| v as f64 * weight);
+            pair[j] = Complex64::new(v[0] as f64 * weight, im);
+        }
+    }
+
+    /// The spectra of the columns written.
+    fn transform(&mut self) {
         // One call transforms every pair (rustfft takes a whole number of
         // transforms), without a call per feature.
         self.forward
             .process_with_scratch(&mut self.pairs, &mut self.scratch);
-        split_pairs(&self.pairs, count, &mut self.xs);
+        split_pairs(&self.pairs, self.sides.len(), &mut self.xs);
     }
 
     /// Blends the current sample into the model (rate 1 replaces it).
@@ -481,7 +546,13 @@ impl ScaleFilter {
                 best = i;
             }
         }
+        self.best = best;
         self.factor_at(best as f64 / self.interp as f64)
+    }
+
+    /// Whole bins from the middle sample to the last detection's best one.
+    pub(crate) fn best_offset(&self) -> isize {
+        (self.best as f64 / self.interp as f64).round() as isize - (self.mid as isize - 1)
     }
 }
 

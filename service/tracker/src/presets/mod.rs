@@ -31,16 +31,24 @@ pub enum Preset {
     IbriNoDa,
     /// ARCF-HC: a single-frame history, no bucketing.
     Arcf,
+    /// AutoTrack: automatic spatio-temporal regularisation instead of the
+    /// interval term.
+    Autotrack,
+    /// `ibri-reference` and `autotrack` on every frame, the box of the one
+    /// that responds best against its own history.
+    IbriFused,
 }
 
 impl Preset {
-    pub const ALL: [Preset; 6] = [
+    pub const ALL: [Preset; 8] = [
         Preset::IbriReference,
         Preset::IbriRedetect,
         Preset::IbriShape,
         Preset::Ibri,
         Preset::IbriNoDa,
         Preset::Arcf,
+        Preset::Autotrack,
+        Preset::IbriFused,
     ];
 
     /// The preset's name, as the CLI, the control messages and preset
@@ -53,6 +61,8 @@ impl Preset {
             Preset::Ibri => "ibri",
             Preset::IbriNoDa => "ibri-no-da",
             Preset::Arcf => "arcf",
+            Preset::Autotrack => "autotrack",
+            Preset::IbriFused => "ibri-fused",
         }
     }
 
@@ -64,6 +74,8 @@ impl Preset {
             Preset::Ibri => include_str!("ibri.toml"),
             Preset::IbriNoDa => include_str!("ibri-no-da.toml"),
             Preset::Arcf => include_str!("arcf.toml"),
+            Preset::Autotrack => include_str!("autotrack.toml"),
+            Preset::IbriFused => include_str!("ibri-fused.toml"),
         }
     }
 
@@ -245,7 +257,7 @@ pub fn to_toml(params: &Params) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{HistoryShift, HistoryTerm};
+    use crate::{Algorithm, CosineWindow, HistoryShift, HistoryTerm};
 
     #[test]
     fn every_builtin_loads_and_validates() {
@@ -282,6 +294,12 @@ mod tests {
             (arcf.history_length, arcf.admm_lambda, arcf.bucketing),
             (1, 0.01, false)
         );
+        let autotrack = load("autotrack", &[]).unwrap();
+        assert_eq!(
+            (autotrack.algorithm, autotrack.cosine_window),
+            (Algorithm::Autotrack, CosineWindow::HannInterior)
+        );
+        assert_eq!(reference.algorithm, Algorithm::Ibri);
     }
 
     #[test]
@@ -314,6 +332,20 @@ mod tests {
             load("nope", &[]),
             Err(PresetError::Unknown { .. })
         ));
+        // A fused preset's experts: two or more built-in single presets.
+        for experts in [
+            r#"["ibri"]"#,
+            r#"["ibri", "ibri-fused"]"#,
+            r#"["ibri", "nope"]"#,
+        ] {
+            let err = load("ibri-fused", &[format!("experts={experts}")]).unwrap_err();
+            assert!(
+                matches!(&err, PresetError::Invalid(m) if m.contains("experts")),
+                "{experts}: {err}"
+            );
+        }
+        let p = load("ibri-fused", &[r#"experts=["arcf", "autotrack"]"#.into()]).unwrap();
+        assert_eq!(p.experts, ["arcf", "autotrack"]);
     }
 
     #[test]

@@ -1,0 +1,381 @@
+//! AutoTrack's filter (Li et al., "AutoTrack: Towards High-Performance
+//! Visual Tracking for UAV with Automatic Spatio-Temporal Regularization",
+//! CVPR 2020; docs/autotrack.md): trained on the current sample alone by an
+//! ADMM with a spatial weight and a temporal term towards the previous
+//! filter (STRCF's), both set on every frame from how the response varies
+//! between frames. The sequence of operations is the authors' code's
+//! (`AutoTrack_optimized.m`), quirks included; docs/autotrack.md lists them.
+
+use rustfft::num_complex::Complex32;
+
+use super::crop_dft::CropDft;
+use super::detect::signed_index;
+use super::filter::Crop;
+use super::params::Params;
+use super::planes::Planes;
+
+/// The code divides the response variation's spectral norm by this.
+const VARIATION_SCALE: f64 = 1e4;
+
+/// AutoTrack's filter and the state it is refined from.
+#[derive(Debug)]
+pub(crate) struct SpatioTemporal {
+    n: usize,
+    channels: usize,
+    /// The learned filter (channels x n x n spectra), and the previous
+    /// frame's, which the temporal term pulls towards.
+    pub(crate) filter: Vec<Complex32>,
+    previous: Vec<Complex32>,
+    /// The ADMM's auxiliary filter and multiplier.
+    h: Vec<Complex32>,
+    l: Vec<Complex32>,
+    /// Per bin: sum_d |x_d|^2 and sum_d conj(x_d) times the previous
+    /// filter, the auxiliary filter and the multiplier.
+    sxx: Vec<f32>,
+    sxp: Vec<Complex32>,
+    sxh: Vec<Complex32>,
+    sxl: Vec<Complex32>,
+    shared: Vec<Complex32>,
+    /// Scratch of [`shift_spectra`].
+    pub(crate) phases: Vec<Complex32>,
+    /// The spatial step on the target's cells, one channel at a time: the
+    /// step's input and output spectra (interleaved and in the
+    /// projection's layout), and the support's values.
+    projection: CropDft,
+    plane: Vec<Complex32>,
+    moved: Vec<Complex32>,
+    input: Planes,
+    output: Planes,
+    support: Planes,
+    /// Spatial weight on the target's cells, in the projection's support
+    /// order; it is `spatial_weight_max` everywhere else.
+    weight: Vec<f32>,
+    /// Per support cell, the spatial step's factor there less the one
+    /// outside.
+    excess: Vec<f32>,
+    /// The previous response and the displacement (cells) it pointed at.
+    previous_response: Option<(Vec<f32>, [f64; 2])>,
+    /// The response variation between the last two frames.
+    variation: Vec<f32>,
+    /// Scratch of the variation's norm.
+    norm: Vec<f64>,
+    /// The temporal penalty's reference for the current frame, from the
+    /// third frame on.
+    reference: Option<f64>,
+    /// Whether the current frame is learnt (its global variation is below
+    /// `variation_threshold`).
+    pub(crate) learn: bool,
+}
+
+impl SpatioTemporal {
+    /// For an `n x n` grid of `channels` channels whose target covers the
+    /// cells of `region`.
+    pub(crate) fn new(n: usize, channels: usize, region: Crop, p: &Params) -> SpatioTemporal {
+        let t = n * n;
+        let z = Complex32::default();
+        let projection = CropDft::new(n, region);
+        let cells = projection.support_len();
+        SpatioTemporal {
+            n,
+            channels,
+            filter: vec![z; channels * t],
+            previous: vec![z; channels * t],
+            h: vec![z; channels * t],
+            l: vec![z; channels * t],
+            sxx: vec![0.0; t],
+            sxp: vec![z; t],
+            sxh: vec![z; t],
+            sxl: vec![z; t],
+            shared: vec![z; t],
+            phases: Vec::with_capacity(2 * n),
+            projection,
+            plane: vec![z; t],
+            moved: vec![z; t],
+            input: Planes::zeros(t),
+            output: Planes::zeros(t),
+            support: Planes::zeros(cells),
+            weight: vec![p.spatial_weight_min as f32; cells],
+            excess: vec![0.0; cells],
+            previous_response: None,
+            variation: vec![0.0; t],
+            norm: vec![0.0; 3 * n],
+            reference: None,
+            learn: true,
+        }
+    }
+
+    /// Takes the response of the current frame and the displacement it
+    /// points at (cells), and from its variation against the previous
+    /// frame's sets the temporal reference, the spatial weight inside the
+    /// target and whether this frame is learnt.
+    pub(crate) fn observe(&mut self, response: &[f32], disp: [f64; 2], p: &Params) {
+        let n = self.n;
+        let wrap = |i: i64| i.rem_euclid(n as i64) as usize;
+        self.learn = true;
+        if let Some((before, at)) = &self.previous_response {
+            // Both maps moved so that their peaks sit at the origin.
+            let (fr, fc) = (disp[0].floor() as i64, disp[1].floor() as i64);
+            let (pr, pc) = (at[0].floor() as i64, at[1].floor() as i64);
+            for r in 0..n as i64 {
+                for c in 0..n as i64 {
+                    let now = response[wrap(r + fr) * n + wrap(c + fc)];
+                    let then = before[wrap(r + pr) * n + wrap(c + pc)];
+                    self.variation[r as usize * n + c as usize] = ((now - then) / then).abs();
+                }
+            }
+            let global = spectral_norm(&self.variation, n, &mut self.norm) / VARIATION_SCALE;
+            if global < p.variation_threshold {
+                self.reference =
+                    Some(p.temporal_reference / (1.0 + (p.temporal_nu * global).ln_1p()));
+            } else {
+                self.learn = false;
+            }
+            // The local variation, centred like the weight, inside the target.
+            let half = (n / 2) as i64;
+            for (k, weight) in self.weight.iter_mut().enumerate() {
+                let (r, c) = self.projection.support_cell(k);
+                let v = self.variation[wrap(r as i64 - half) * n + wrap(c as i64 - half)];
+                let w = p.spatial_delta * (v as f64).ln_1p();
+                // A flat previous response divides by zero: no trust there.
+                *weight = if w.is_finite() {
+                    w as f32
+                } else {
+                    p.spatial_weight_max as f32
+                };
+            }
+        }
+        match &mut self.previous_response {
+            Some((before, at)) => {
+                before.copy_from_slice(response);
+                *at = disp;
+            }
+            None => self.previous_response = Some((response.to_vec(), disp)),
+        }
+    }
+
+    avx2_dispatch! {
+    /// Trains the filter on the sample spectrum `x` (channels x n x n) with
+    /// label spectrum `yhat`; `first` on the tracker's first frame, which
+    /// has no previous filter to keep to.
+    pub(crate) fn train / train_avx2 / train_any<M>(
+        &mut self,
+        x: &[Complex32],
+        yhat: &[Complex32],
+        p: &Params,
+        first: bool,
+    ) {
+        let t = self.n * self.n;
+        let tf = t as f64;
+        self.sxx.fill(0.0);
+        self.sxp.fill(Complex32::default());
+        for (xd, pd) in x.chunks_exact(t).zip(self.previous.chunks_exact(t)) {
+            for i in 0..t {
+                self.sxx[i] += xd[i].norm_sqr();
+                self.sxp[i] += xd[i].conj() * pd[i];
+            }
+        }
+        self.h.fill(Complex32::default());
+        self.l.fill(Complex32::default());
+        let mut gamma = p.admm_mu0;
+        let mut mu = if first { 0.0 } else { p.temporal_reference };
+        for iter in 1..=p.admm_iterations {
+            // Subproblem g: Sherman-Morrison at every bin.
+            let a = gamma + mu;
+            self.sxh.fill(Complex32::default());
+            self.sxl.fill(Complex32::default());
+            for ((xd, hd), ld) in x
+                .chunks_exact(t)
+                .zip(self.h.chunks_exact(t))
+                .zip(self.l.chunks_exact(t))
+            {
+                for i in 0..t {
+                    self.sxh[i] += xd[i].conj() * hd[i];
+                    self.sxl[i] += xd[i].conj() * ld[i];
+                }
+            }
+            let (k_y, k_l, k_h, k_p) = (
+                (1.0 / (tf * a)) as f32,
+                (1.0 / a) as f32,
+                (gamma / a) as f32,
+                (mu / a) as f32,
+            );
+            // Per bin, what every channel's solution shares: the label's
+            // factor and the Sherman-Morrison term over B = Sxx + T a.
+            let b_add = (tf * a) as f32;
+            let sums = self.sxx.iter().zip(&self.sxp).zip(&self.sxl).zip(&self.sxh);
+            for ((shared, &y), (((&sxx, &sxp), &sxl), &sxh)) in
+                self.shared.iter_mut().zip(yhat).zip(sums)
+            {
+                let common = y * sxx * k_y + sxp * k_p - sxl * k_l + sxh * k_h;
+                *shared = y * k_y - common / (sxx + b_add);
+            }
+            for d in 0..self.channels {
+                let r = d * t..(d + 1) * t;
+                let (g, h, l, prev) = (
+                    &mut self.filter[r.clone()],
+                    &self.h[r.clone()],
+                    &self.l[r.clone()],
+                    &self.previous[r.clone()],
+                );
+                for (i, xi) in x[r].iter().enumerate() {
+                    g[i] = xi * self.shared[i] - l[i] * k_l + h[i] * k_h + prev[i] * k_p;
+                }
+            }
+            // Subproblem h: h = s IDFT(q) with q = gamma (g + l) and the
+            // cell's factor s = T / (lambda w^2 + gamma T). Outside the
+            // target s is one constant s_out, so DFT(h) = s_out q +
+            // DFT(P((s - s_out) IDFT(q))), P keeping the target's cells:
+            // the pruned transforms of the support instead of two full 2-D
+            // DFTs per channel (equal up to rounding).
+            let factor = |w: f64| tf / (p.admm_lambda * w * w + gamma * tf);
+            let outside = factor(p.spatial_weight_max);
+            for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
+                *e = (factor(w as f64) - outside) as f32;
+            }
+            let (gamma32, outside) = (gamma as f32, outside as f32);
+            for d in 0..self.channels {
+                let r = d * t..(d + 1) * t;
+                let (g, l) = (&self.filter[r.clone()], &self.l[r.clone()]);
+                for ((q, &g), &l) in self.plane.iter_mut().zip(g).zip(l) {
+                    *q = (g + l) * gamma32;
+                }
+                self.projection.load(&mut self.input, &self.plane);
+                let (re, im) = self.projection.inverse::<M>(self.input.all());
+                let (sr, si) = self.support.all_mut();
+                for (k, &e) in self.excess.iter().enumerate() {
+                    (sr[k], si[k]) = (re[k] * e, im[k] * e);
+                }
+                self.projection
+                    .forward::<M>(self.support.all(), self.output.all_mut());
+                self.projection.store(&self.output, &mut self.moved);
+                for ((h, &q), &m) in self.h[r].iter_mut().zip(&self.plane).zip(&self.moved) {
+                    *h = q * outside + m;
+                }
+            }
+            // Subproblem mu, as the code computes it: from one element, the
+            // one at the channel count's linear (column-major) index.
+            if let Some(reference) = self
+                .reference
+                .filter(|_| !first && iter < p.admm_iterations)
+            {
+                let k = self.channels - 1;
+                let at = (k % self.n) * self.n + k / self.n;
+                let z = (self.filter[at] - self.previous[at]).norm_sqr() as f64
+                    / (2.0 * p.temporal_epsilon);
+                mu = reference - z;
+            }
+            // The multiplier, then the penalty.
+            for ((l, &g), &h) in self.l.iter_mut().zip(&self.filter).zip(&self.h) {
+                *l += (g - h) * gamma32;
+            }
+            gamma = (p.admm_beta * gamma).min(p.admm_mu_max);
+        }
+        self.previous.copy_from_slice(&self.filter);
+    }
+    }
+}
+
+/// Moves a sample's spectra (channels x n x n) by `shift` (rows, cols;
+/// radians per unit frequency), as a translation of the patch would;
+/// `phases` is scratch.
+pub(crate) fn shift_spectra(
+    x: &mut [Complex32],
+    n: usize,
+    shift: [f64; 2],
+    phases: &mut Vec<Complex32>,
+) {
+    phases.clear();
+    for s in shift {
+        phases.extend((0..n).map(|k| {
+            let z = rustfft::num_complex::Complex64::from_polar(1.0, s * signed_index(k, n) as f64);
+            Complex32::new(z.re as f32, z.im as f32)
+        }));
+    }
+    let (ey, ex) = phases.split_at(n);
+    for channel in x.chunks_exact_mut(n * n) {
+        for (row, &ey) in channel.chunks_exact_mut(n).zip(ey) {
+            for (x, &ex) in row.iter_mut().zip(ex) {
+                *x = *x * ey * ex;
+            }
+        }
+    }
+}
+
+/// Largest singular value of the `n x n` row-major matrix `a` (MATLAB's
+/// `norm(a)`), by power iteration on `a^T a`; infinite if `a` holds a
+/// non-finite value. `scratch` holds `3 n` values.
+fn spectral_norm(a: &[f32], n: usize, scratch: &mut [f64]) -> f64 {
+    if a.iter().any(|v| !v.is_finite()) {
+        return f64::INFINITY;
+    }
+    let (v, rest) = scratch.split_at_mut(n);
+    let (u, w) = rest.split_at_mut(n);
+    v.fill(1.0 / (n as f64).sqrt());
+    let mut last = 0.0;
+    for _ in 0..200 {
+        for (r, u) in u.iter_mut().enumerate() {
+            *u = a[r * n..(r + 1) * n]
+                .iter()
+                .zip(&*v)
+                .map(|(&x, y)| x as f64 * y)
+                .sum();
+        }
+        w.fill(0.0);
+        for (r, &ur) in u.iter().enumerate() {
+            for (w, &x) in w.iter_mut().zip(&a[r * n..(r + 1) * n]) {
+                *w += x as f64 * ur;
+            }
+        }
+        let s = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if s == 0.0 {
+            return 0.0;
+        }
+        v.iter_mut().zip(&*w).for_each(|(v, w)| *v = w / s);
+        if (s - last).abs() <= 1e-12 * s {
+            return s.sqrt();
+        }
+        last = s;
+    }
+    last.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fft::Fft2;
+
+    #[test]
+    fn spectral_norm_matches_known_matrices() {
+        // diag(3, 1) and a rank-one matrix u v^T of norm |u| |v|.
+        let s = &mut [0.0; 9];
+        assert!((spectral_norm(&[3.0, 0.0, 0.0, 1.0], 2, s) - 3.0).abs() < 1e-9);
+        let (u, v) = ([1.0f32, 2.0, 2.0], [2.0f32, 0.0, 1.0]);
+        let a: Vec<f32> = u
+            .iter()
+            .flat_map(|&x| v.iter().map(move |&y| x * y))
+            .collect();
+        assert!((spectral_norm(&a, 3, s) - 3.0 * 5f64.sqrt()).abs() < 1e-6);
+        assert_eq!(
+            spectral_norm(&[f32::NAN, 0.0, 0.0, 1.0], 2, s),
+            f64::INFINITY
+        );
+    }
+
+    #[test]
+    fn shifting_spectra_translates_the_signal() {
+        // A delta at (1, 2) moved by (2, -1) cells lands at (3, 1).
+        let n = 8;
+        let mut fft = Fft2::new(n);
+        let mut x = vec![Complex32::default(); n * n];
+        x[n + 2] = Complex32::new(1.0, 0.0);
+        fft.forward(&mut x);
+        let tau = 2.0 * std::f64::consts::PI / n as f64;
+        shift_spectra(&mut x, n, [-2.0 * tau, tau], &mut Vec::new());
+        fft.inverse(&mut x);
+        let peak = (0..n * n)
+            .max_by(|&a, &b| x[a].re.total_cmp(&x[b].re))
+            .unwrap();
+        assert_eq!(peak, 3 * n + 1);
+        assert!((x[peak].re - 1.0).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,139 @@
+//! The fused tracker (`algorithm = "fused"`, docs/fusion.md): every expert
+//! tracks every frame, and a per-frame decision picks the box to report.
+//! Each expert is scored by its response quality against its own history
+//! (the log of its peak-to-sidelobe ratio over that ratio's running mean:
+//! the experts' ratios are not comparable, their changes are) less its
+//! distance from the fused track's constant-velocity prediction. The best
+//! score's box is reported; experts whose box then overlaps it too little
+//! are moved onto it, so that an expert that drifted tracks on from where
+//! the target is.
+
+use std::sync::Arc;
+
+use super::{
+    ColorNames, Estimate, Expert, Frame, Params, Rect, StageTimes, TrackStatus, TrackerError,
+};
+use crate::presets::Preset;
+
+#[derive(Debug)]
+pub(crate) struct Fused {
+    params: Params,
+    pub(crate) experts: Vec<Expert>,
+    /// Per expert: the running mean of its peak-to-sidelobe ratio, and its
+    /// latest estimate.
+    baselines: Vec<f64>,
+    estimates: Vec<Estimate>,
+    /// The reported box, its centre and the centre's last step.
+    rect: Rect,
+    centre: [f64; 2],
+    velocity: [f64; 2],
+}
+
+fn centre(r: &Rect) -> [f64; 2] {
+    [r.y + r.height / 2.0, r.x + r.width / 2.0]
+}
+
+impl Fused {
+    pub(crate) fn new(
+        params: &Params,
+        colornames: Arc<ColorNames>,
+        frame: &Frame<'_>,
+        init: Rect,
+    ) -> Result<Fused, TrackerError> {
+        params.validate()?;
+        let experts = params
+            .experts
+            .iter()
+            .map(|name| {
+                // Validated above: every name is a built-in single preset.
+                let p = name.parse::<Preset>().map(Preset::params);
+                let p = p.map_err(|e| crate::ParamsError::Experts(e.to_string()))?;
+                Expert::with_colornames(&p, colornames.clone(), frame, init)
+            })
+            .collect::<Result<Vec<Expert>, TrackerError>>()?;
+        let count = experts.len();
+        let first = experts[0].rect();
+        Ok(Fused {
+            params: params.clone(),
+            experts,
+            baselines: vec![0.0; count],
+            estimates: Vec::with_capacity(count),
+            rect: first,
+            centre: centre(&first),
+            velocity: [0.0; 2],
+        })
+    }
+
+    pub(crate) fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub(crate) fn rect(&self) -> Rect {
+        self.rect
+    }
+
+    pub(crate) fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+        let p = &self.params;
+        self.estimates.clear();
+        for e in &mut self.experts {
+            self.estimates.push(e.update(frame));
+        }
+        let predicted = [
+            self.centre[0] + self.velocity[0],
+            self.centre[1] + self.velocity[1],
+        ];
+        let size = (self.rect.width * self.rect.height).sqrt().max(1.0);
+        let mut chosen = 0;
+        let mut best = f64::NEG_INFINITY;
+        for (i, (e, baseline)) in self.estimates.iter().zip(&mut self.baselines).enumerate() {
+            let psr = (e.confidence as f64).max(1e-3);
+            if *baseline == 0.0 {
+                *baseline = psr;
+            }
+            let c = centre(&e.rect);
+            let distance = (c[0] - predicted[0]).hypot(c[1] - predicted[1]) / size;
+            // The expert's own loss detector: 0 tracking, 1 uncertain.
+            let doubt = (e.status as u8 - TrackStatus::Tracking as u8) as f64;
+            let mut score = (psr / *baseline).ln()
+                - p.fusion_motion_weight * distance
+                - p.fusion_status_weight * doubt;
+            if i == 0 {
+                score += p.fusion_bias;
+            }
+            if e.status == TrackStatus::Lost || !score.is_finite() {
+                score = f64::NEG_INFINITY;
+            }
+            if score > best {
+                (best, chosen) = (score, i);
+            }
+            *baseline += p.fusion_rate * (psr - *baseline);
+        }
+        let pick = self.estimates[chosen];
+        // Agreement is evidence: the status is the best among the experts
+        // that agree with the chosen box.
+        let mut status = pick.status;
+        let mut times = StageTimes::default();
+        let mut searched = 0;
+        for (e, expert) in self.estimates.iter().zip(&mut self.experts) {
+            times += e.times;
+            searched += e.searched;
+            if e.rect.iou(&pick.rect) >= p.fusion_agree_iou {
+                // Tracking, uncertain, lost: the lower, the better.
+                if (e.status as u8) < (status as u8) {
+                    status = e.status;
+                }
+            } else {
+                expert.recentre(&pick.rect);
+            }
+        }
+        let c = centre(&pick.rect);
+        self.velocity = [c[0] - self.centre[0], c[1] - self.centre[1]];
+        (self.centre, self.rect) = (c, pick.rect);
+        Estimate {
+            status,
+            searched,
+            times,
+            ..pick
+        }
+    }
+}
