@@ -23,6 +23,7 @@ pub(crate) struct Fused {
     /// latest estimate.
     baselines: Vec<f64>,
     estimates: Vec<Estimate>,
+    scores: Vec<f64>,
     /// The reported box, its centre and the centre's last step.
     rect: Rect,
     centre: [f64; 2],
@@ -58,6 +59,7 @@ impl Fused {
             experts,
             baselines: vec![0.0; count],
             estimates: Vec::with_capacity(count),
+            scores: Vec::with_capacity(count),
             rect: first,
             centre: centre(&first),
             velocity: [0.0; 2],
@@ -83,8 +85,7 @@ impl Fused {
             self.centre[1] + self.velocity[1],
         ];
         let size = (self.rect.width * self.rect.height).sqrt().max(1.0);
-        let mut chosen = 0;
-        let mut best = f64::NEG_INFINITY;
+        self.scores.clear();
         for (i, (e, baseline)) in self.estimates.iter().zip(&mut self.baselines).enumerate() {
             let psr = (e.confidence as f64).max(1e-3);
             if *baseline == 0.0 {
@@ -103,10 +104,31 @@ impl Fused {
             if e.status == TrackStatus::Lost || !score.is_finite() {
                 score = f64::NEG_INFINITY;
             }
-            if score > best {
-                (best, chosen) = (score, i);
-            }
+            self.scores.push(score);
             *baseline += p.fusion_rate * (psr - *baseline);
+        }
+        // Where the boxes part, each is also judged by the other experts'
+        // filters evaluated on it, against their own baselines.
+        let count = self.experts.len();
+        let parted = (0..count).any(|i| {
+            (0..i).any(|j| self.estimates[i].rect.iou(&self.estimates[j].rect) < p.fusion_agree_iou)
+        });
+        if parted && p.fusion_cross_weight > 0.0 {
+            for i in 0..count {
+                let rect = self.estimates[i].rect;
+                let mut support = 0.0;
+                for j in (0..count).filter(|&j| j != i) {
+                    let psr = (self.experts[j].probe(frame, &rect) as f64).max(1e-3);
+                    support += (psr / self.baselines[j]).ln();
+                }
+                self.scores[i] += p.fusion_cross_weight * support / (count - 1) as f64;
+            }
+        }
+        let mut chosen = 0;
+        for (i, &score) in self.scores.iter().enumerate() {
+            if score > self.scores[chosen] {
+                chosen = i;
+            }
         }
         let pick = self.estimates[chosen];
         // Agreement is evidence: the status is the best among the experts

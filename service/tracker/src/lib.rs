@@ -605,11 +605,25 @@ impl Expert {
     /// Moves the target's centre onto `rect`'s, the inverse of
     /// [`Self::box_at`] (whole pixels for AutoTrack).
     fn recentre(&mut self, rect: &Rect) {
+        self.pos = self.centre_of(rect);
+    }
+
+    /// The position (1-based row, col) whose box is centred on `rect`'s.
+    fn centre_of(&self, rect: &Rect) -> [f64; 2] {
         let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0];
-        self.pos = match self.learner {
+        match self.learner {
             Learner::Ibri(_) => centre.map(|c| c + 0.5),
             Learner::Autotrack(_) => centre.map(|c| (c + 1.0).round()),
-        };
+        }
+    }
+
+    /// The peak-to-sidelobe ratio of this expert's filter on a search
+    /// sample centred on `rect` in `frame` (after this frame's update: it
+    /// changes nothing the next update reads).
+    fn probe(&mut self, frame: &Frame<'_>, rect: &Rect) -> f32 {
+        let at = round_pos(self.centre_of(rect));
+        self.detect_at(frame, at, self.csf, &mut StageTimes::default())
+            .psr
     }
 
     /// The box of the current aspect ratio centred at `pos` (1-based row,

@@ -147,6 +147,9 @@ pub struct Params {
     /// Fused: what an expert's score is lowered by while its loss detector
     /// judges it uncertain.
     pub fusion_status_weight: f64,
+    /// Fused: where the boxes part, weight of the log quality ratio of the
+    /// other experts' filters evaluated on an expert's box.
+    pub fusion_cross_weight: f64,
     /// Fused: what the first expert's score is raised by.
     pub fusion_bias: f64,
 
@@ -410,6 +413,12 @@ impl Params {
             "fusion_status_weight",
             self.fusion_status_weight,
             self.fusion_status_weight >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "fusion_cross_weight",
+            self.fusion_cross_weight,
+            self.fusion_cross_weight >= 0.0,
             ">= 0",
         )?;
         check("fusion_bias", self.fusion_bias, true, "finite")?;
