@@ -2,8 +2,10 @@
 //! tracks every frame, and a per-frame decision picks the box to report.
 //! Each expert is scored by its response quality against its own history
 //! (the log of its peak-to-sidelobe ratio over that ratio's running mean:
-//! the experts' ratios are not comparable, their changes are) less its
-//! distance from the fused track's constant-velocity prediction. The best
+//! the experts' ratios are not comparable, their changes are); where the
+//! boxes part, by the other experts' filters evaluated on its box; and,
+//! with their weights, by its distance from the fused track's
+//! constant-velocity prediction and its own loss judgement. The best
 //! score's box is reported; experts whose box then overlaps it too little
 //! are moved onto it, so that an expert that drifted tracks on from where
 //! the target is.
@@ -19,8 +21,8 @@ use crate::presets::Preset;
 pub(crate) struct Fused {
     params: Params,
     pub(crate) experts: Vec<Expert>,
-    /// Per expert: the running mean of its peak-to-sidelobe ratio, and its
-    /// latest estimate.
+    /// Per expert: the running mean of its peak-to-sidelobe ratio, its
+    /// latest estimate and score.
     baselines: Vec<f64>,
     estimates: Vec<Estimate>,
     scores: Vec<f64>,
