@@ -1,5 +1,7 @@
 //! The soak program's smoke run (what CI runs; the long run is a documented
 //! command): it must pass its own checks and write a consistent report.
+//! Latency growth is left to the long run: over 20 s on a shared 2-core CI
+//! host it measures the host's other load, not the daemon.
 
 use std::process::Command;
 
@@ -10,7 +12,7 @@ fn a_short_soak_accounts_for_every_frame_keeps_its_targets_and_passes_its_checks
     let plot = dir.path().join("soak.png");
     let out = Command::new(env!("CARGO_BIN_EXE_ibri-soak"))
         .args(["--cameras", "2", "--targets", "2", "--duration", "20"])
-        .args(["--window", "2", "--json"])
+        .args(["--window", "2", "--max-p99-growth", "inf", "--json"])
         .arg(&json)
         .arg("--plot")
         .arg(&plot)
