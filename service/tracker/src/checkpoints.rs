@@ -30,6 +30,8 @@ fn f(v: &Value) -> f64 {
 struct Run {
     seq: dataset::Sequence,
     tracker: Expert,
+    /// Frame 1's feature maps, channels x n x n.
+    features: Array3<f32>,
     first: images::Image,
 }
 
@@ -38,15 +40,26 @@ fn start() -> Run {
         .expect("the S0601 sequence beside the checkpoint file");
     let first = images::decode(&seq.frames[0]).unwrap();
     let params = crate::presets::load("ibri-reference", &[]).unwrap();
-    let tracker = Expert::new(
+    let frame = Frame::packed(&first.data, first.width, first.height, first.format).unwrap();
+    let mut cache = FeatureCache::default();
+    let tracker = Expert::with_colornames(
         &params,
-        &Frame::packed(&first.data, first.width, first.height, first.format).unwrap(),
+        ColorNames::builtin(),
+        &frame,
         seq.initial_box(),
+        &mut cache,
     )
     .unwrap();
+    // Held since frame 1's training sample: nothing is computed.
+    let (g, d) = (tracker.geometry, tracker.extractor.channels());
+    let raw = (g.support as f64 * tracker.csf).round() as usize;
+    let key = (round_pos(tracker.pos), raw);
+    let maps = cache.get_or_compute(key, d * g.n * g.n, |_| panic!("not held"));
+    let features = Array3::from_shape_vec((d, g.n, g.n), maps.to_vec()).unwrap();
     Run {
         seq,
         tracker,
+        features,
         first,
     }
 }
@@ -66,7 +79,10 @@ fn decoded_frame_matches_the_checkpoint_decoder() {
 fn derived_quantities_and_frame_one() {
     let Some(j) = json() else { return };
     let Run {
-        tracker: t, first, ..
+        tracker: t,
+        features,
+        first,
+        ..
     } = start();
     let g = t.geometry;
     let init = &j["init"];
@@ -108,7 +124,7 @@ fn derived_quantities_and_frame_one() {
     let feats = &j["features"];
     let plane = 38 * 38;
     let ch_sum = |a: usize, b: usize| {
-        t.features.as_slice().unwrap()[a * plane..b * plane]
+        features.as_slice().unwrap()[a * plane..b * plane]
             .iter()
             .map(|&v| v as f64)
             .sum::<f64>()
@@ -137,7 +153,7 @@ fn derived_quantities_and_frame_one() {
     for (cell, (r, c)) in [("cell_19_19", (19, 19)), ("cell_0_0", (0, 0))] {
         for (ch, want) in feats[cell].as_object().unwrap() {
             let ch: usize = ch.parse().unwrap();
-            let got = t.features[[ch, r, c]] as f64;
+            let got = features[[ch, r, c]] as f64;
             assert!(
                 (got - f(want)).abs() < 1e-4,
                 "{cell} channel {ch}: {got} vs {want}"
@@ -256,7 +272,7 @@ fn trajectory_of_frames_two_to_ten() {
     for (k, cp) in j["frames_2_to_10"].as_array().unwrap().iter().enumerate() {
         let img = images::decode(&seq.frames[k + 1]).unwrap();
         let e =
-            tracker.update(&Frame::packed(&img.data, img.width, img.height, img.format).unwrap());
+            tracker.track(&Frame::packed(&img.data, img.width, img.height, img.format).unwrap());
         let frame = k + 2;
         for a in 0..2 {
             let (got, want) = (tracker.pos[a], f(&cp["pos"][a]));

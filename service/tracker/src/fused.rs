@@ -8,12 +8,15 @@
 //! constant-velocity prediction and its own loss judgement. The best
 //! score's box is reported; experts whose box then overlaps it too little
 //! are moved onto it, so that an expert that drifted tracks on from where
-//! the target is.
+//! the target is; with `fusion_follow`, every expert is, and all of them
+//! take the same search sample, whose features the experts of one geometry
+//! compute once (their [`FeatureCache`]).
 
 use std::sync::Arc;
 
 use super::{
-    ColorNames, Estimate, Expert, Frame, Params, Rect, StageTimes, TrackStatus, TrackerError,
+    ColorNames, Estimate, Expert, FeatureCache, Frame, Params, Rect, StageTimes, TrackStatus,
+    TrackerError,
 };
 use crate::presets::Preset;
 
@@ -21,6 +24,9 @@ use crate::presets::Preset;
 pub(crate) struct Fused {
     params: Params,
     pub(crate) experts: Vec<Expert>,
+    /// One feature cache per geometry, and each expert's.
+    caches: Vec<FeatureCache>,
+    cache_of: Vec<usize>,
     /// Per expert: the running mean of its peak-to-sidelobe ratio, its
     /// latest estimate and score.
     baselines: Vec<f64>,
@@ -44,21 +50,31 @@ impl Fused {
         init: Rect,
     ) -> Result<Fused, TrackerError> {
         params.validate()?;
-        let experts = params
-            .experts
-            .iter()
-            .map(|name| {
-                // Validated above: every name is a built-in single preset.
-                let p = name.parse::<Preset>().map(Preset::params);
-                let p = p.map_err(|e| crate::ParamsError::Experts(e.to_string()))?;
-                Expert::with_colornames(&p, colornames.clone(), frame, init)
-            })
-            .collect::<Result<Vec<Expert>, TrackerError>>()?;
+        let (mut experts, mut caches, mut cache_of) =
+            (Vec::<Expert>::new(), Vec::new(), Vec::new());
+        for name in &params.experts {
+            // Validated above: every name is a built-in single preset.
+            let p = name.parse::<Preset>().map(Preset::params);
+            let p = p.map_err(|e| crate::ParamsError::Experts(e.to_string()))?;
+            let mut cache = FeatureCache::default();
+            let e = Expert::with_colornames(&p, colornames.clone(), frame, init, &mut cache)?;
+            let shared = (0..experts.len()).find(|&j| experts[j].extraction() == e.extraction());
+            cache_of.push(shared.map_or_else(
+                || {
+                    caches.push(cache);
+                    caches.len() - 1
+                },
+                |j| cache_of[j],
+            ));
+            experts.push(e);
+        }
         let count = experts.len();
         let first = experts[0].rect();
         Ok(Fused {
             params: params.clone(),
             experts,
+            caches,
+            cache_of,
             baselines: vec![0.0; count],
             estimates: Vec::with_capacity(count),
             scores: Vec::with_capacity(count),
@@ -66,6 +82,15 @@ impl Fused {
             centre: centre(&first),
             velocity: [0.0; 2],
         })
+    }
+
+    /// Gives every expert a feature cache of its own (the tests' reference
+    /// for what sharing them must not change).
+    #[cfg(test)]
+    pub(crate) fn unshare(&mut self) {
+        self.cache_of = (0..self.experts.len()).collect();
+        self.caches
+            .resize_with(self.experts.len(), FeatureCache::default);
     }
 
     pub(crate) fn params(&self) -> &Params {
@@ -79,8 +104,11 @@ impl Fused {
     pub(crate) fn update(&mut self, frame: &Frame<'_>) -> Estimate {
         let p = &self.params;
         self.estimates.clear();
-        for e in &mut self.experts {
-            self.estimates.push(e.update(frame));
+        for cache in &mut self.caches {
+            cache.start_frame();
+        }
+        for (e, &c) in self.experts.iter_mut().zip(&self.cache_of) {
+            self.estimates.push(e.update(frame, &mut self.caches[c]));
         }
         let predicted = [
             self.centre[0] + self.velocity[0],
@@ -120,7 +148,8 @@ impl Fused {
                 let rect = self.estimates[i].rect;
                 let mut support = 0.0;
                 for j in (0..count).filter(|&j| j != i) {
-                    let psr = (self.experts[j].probe(frame, &rect) as f64).max(1e-3);
+                    let cache = &mut self.caches[self.cache_of[j]];
+                    let psr = (self.experts[j].probe(frame, cache, &rect) as f64).max(1e-3);
                     support += (psr / self.baselines[j]).ln();
                 }
                 self.scores[i] += p.fusion_cross_weight * support / (count - 1) as f64;
@@ -138,15 +167,18 @@ impl Fused {
         let mut status = pick.status;
         let mut times = StageTimes::default();
         let mut searched = 0;
-        for (e, expert) in self.estimates.iter().zip(&mut self.experts) {
+        let csf = self.experts[chosen].csf;
+        for (i, (e, expert)) in self.estimates.iter().zip(&mut self.experts).enumerate() {
             times += e.times;
             searched += e.searched;
-            if e.rect.iou(&pick.rect) >= p.fusion_agree_iou {
-                // Tracking, uncertain, lost: the lower, the better.
-                if (e.status as u8) < (status as u8) {
-                    status = e.status;
-                }
-            } else {
+            let agrees = e.rect.iou(&pick.rect) >= p.fusion_agree_iou;
+            // Tracking, uncertain, lost: the lower, the better.
+            if agrees && (e.status as u8) < (status as u8) {
+                status = e.status;
+            }
+            if i != chosen && p.fusion_follow {
+                expert.follow(&pick.rect, csf);
+            } else if !agrees {
                 expert.recentre(&pick.rect);
             }
         }

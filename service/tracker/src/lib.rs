@@ -53,6 +53,7 @@ mod checkpoints;
 mod combine;
 mod crop_dft;
 pub mod detect;
+mod feature_cache;
 pub mod fft;
 pub mod filter;
 mod fused;
@@ -82,7 +83,8 @@ pub use params::{
 use autotrack::SpatioTemporal;
 use bucketing::Buckets;
 use detect::{NewtonScratch, Peak};
-use features::Extractor;
+use feature_cache::FeatureCache;
+use features::{Extractor, FeatureSet};
 use fft::Fft2;
 use filter::{Admm, Crop};
 use fused::Fused;
@@ -181,7 +183,7 @@ pub struct Tracker(Kind);
 
 #[derive(Debug)]
 enum Kind {
-    Single(Box<Expert>),
+    Single(Box<Expert>, FeatureCache),
     Fused(Box<Fused>),
 }
 
@@ -201,16 +203,21 @@ impl Tracker {
     ) -> Result<Tracker, TrackerError> {
         Ok(Tracker(match params.algorithm {
             Algorithm::Fused => Kind::Fused(Box::new(Fused::new(params, colornames, frame, init)?)),
-            _ => Kind::Single(Box::new(Expert::with_colornames(
-                params, colornames, frame, init,
-            )?)),
+            _ => {
+                let mut cache = FeatureCache::default();
+                let expert = Expert::with_colornames(params, colornames, frame, init, &mut cache)?;
+                Kind::Single(Box::new(expert), cache)
+            }
         }))
     }
 
     /// Tracks the target into the next frame.
     pub fn update(&mut self, frame: &Frame<'_>) -> Estimate {
         match &mut self.0 {
-            Kind::Single(e) => e.update(frame),
+            Kind::Single(e, cache) => {
+                cache.start_frame();
+                e.update(frame, cache)
+            }
             Kind::Fused(f) => f.update(frame),
         }
     }
@@ -218,14 +225,14 @@ impl Tracker {
     /// The current box.
     pub fn rect(&self) -> Rect {
         match &self.0 {
-            Kind::Single(e) => e.rect(),
+            Kind::Single(e, _) => e.rect(),
             Kind::Fused(f) => f.rect(),
         }
     }
 
     pub fn params(&self) -> &Params {
         match &self.0 {
-            Kind::Single(e) => &e.params,
+            Kind::Single(e, _) => &e.params,
             Kind::Fused(f) => f.params(),
         }
     }
@@ -252,8 +259,6 @@ struct Expert {
     dft: RealDft2,
     fft: Fft2,
     patch: Vec<u8>,
-    /// Feature maps of the latest sample, channels x n x n.
-    features: Array3<f32>,
     /// Cosine window and label spectrum, n x n.
     window: Array2<f32>,
     yhat: Array2<Complex32>,
@@ -333,6 +338,7 @@ impl Expert {
         colornames: Arc<ColorNames>,
         frame: &Frame<'_>,
         init: Rect,
+        cache: &mut FeatureCache,
     ) -> Result<Expert, TrackerError> {
         params.validate()?;
         if !init.is_finite() {
@@ -463,7 +469,6 @@ impl Expert {
             dft: RealDft2::new(n),
             fft,
             patch: Vec::new(),
-            features: Array3::zeros((d, n, n)),
             window,
             yhat,
             sample: Array3::from_elem((d, n, n), z),
@@ -479,14 +484,16 @@ impl Expert {
             watch: Watch::new(&p),
             params: p,
         };
-        tracker.initialise(frame);
+        cache.start_frame();
+        tracker.initialise(frame, cache);
         Ok(tracker)
     }
 
-    fn initialise(&mut self, frame: &Frame<'_>) {
+    fn initialise(&mut self, frame: &Frame<'_>, cache: &mut FeatureCache) {
         // Steps 2-3: training sample, model, filter with G = 0.
         self.take_sample(
             frame,
+            cache,
             round_pos(self.pos),
             self.csf,
             &mut StageTimes::default(),
@@ -549,6 +556,7 @@ impl Expert {
     fn take_sample(
         &mut self,
         frame: &Frame<'_>,
+        cache: &mut FeatureCache,
         centre: [i64; 2],
         csf: f64,
         times: &mut StageTimes,
@@ -563,25 +571,18 @@ impl Expert {
             0 => 2,
             side => side,
         };
-        self.sampler.sample(
-            frame,
-            centre,
-            [raw, raw],
-            [g.support, g.support],
-            g.channels,
-            &mut self.patch,
-        );
-        self.extractor.compute(
-            &self.patch,
-            g.support,
-            g.channels,
-            flat_mut(&mut self.features),
-        );
+        let (sampler, extractor, patch) = (&mut self.sampler, &mut self.extractor, &mut self.patch);
+        let len = extractor.channels() * g.n * g.n;
+        let features = cache.get_or_compute((centre, raw), len, |maps| {
+            let support = [g.support, g.support];
+            sampler.sample(frame, centre, [raw, raw], support, g.channels, patch);
+            extractor.compute(patch, g.support, g.channels, maps);
+        });
         times.features += clock.elapsed();
         let clock = Instant::now();
         // Features are real: two channels per call.
         let t = g.n * g.n;
-        let features = flat(&self.features).chunks(2 * t);
+        let features = features.chunks(2 * t);
         for (pair, out) in features.zip(flat_mut(&mut self.sample).chunks_mut(2 * t)) {
             let (a, b) = pair.split_at(t.min(pair.len()));
             // A lone last channel goes in both places; only the first is kept.
@@ -608,6 +609,27 @@ impl Expert {
         self.pos = self.centre_of(rect);
     }
 
+    /// Moves the target onto `rect` at scale factor `csf`, sampling the
+    /// whole pixel IBRI's position rounds to (AutoTrack's own convention
+    /// puts a box's centre half a pixel further up and left), so that
+    /// experts that follow one box take the same search sample.
+    fn follow(&mut self, rect: &Rect, csf: f64) {
+        let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0].map(|c| c + 0.5);
+        self.pos = match self.learner {
+            Learner::Ibri(_) => centre,
+            Learner::Autotrack(_) => centre.map(f64::round),
+        };
+        self.csf = csf.clamp(self.scale.min_factor, self.scale.max_factor);
+    }
+
+    /// What decides this expert's feature maps besides where it samples:
+    /// experts equal in it can share a [`FeatureCache`].
+    fn extraction(&self) -> (usize, usize, FeatureSet) {
+        let g = self.geometry;
+        let colour = g.channels == 3;
+        (g.support, g.channels, self.params.feature_set(colour))
+    }
+
     /// The position (1-based row, col) whose box is centred on `rect`'s.
     fn centre_of(&self, rect: &Rect) -> [f64; 2] {
         let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0];
@@ -620,9 +642,9 @@ impl Expert {
     /// The peak-to-sidelobe ratio of this expert's filter on a search
     /// sample centred on `rect` in `frame` (after this frame's update: it
     /// changes nothing the next update reads).
-    fn probe(&mut self, frame: &Frame<'_>, rect: &Rect) -> f32 {
+    fn probe(&mut self, frame: &Frame<'_>, cache: &mut FeatureCache, rect: &Rect) -> f32 {
         let at = round_pos(self.centre_of(rect));
-        self.detect_at(frame, at, self.csf, &mut StageTimes::default())
+        self.detect_at(frame, cache, at, self.csf, &mut StageTimes::default())
             .psr
     }
 
@@ -664,11 +686,12 @@ impl Expert {
     fn detect_at(
         &mut self,
         frame: &Frame<'_>,
+        cache: &mut FeatureCache,
         centre: [i64; 2],
         csf: f64,
         times: &mut StageTimes,
     ) -> Candidate {
-        self.take_sample(frame, centre, csf, times);
+        self.take_sample(frame, cache, centre, csf, times);
         let clock = Instant::now();
         let n = self.geometry.n;
         self.respond();
@@ -709,6 +732,7 @@ impl Expert {
     fn search(
         &mut self,
         frame: &Frame<'_>,
+        cache: &mut FeatureCache,
         around: [f64; 2],
         times: &mut StageTimes,
     ) -> (Option<Candidate>, usize) {
@@ -728,7 +752,7 @@ impl Expert {
                 continue;
             }
             evaluated += 1;
-            let c = self.detect_at(frame, round_pos(at), self.csf, times);
+            let c = self.detect_at(frame, cache, round_pos(at), self.csf, times);
             if best.is_none_or(|b| c.psr > b.psr) {
                 best = Some(c);
             }
@@ -738,7 +762,8 @@ impl Expert {
     }
 
     /// Tracks the target into the next frame (frame k >= 2 of spec 13).
-    fn update(&mut self, frame: &Frame<'_>) -> Estimate {
+    /// `cache` holds the features of this frame's samples so far.
+    fn update(&mut self, frame: &Frame<'_>, cache: &mut FeatureCache) -> Estimate {
         self.frame_index = self.frame_index.saturating_add(1);
         let n = self.geometry.n;
         let mut times = StageTimes::default();
@@ -749,7 +774,7 @@ impl Expert {
         let prev_csf = self.csf;
         let from = self.pos;
         let centre = round_pos(from);
-        let mut found = self.detect_at(frame, centre, prev_csf, &mut times);
+        let mut found = self.detect_at(frame, cache, centre, prev_csf, &mut times);
 
         // What the learner takes from the response. IBRI's steps 5-6 (they
         // depend on the response only, so they may come before the scale
@@ -776,7 +801,7 @@ impl Expert {
         let mut searched = 0;
         if adapt && status == TrackStatus::Lost {
             let predicted = self.watch.predict(from, frame.height(), frame.width());
-            let (recovered, evaluated) = self.search(frame, predicted, &mut times);
+            let (recovered, evaluated) = self.search(frame, cache, predicted, &mut times);
             searched = evaluated;
             match recovered {
                 Some(c) => {
@@ -806,7 +831,7 @@ impl Expert {
         };
         if learning > 0.0 {
             let before = (self.csf, self.aspect);
-            self.learn(frame, prev_csf, centre, learning, &mut times);
+            self.learn(frame, cache, prev_csf, centre, learning, &mut times);
             if !(self.csf.is_finite() && self.aspect.is_finite()) {
                 (self.csf, self.aspect) = before;
                 status = TrackStatus::Lost;
@@ -834,6 +859,7 @@ impl Expert {
     fn learn(
         &mut self,
         frame: &Frame<'_>,
+        cache: &mut FeatureCache,
         prev_csf: f64,
         centre: [i64; 2],
         learning: f64,
@@ -864,7 +890,7 @@ impl Expert {
 
         // Step 7: training sample (IBRI samples the new position).
         if let Learner::Ibri(_) = self.learner {
-            self.take_sample(frame, round_pos(self.pos), self.csf, times);
+            self.take_sample(frame, cache, round_pos(self.pos), self.csf, times);
         }
         let clock = Instant::now();
         match &mut self.learner {
@@ -987,7 +1013,13 @@ mod tests {
             frame: &Frame<'_>,
             init: Rect,
         ) -> Result<Expert, TrackerError> {
-            Expert::with_colornames(params, ColorNames::builtin(), frame, init)
+            let cache = &mut FeatureCache::default();
+            Expert::with_colornames(params, ColorNames::builtin(), frame, init, cache)
+        }
+
+        /// [`Expert::update`] with features of its own.
+        pub(crate) fn track(&mut self, frame: &Frame<'_>) -> Estimate {
+            self.update(frame, &mut FeatureCache::default())
         }
     }
 
@@ -1009,11 +1041,11 @@ mod tests {
         let img: Vec<u8> = (0..100 * 80).map(|i| (i * 7 % 251) as u8).collect();
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
         let mut t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
-        t.update(&f);
+        t.track(&f);
         let before = t.rect();
         t.window.fill(f32::NAN);
         for _ in 0..3 {
-            let e = t.update(&f);
+            let e = t.track(&f);
             assert_eq!((e.status, e.rect), (TrackStatus::Lost, before));
         }
     }
@@ -1024,7 +1056,7 @@ mod tests {
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
         let mut t = Expert::new(&params(), &f, rect(40.0, 30.0, 12.0, 10.0)).unwrap();
         t.pos = [-40.0, -40.0];
-        assert_eq!(t.update(&f).status, TrackStatus::Lost);
+        assert_eq!(t.track(&f).status, TrackStatus::Lost);
     }
 
     #[test]
@@ -1084,10 +1116,10 @@ mod tests {
         let mut t = Expert::new(&p, &first, rect(2.0, 2.0, 30.0, 30.0)).unwrap();
         // The target's history fills before it vanishes.
         for _ in 0..p.loss_warmup_frames {
-            t.update(&first);
+            t.track(&first);
         }
         let blank = Frame::packed(&blank, w, h, PixelFormat::Gray8).unwrap();
-        let estimates: Vec<Estimate> = (0..30).map(|_| t.update(&blank)).collect();
+        let estimates: Vec<Estimate> = (0..30).map(|_| t.track(&blank)).collect();
         let lost: Vec<&Estimate> = estimates
             .iter()
             .filter(|e| e.status == TrackStatus::Lost)
@@ -1160,6 +1192,40 @@ mod tests {
     }
 
     #[test]
+    fn following_experts_share_their_search_features_and_sharing_changes_no_number() {
+        let mut p = crate::presets::load("ibri-fused", &[]).unwrap();
+        p.fusion_follow = true;
+        let start = |unshare: bool| {
+            let first = sliding(60);
+            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+            let mut t = Tracker::new(&p, &f, rect(60.3, 50.6, 20.0, 16.0)).unwrap();
+            let Kind::Fused(fused) = &mut t.0 else {
+                panic!("not fused")
+            };
+            if unshare {
+                fused.unshare();
+            }
+            t
+        };
+        let (mut shared, mut alone) = (start(false), start(true));
+        for x in (61..80).step_by(3) {
+            let pixels = sliding(x);
+            let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
+            let (a, b) = (shared.update(&f), alone.update(&f));
+            assert_eq!((a.rect, a.confidence), (b.rect, b.confidence), "at {x}");
+            let Kind::Fused(fused) = &shared.0 else {
+                unreachable!()
+            };
+            let [e0, e1] = &fused.experts[..] else {
+                panic!("two experts")
+            };
+            // Where both search in the next frame: one patch.
+            assert_eq!(round_pos(e0.pos), round_pos(e1.pos), "at {x}");
+            assert_eq!(e0.csf, e1.csf);
+        }
+    }
+
+    #[test]
     fn bad_initial_boxes_are_rejected() {
         let img = vec![100u8; 100 * 80];
         let f = Frame::packed(&img, 100, 80, PixelFormat::Gray8).unwrap();
@@ -1196,7 +1262,7 @@ mod tests {
             rect(5.0, 40.0, 90.0, 1.0),
         ] {
             let mut t = Expert::new(&p, &f, r).unwrap();
-            assert!(t.update(&f).rect.is_finite(), "{r:?}");
+            assert!(t.track(&f).rect.is_finite(), "{r:?}");
         }
     }
 }

@@ -152,6 +152,10 @@ pub struct Params {
     pub fusion_cross_weight: f64,
     /// Fused: what the first expert's score is raised by.
     pub fusion_bias: f64,
+    /// Fused: every expert continues from the reported box's centre and
+    /// scale on every frame (not only when it parts), so that all take the
+    /// same search sample and compute its features once.
+    pub fusion_follow: bool,
 
     /// Interval length F: how many past response maps are kept.
     pub history_length: usize,
