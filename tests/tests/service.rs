@@ -9,21 +9,22 @@ use std::time::Duration;
 use ibri_client::{ClientError, Connection, TargetId, Updates};
 use ibri_dataset::Sequence;
 use ibri_proto::{codec, ControlError, Instance, Rect, Request, TrackUpdate};
-use ibri_service::eval::run::run_sequence;
+use ibri_service::eval::run::{run_sequence, Run};
 use ibri_service::resources;
 use ibri_tests::{daemon, sequence, shm_files, Process, TestInstance};
 use ibri_tracker::presets;
 
 const PRESET: &str = "ibri-reference";
 
-/// Starts a target from a thread (the call returns once the camera's
-/// first frame initialised it).
+/// Starts a target with `preset` from a thread (the call returns once the
+/// camera's first frame initialised it).
 fn start_in_thread(
     instance: &Instance,
     camera: &str,
     rect: Rect,
+    preset: &str,
 ) -> std::thread::JoinHandle<Result<TargetId, ClientError>> {
-    let (instance, camera) = (instance.clone(), camera.to_string());
+    let (instance, camera, preset) = (instance.clone(), camera.to_string(), preset.to_string());
     std::thread::spawn(move || {
         let mut c = Connection::open(&instance)?
             .control()?
@@ -31,7 +32,7 @@ fn start_in_thread(
         // The camera process may not have created its stream yet.
         let deadline = std::time::Instant::now() + Duration::from_secs(30);
         loop {
-            match c.start(&camera, rect).preset(PRESET).send() {
+            match c.start(&camera, rect).preset(&preset).send() {
                 Err(ClientError::Rejected(ControlError::UnknownCamera { .. }))
                     if std::time::Instant::now() < deadline =>
                 {
@@ -67,35 +68,47 @@ fn collect(
     got
 }
 
-/// The boxes `ibri track` writes for `seq` started from `rect`.
-fn single_run(seq: &Path, rect: Rect) -> Vec<Rect> {
+/// What `ibri track` computes for `seq` started from `rect` with `preset`.
+fn single_run(seq: &Path, rect: Rect, preset: &str) -> Run {
     let mut s = Sequence::open(seq).unwrap();
     s.groundtruth[0] = Some(rect);
     let table = resources::colornames(None).unwrap();
-    let params = presets::load(PRESET, &[]).unwrap();
-    run_sequence(&params, Arc::clone(&table), &s, |_| {})
-        .unwrap()
-        .boxes
+    let params = presets::load(preset, &[]).unwrap();
+    run_sequence(&params, Arc::clone(&table), &s, |_| {}).unwrap()
 }
 
-fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &[Rect]) {
-    assert_eq!(service.len(), track.len(), "{what}: frames");
-    for (k, (u, r)) in service.iter().zip(track).enumerate() {
+fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run) {
+    assert_eq!(service.len(), track.boxes.len(), "{what}: frames");
+    let expected = track.boxes.iter().zip(&track.statuses);
+    for (k, (u, (r, status))) in service.iter().zip(expected).enumerate() {
         assert_eq!(u.frame_sequence, k as u64 + 1, "{what}: frame order");
         assert_eq!(
             u.telemetry.skipped_frames, 0,
             "{what}: lock-step skips nothing"
         );
         assert_eq!(u.rect, *r, "{what}: frame {}", k + 1);
+        assert_eq!(u.status(), *status, "{what}: frame {}", k + 1);
     }
 }
 
 #[test]
 fn service_boxes_equal_ibri_track_frame_for_frame() {
+    served_as_ibri_track_computes(PRESET);
+}
+
+#[test]
+fn the_fused_tracker_serves_what_ibri_track_computes() {
+    served_as_ibri_track_computes("ibri-fused");
+}
+
+/// A target of `preset` served by the daemon from a lock-step camera gets
+/// the boxes the `ibri track` process writes and the statuses the tracker
+/// reports, frame for frame.
+fn served_as_ibri_track_computes(preset: &str) {
     let Some(seq) = sequence("S0601") else {
         return;
     };
-    let t = TestInstance::new("equal");
+    let t = TestInstance::new(&format!("equal-{preset}"));
     let _d = daemon(&t, &["--workers", "1"]);
     let s = Sequence::open(&seq).unwrap();
     let mut updates = ibri_tests::updates(&t.instance);
@@ -112,7 +125,7 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
         "1",
         "--lockstep",
     ]);
-    let target = start_in_thread(&t.instance, "uavdt", s.initial_box())
+    let target = start_in_thread(&t.instance, "uavdt", s.initial_box(), preset)
         .join()
         .unwrap()
         .unwrap();
@@ -124,7 +137,7 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
             "track",
             seq.to_str().unwrap(),
             "--preset",
-            PRESET,
+            preset,
             "--out",
             out.path().to_str().unwrap(),
         ])
@@ -138,7 +151,13 @@ fn service_boxes_equal_ibri_track_frame_for_frame() {
         .collect();
 
     let got = collect(&mut updates, &BTreeMap::from([(target, s.frames.len())]));
-    assert_same_boxes("S0601", &got[&target], &track);
+    let served: Vec<Rect> = got[&target].iter().map(|u| u.rect).collect();
+    assert_eq!(
+        served, track,
+        "{preset}: the service's boxes and ibri track's"
+    );
+    let computed = single_run(&seq, s.initial_box(), preset);
+    assert_same_boxes(preset, &got[&target], &computed);
 }
 
 #[test]
@@ -188,9 +207,9 @@ fn targets_on_two_cameras_are_independent() {
         "--lockstep",
     ]);
     let starts = [
-        start_in_thread(&t.instance, "cam-a", a1),
-        start_in_thread(&t.instance, "cam-a", a2),
-        start_in_thread(&t.instance, "cam-b", b1),
+        start_in_thread(&t.instance, "cam-a", a1, PRESET),
+        start_in_thread(&t.instance, "cam-a", a2, PRESET),
+        start_in_thread(&t.instance, "cam-b", b1, PRESET),
     ];
     let ids: Vec<TargetId> = starts
         .into_iter()
@@ -202,9 +221,9 @@ fn targets_on_two_cameras_are_independent() {
         (ids[2], sb.frames.len()),
     ]);
     let got = collect(&mut updates, &frames);
-    assert_same_boxes("cam-a target 1", &got[&ids[0]], &single_run(&a, a1));
-    assert_same_boxes("cam-a target 2", &got[&ids[1]], &single_run(&a, a2));
-    assert_same_boxes("cam-b target", &got[&ids[2]], &single_run(&b, b1));
+    assert_same_boxes("cam-a target 1", &got[&ids[0]], &single_run(&a, a1, PRESET));
+    assert_same_boxes("cam-a target 2", &got[&ids[1]], &single_run(&a, a2, PRESET));
+    assert_same_boxes("cam-b target", &got[&ids[2]], &single_run(&b, b1, PRESET));
 }
 
 #[test]
@@ -337,8 +356,50 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
 
 #[test]
 fn demo_runs_the_whole_service_and_top_shows_targets() {
+    demo_follows_its_target(&[]);
+    demo_follows_its_target(&["--preset", "ibri-fused"]);
+
+    // `ibri top` against a daemon with one target of the fused tracker.
+    let t = TestInstance::new("top");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = ibri_tests::synth(dir.path(), "scene", 200, 1);
+    let _cam = ibri_tests::camera(&t, &seq, "topcam", 20);
+    let s = Sequence::open(&seq).unwrap();
+    start_in_thread(&t.instance, "topcam", s.initial_box(), "ibri-fused")
+        .join()
+        .unwrap()
+        .unwrap();
+    let o = std::process::Command::new(ibri_tests::ibri_bin())
+        .args([
+            "top",
+            "--instance",
+            t.name(),
+            "--count",
+            "2",
+            "--interval",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    let row = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("topcam"))
+        .unwrap_or_else(|| panic!("no target row in {text}"));
+    let words: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(words[3..5], ["ibri-fused", "tracking"], "{row}");
+    let confidence: f64 = words[5].parse().unwrap();
+    assert!(confidence > 0.0, "{row}");
+}
+
+/// `ibri demo` with `args` follows its synthetic target and loses no frame.
+fn demo_follows_its_target(args: &[&str]) {
     let o = std::process::Command::new(ibri_tests::ibri_bin())
         .args(["demo", "--frames", "40", "--fps", "20"])
+        .args(args)
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
@@ -370,38 +431,6 @@ fn demo_runs_the_whole_service_and_top_shows_targets() {
         .unwrap();
     assert!(precision > 0.9, "{summary}");
     assert!(text.contains("end-to-end  p50"), "{text}");
-
-    // `ibri top` against a daemon with one target.
-    let t = TestInstance::new("top");
-    let _d = daemon(&t, &[]);
-    let dir = tempfile::tempdir().unwrap();
-    let seq = ibri_tests::synth(dir.path(), "scene", 200, 1);
-    let _cam = ibri_tests::camera(&t, &seq, "topcam", 20);
-    let s = Sequence::open(&seq).unwrap();
-    start_in_thread(&t.instance, "topcam", s.initial_box())
-        .join()
-        .unwrap()
-        .unwrap();
-    let o = std::process::Command::new(ibri_tests::ibri_bin())
-        .args([
-            "top",
-            "--instance",
-            t.name(),
-            "--count",
-            "2",
-            "--interval",
-            "0.5",
-        ])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{text}");
-    let row = text
-        .lines()
-        .rev()
-        .find(|l| l.contains("topcam"))
-        .unwrap_or_else(|| panic!("no target row in {text}"));
-    assert!(row.contains("tracking"), "{row}");
 }
 
 #[test]

@@ -81,8 +81,17 @@ pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
                     s.uptime_ms as f64 / 1e3
                 ));
                 out.push_str(&format!(
-                    "{:>6} {:<14} {:<10} {:<11} {:>6} {:>7} {:>9} {:>9} {:>8}\n",
-                    "id", "name", "camera", "status", "conf", "fps", "p50 us", "p99 us", "skipped"
+                    "{:>6} {:<14} {:<10} {:<14} {:<11} {:>6} {:>7} {:>9} {:>9} {:>8}\n",
+                    "id",
+                    "name",
+                    "camera",
+                    "preset",
+                    "status",
+                    "conf",
+                    "fps",
+                    "p50 us",
+                    "p99 us",
+                    "skipped"
                 ));
                 for t in targets {
                     let r = recent.get(&t.target);
@@ -101,10 +110,11 @@ pub(crate) fn run(a: TopArgs) -> anyhow::Result<()> {
                         .map(|r| (quantile(&r.latencies, 0.5), quantile(&r.latencies, 0.99)))
                         .unwrap_or((0, 0));
                     out.push_str(&format!(
-                        "{:>6} {:<14} {:<10} {:<11} {:>6.1} {:>7.1} {:>9} {:>9} {:>8}\n",
+                        "{:>6} {:<14} {:<10} {:<14} {:<11} {:>6.1} {:>7.1} {:>9} {:>9} {:>8}\n",
                         t.target,
                         t.name,
                         t.camera,
+                        t.preset,
                         t.status.name(),
                         t.confidence,
                         fps,
