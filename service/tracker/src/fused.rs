@@ -6,7 +6,9 @@
 //! boxes part, by the other experts' filters evaluated on its box; and,
 //! with their weights, by its distance from the fused track's
 //! constant-velocity prediction and its own loss judgement. The best
-//! score's box is reported; experts whose box then overlaps it too little
+//! score's box is reported (with `fusion_hold_agreed`, only where the boxes
+//! part: while they agree, the first expert's); experts whose box then
+//! overlaps it too little
 //! are moved onto it, so that an expert that drifted tracks on from where
 //! the target is; with `fusion_follow`, every expert is, and all of them
 //! take the same search sample, whose features the experts of one geometry
@@ -156,9 +158,11 @@ impl Fused {
             }
         }
         let mut chosen = 0;
-        for (i, &score) in self.scores.iter().enumerate() {
-            if score > self.scores[chosen] {
-                chosen = i;
+        if parted || !p.fusion_hold_agreed || self.scores[0] == f64::NEG_INFINITY {
+            for (i, &score) in self.scores.iter().enumerate() {
+                if score > self.scores[chosen] {
+                    chosen = i;
+                }
             }
         }
         let pick = self.estimates[chosen];

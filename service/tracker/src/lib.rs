@@ -1192,6 +1192,29 @@ mod tests {
     }
 
     #[test]
+    fn agreeing_experts_report_the_first_ones_box_when_held() {
+        for hold in [false, true] {
+            let mut p = crate::presets::load("ibri-fused", &[]).unwrap();
+            // Scores that always favour the second expert.
+            (p.fusion_bias, p.fusion_hold_agreed) = (-100.0, hold);
+            let first = sliding(60);
+            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+            let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
+            for x in (62..80).step_by(2) {
+                let pixels = sliding(x);
+                let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
+                let e = t.update(&f);
+                let Kind::Fused(fused) = &t.0 else {
+                    unreachable!()
+                };
+                let (a, b) = (fused.experts[0].rect(), fused.experts[1].rect());
+                assert!(a.iou(&b) >= p.fusion_agree_iou, "they agree at {x}");
+                assert_eq!(e.rect, if hold { a } else { b }, "hold {hold} at {x}");
+            }
+        }
+    }
+
+    #[test]
     fn following_experts_share_their_search_features_and_sharing_changes_no_number() {
         let mut p = crate::presets::load("ibri-fused", &[]).unwrap();
         p.fusion_follow = true;

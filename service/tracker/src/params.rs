@@ -152,6 +152,10 @@ pub struct Params {
     pub fusion_cross_weight: f64,
     /// Fused: what the first expert's score is raised by.
     pub fusion_bias: f64,
+    /// Fused: while every two experts' boxes agree (overlap by at least
+    /// `fusion_agree_iou`), the first expert's box is reported; the scores
+    /// decide only where they part.
+    pub fusion_hold_agreed: bool,
     /// Fused: every expert continues from the reported box's centre and
     /// scale on every frame (not only when it parts), so that all take the
     /// same search sample and compute its features once.
