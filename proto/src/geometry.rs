@@ -52,6 +52,11 @@ impl Rect {
             && self.height.is_finite()
     }
 
+    /// The centre (x, y).
+    pub fn centre(&self) -> [f64; 2] {
+        [self.x + self.width / 2.0, self.y + self.height / 2.0]
+    }
+
     /// Overlap with `other`: intersection over union (0 for empty boxes).
     pub fn iou(&self, other: &Rect) -> f64 {
         let (a, b) = (self, other);

@@ -188,8 +188,9 @@ pub fn tracking_status(report: Report<'_>, mode: TrackingMode) -> MavMessage {
         m.rec_top_y = fy(r.y);
         m.rec_bottom_x = fx(r.x + r.width);
         m.rec_bottom_y = fy(r.y + r.height);
-        m.point_x = fx(r.x + r.width / 2.0);
-        m.point_y = fy(r.y + r.height / 2.0);
+        let [cx, cy] = r.centre();
+        m.point_x = fx(cx);
+        m.point_y = fy(cy);
         m.radius = (r.width.max(r.height) / 2.0 / w) as f32;
     }
     MavMessage::CAMERA_TRACKING_IMAGE_STATUS(m)

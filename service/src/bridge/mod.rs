@@ -366,7 +366,7 @@ impl Bridge {
         let target = f.target;
         let px = fractions.from_fractions(w as usize, h as usize);
         let side = px.width;
-        let cy = px.y + px.height / 2.0;
+        let cy = px.centre()[1];
         let square = Rect {
             y: cy - side / 2.0,
             height: side,

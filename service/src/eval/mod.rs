@@ -29,9 +29,8 @@ pub fn iou(a: &Rect, b: &Rect) -> f64 {
 
 /// Distance between box centres.
 pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
-    let dx = (a.x + a.width / 2.0) - (b.x + b.width / 2.0);
-    let dy = (a.y + a.height / 2.0) - (b.y + b.height / 2.0);
-    (dx * dx + dy * dy).sqrt()
+    let ([ax, ay], [bx, by]) = (a.centre(), b.centre());
+    (ax - bx).hypot(ay - by)
 }
 
 /// Centre error and overlap of one frame's result against its truth; a

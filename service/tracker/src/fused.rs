@@ -17,8 +17,8 @@
 use std::sync::Arc;
 
 use super::{
-    ColorNames, Estimate, Expert, FeatureCache, Frame, Params, Rect, StageTimes, TrackStatus,
-    TrackerError,
+    row_col_centre, ColorNames, Estimate, Expert, FeatureCache, Frame, Params, Rect, StageTimes,
+    TrackStatus, TrackerError,
 };
 use crate::presets::Preset;
 
@@ -38,10 +38,6 @@ pub(crate) struct Fused {
     rect: Rect,
     centre: [f64; 2],
     velocity: [f64; 2],
-}
-
-fn centre(r: &Rect) -> [f64; 2] {
-    [r.y + r.height / 2.0, r.x + r.width / 2.0]
 }
 
 impl Fused {
@@ -81,7 +77,7 @@ impl Fused {
             estimates: Vec::with_capacity(count),
             scores: Vec::with_capacity(count),
             rect: first,
-            centre: centre(&first),
+            centre: row_col_centre(&first),
             velocity: [0.0; 2],
         })
     }
@@ -123,7 +119,7 @@ impl Fused {
             if *baseline == 0.0 {
                 *baseline = psr;
             }
-            let c = centre(&e.rect);
+            let c = row_col_centre(&e.rect);
             let distance = (c[0] - predicted[0]).hypot(c[1] - predicted[1]) / size;
             // The expert's own loss detector: 0 tracking, 1 uncertain.
             let doubt = (e.status as u8 - TrackStatus::Tracking as u8) as f64;
@@ -186,7 +182,7 @@ impl Fused {
                 expert.recentre(&pick.rect);
             }
         }
-        let c = centre(&pick.rect);
+        let c = row_col_centre(&pick.rect);
         self.velocity = [c[0] - self.centre[0], c[1] - self.centre[1]];
         (self.centre, self.rect) = (c, pick.rect);
         Estimate {

@@ -325,6 +325,12 @@ impl Learner {
     }
 }
 
+/// A box's 0-based centre as (row, col), the order positions are kept in.
+fn row_col_centre(rect: &Rect) -> [f64; 2] {
+    let [x, y] = rect.centre();
+    [y, x]
+}
+
 /// MATLAB's `round` (half away from zero) of a 1-based position.
 fn round_pos(p: [f64; 2]) -> [i64; 2] {
     [p[0].round() as i64, p[1].round() as i64]
@@ -614,7 +620,7 @@ impl Expert {
     /// puts a box's centre half a pixel further up and left), so that
     /// experts that follow one box take the same search sample.
     fn follow(&mut self, rect: &Rect, csf: f64) {
-        let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0].map(|c| c + 0.5);
+        let centre = row_col_centre(rect).map(|c| c + 0.5);
         self.pos = match self.learner {
             Learner::Ibri(_) => centre,
             Learner::Autotrack(_) => centre.map(f64::round),
@@ -632,7 +638,7 @@ impl Expert {
 
     /// The position (1-based row, col) whose box is centred on `rect`'s.
     fn centre_of(&self, rect: &Rect) -> [f64; 2] {
-        let centre = [rect.y + rect.height / 2.0, rect.x + rect.width / 2.0];
+        let centre = row_col_centre(rect);
         match self.learner {
             Learner::Ibri(_) => centre.map(|c| c + 0.5),
             Learner::Autotrack(_) => centre.map(|c| (c + 1.0).round()),
