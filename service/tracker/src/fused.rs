@@ -20,7 +20,6 @@ use super::{
     row_col_centre, ColorNames, Estimate, Expert, FeatureCache, Frame, Params, Rect, StageTimes,
     TrackStatus, TrackerError,
 };
-use crate::presets::Preset;
 
 #[derive(Debug)]
 pub(crate) struct Fused {
@@ -50,10 +49,7 @@ impl Fused {
         params.validate()?;
         let (mut experts, mut caches, mut cache_of) =
             (Vec::<Expert>::new(), Vec::new(), Vec::new());
-        for name in &params.experts {
-            // Validated above: every name is a built-in single preset.
-            let p = name.parse::<Preset>().map(Preset::params);
-            let p = p.map_err(|e| crate::ParamsError::Experts(e.to_string()))?;
+        for p in params.expert_params()? {
             let mut cache = FeatureCache::default();
             let e = Expert::with_colornames(&p, colornames.clone(), frame, init, &mut cache)?;
             let shared = (0..experts.len()).find(|&j| experts[j].extraction() == e.extraction());

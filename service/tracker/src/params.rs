@@ -264,6 +264,24 @@ pub enum ParamsError {
 }
 
 impl Params {
+    /// The parameters of the fused tracker's experts (their built-in
+    /// presets'), each a single tracker.
+    pub fn expert_params(&self) -> Result<Vec<Params>, ParamsError> {
+        let expert = |name: &String| {
+            let preset: crate::presets::Preset = name
+                .parse()
+                .map_err(|e| ParamsError::Experts(format!("{e}")))?;
+            let p = preset.params();
+            if p.algorithm == Algorithm::Fused {
+                return Err(ParamsError::Experts(format!(
+                    "expert {name} is itself fused"
+                )));
+            }
+            Ok(p)
+        };
+        self.experts.iter().map(expert).collect()
+    }
+
     /// The feature channels to compute for colour (or grayscale) input.
     pub fn feature_set(&self, colour: bool) -> FeatureSet {
         FeatureSet {
@@ -388,16 +406,7 @@ impl Params {
                     self.experts.len()
                 )));
             }
-            for name in &self.experts {
-                let preset: crate::presets::Preset = name
-                    .parse()
-                    .map_err(|e| ParamsError::Experts(format!("{e}")))?;
-                if preset.params().algorithm == Algorithm::Fused {
-                    return Err(ParamsError::Experts(format!(
-                        "expert {name} is itself fused"
-                    )));
-                }
-            }
+            self.expert_params()?;
         }
         check(
             "fusion_rate",
