@@ -8,11 +8,10 @@
 //! constant-velocity prediction and its own loss judgement. The best
 //! score's box is reported (with `fusion_hold_agreed`, only where the boxes
 //! part: while they agree, the first expert's); experts whose box then
-//! overlaps it too little
-//! are moved onto it, so that an expert that drifted tracks on from where
-//! the target is; with `fusion_follow`, every expert is, and all of them
-//! take the same search sample, whose features the experts of one geometry
-//! compute once (their [`FeatureCache`]).
+//! overlaps it too little are moved onto it, so that an expert that drifted
+//! tracks on from where the target is. With `fusion_follow` every expert
+//! is, and all of them take the same search sample, whose features the
+//! experts of one geometry compute once (their [`FeatureCache`]).
 
 use std::sync::Arc;
 
