@@ -220,10 +220,9 @@ fn arcf_agrees_with_the_original_arcf_results() {
 }
 
 /// `autotrack` follows the original AutoTrack code's boxes: mean IoU 0.9 or
-/// more on most dev sequences. The others part where the two meet a near
-/// tie (a scale bin or a half-pixel step decided by the last digits, which
-/// the reference's JPEG decoder and single-precision arithmetic break the
-/// other way) and then track on their own; docs/autotrack.md.
+/// more on most dev sequences. The others part at one frame and then track
+/// on their own: Gull2 at a near tie of two scale bins, car14 one pixel
+/// apart on frame 40 (not yet explained); docs/autotrack.md.
 #[test]
 fn autotrack_agrees_with_the_original_autotrack_results() {
     let Some(run) = run_preset("autotrack") else {

@@ -22,11 +22,6 @@ pub const PRECISION_STEPS: usize = 51;
 /// Thresholds of the success plot: 0, 0.05, ..., 1.
 pub const SUCCESS_STEPS: usize = 21;
 
-/// Overlap of two boxes (intersection over union).
-pub fn iou(a: &Rect, b: &Rect) -> f64 {
-    a.iou(b)
-}
-
 /// Distance between box centres.
 pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
     let ([ax, ay], [bx, by]) = (a.centre(), b.centre());
@@ -37,7 +32,7 @@ pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
 /// missing or non-finite result fails.
 fn frame_errors(gt: &Rect, result: Option<&Option<Rect>>) -> (f64, f64) {
     match result.copied().flatten().filter(|r| r.is_finite()) {
-        Some(r) => (centre_error(gt, &r), iou(gt, &r)),
+        Some(r) => (centre_error(gt, &r), gt.iou(&r)),
         None => (f64::INFINITY, 0.0),
     }
 }
@@ -178,7 +173,7 @@ pub fn mean_iou(a: &[Option<Rect>], b: &[Option<Rect>]) -> f64 {
     let v: Vec<f64> = a
         .iter()
         .zip(b)
-        .filter_map(|(x, y)| Some(iou(x.as_ref()?, y.as_ref()?)))
+        .filter_map(|(x, y)| Some(x.as_ref()?.iou(y.as_ref()?)))
         .collect();
     if v.is_empty() {
         0.0
@@ -223,10 +218,10 @@ mod tests {
             width: 10.0,
             height: 10.0,
         };
-        assert!((iou(&a, &b) - 50.0 / 150.0).abs() < 1e-12);
+        assert!((a.iou(&b) - 50.0 / 150.0).abs() < 1e-12);
         assert_eq!(centre_error(&a, &b), 5.0);
         let far = Rect { x: 100.0, ..a };
-        assert_eq!(iou(&a, &far), 0.0);
+        assert_eq!(a.iou(&far), 0.0);
         // A failed frame (no box) scores zero overlap and infinite error.
         let s = Score::new(&[Some(a), Some(a)], &[Some(a), None]);
         assert_eq!(s.precision, 0.5);
@@ -296,10 +291,10 @@ mod properties {
     proptest! {
         #[test]
         fn iou_is_symmetric_bounded_and_one_for_identical_boxes(a in rect(), b in rect()) {
-            let (ab, ba) = (iou(&a, &b), iou(&b, &a));
+            let (ab, ba) = (a.iou(&b), b.iou(&a));
             prop_assert!((ab - ba).abs() < 1e-12);
             prop_assert!((0.0..=1.0 + 1e-12).contains(&ab));
-            prop_assert!((iou(&a, &a) - 1.0).abs() < 1e-12);
+            prop_assert!((a.iou(&a) - 1.0).abs() < 1e-12);
             prop_assert!((centre_error(&a, &b) - centre_error(&b, &a)).abs() < 1e-12);
         }
     }

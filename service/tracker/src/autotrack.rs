@@ -53,8 +53,10 @@ pub(crate) struct SpatioTemporal {
     /// Per support cell, the spatial step's factor there less the one
     /// outside.
     excess: Vec<f32>,
-    /// The previous response and the displacement (cells) it pointed at.
-    previous_response: Option<(Vec<f32>, [f64; 2])>,
+    /// The previous response (n x n) and, once there is one, the
+    /// displacement (cells) it pointed at.
+    previous_response: Vec<f32>,
+    previous_disp: Option<[f64; 2]>,
     /// The response variation between the last two frames.
     variation: Vec<f32>,
     /// Scratch of the variation's norm.
@@ -96,7 +98,8 @@ impl SpatioTemporal {
             support: Planes::zeros(cells),
             weight: vec![p.spatial_weight_min as f32; cells],
             excess: vec![0.0; cells],
-            previous_response: None,
+            previous_response: vec![0.0; t],
+            previous_disp: None,
             variation: vec![0.0; t],
             norm: vec![0.0; 3 * n],
             reference: None,
@@ -112,7 +115,8 @@ impl SpatioTemporal {
         let n = self.n;
         let wrap = |i: i64| i.rem_euclid(n as i64) as usize;
         self.learn = true;
-        if let Some((before, at)) = &self.previous_response {
+        if let Some(at) = self.previous_disp {
+            let before = &self.previous_response;
             // Both maps moved so that their peaks sit at the origin.
             let (fr, fc) = (disp[0].floor() as i64, disp[1].floor() as i64);
             let (pr, pc) = (at[0].floor() as i64, at[1].floor() as i64);
@@ -144,13 +148,8 @@ impl SpatioTemporal {
                 };
             }
         }
-        match &mut self.previous_response {
-            Some((before, at)) => {
-                before.copy_from_slice(response);
-                *at = disp;
-            }
-            None => self.previous_response = Some((response.to_vec(), disp)),
-        }
+        self.previous_response.copy_from_slice(response);
+        self.previous_disp = Some(disp);
     }
 
     avx2_dispatch! {

@@ -133,6 +133,8 @@ impl Fused {
         // Where the boxes part, each is also judged by the other experts'
         // filters evaluated on it, against their own baselines.
         let count = self.experts.len();
+        // The probes' time counts as the frame's features and detection.
+        let mut times = StageTimes::default();
         let parted = (0..count).any(|i| {
             (0..i).any(|j| self.estimates[i].rect.iou(&self.estimates[j].rect) < p.fusion_agree_iou)
         });
@@ -142,7 +144,8 @@ impl Fused {
                 let mut support = 0.0;
                 for j in (0..count).filter(|&j| j != i) {
                     let cache = &mut self.caches[self.cache_of[j]];
-                    let psr = (self.experts[j].probe(frame, cache, &rect) as f64).max(1e-3);
+                    let psr = self.experts[j].probe(frame, cache, &rect, &mut times);
+                    let psr = (psr as f64).max(1e-3);
                     support += (psr / self.baselines[j]).ln();
                 }
                 self.scores[i] += p.fusion_cross_weight * support / (count - 1) as f64;
@@ -160,7 +163,6 @@ impl Fused {
         // Agreement is evidence: the status is the best among the experts
         // that agree with the chosen box.
         let mut status = pick.status;
-        let mut times = StageTimes::default();
         let mut searched = 0;
         let csf = self.experts[chosen].csf;
         for (i, (e, expert)) in self.estimates.iter().zip(&mut self.experts).enumerate() {

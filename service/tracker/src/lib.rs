@@ -92,7 +92,7 @@ use history::History;
 use loss::{Candidate, Watch};
 use real_dft::RealDft2;
 use sample::Sampler;
-use scale::ScaleFilter;
+use scale::{ScaleFilter, Site};
 
 /// Side of a feature cell in pixels.
 const CELL: usize = 4;
@@ -527,12 +527,23 @@ impl Expert {
         }
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
-        let (index, channels) = (self.frame_index, self.geometry.channels);
-        self.scale.sample(frame, index, self.pos, size, channels);
+        let at = self.site(frame);
+        self.scale.sample(&at, size);
         self.scale.learn(1.0);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, index, self.pos, size, channels);
+            a.sample(&at, size);
             a.learn(1.0);
+        }
+    }
+
+    /// Where the scale and aspect samples of this frame are taken: the
+    /// target's current centre.
+    fn site<'a, 'f>(&self, frame: &'a Frame<'f>) -> Site<'a, 'f> {
+        Site {
+            frame,
+            frame_index: self.frame_index,
+            pos: self.pos,
+            channels: self.geometry.channels,
         }
     }
 
@@ -648,10 +659,15 @@ impl Expert {
     /// The peak-to-sidelobe ratio of this expert's filter on a search
     /// sample centred on `rect` in `frame` (after this frame's update: it
     /// changes nothing the next update reads).
-    fn probe(&mut self, frame: &Frame<'_>, cache: &mut FeatureCache, rect: &Rect) -> f32 {
+    fn probe(
+        &mut self,
+        frame: &Frame<'_>,
+        cache: &mut FeatureCache,
+        rect: &Rect,
+        times: &mut StageTimes,
+    ) -> f32 {
         let at = round_pos(self.centre_of(rect));
-        self.detect_at(frame, cache, at, self.csf, &mut StageTimes::default())
-            .psr
+        self.detect_at(frame, cache, at, self.csf, times).psr
     }
 
     /// The box of the current aspect ratio centred at `pos` (1-based row,
@@ -874,20 +890,14 @@ impl Expert {
         // Step 4: scale at the new position with the previous scale factor,
         // then the aspect ratio at the new scale.
         let clock = Instant::now();
-        let (index, channels) = (self.frame_index, self.geometry.channels);
+        let at = self.site(frame);
         let prev_aspect = self.aspect;
-        self.scale.sample(
-            frame,
-            index,
-            self.pos,
-            self.size(prev_csf, prev_aspect),
-            channels,
-        );
+        self.scale.sample(&at, self.size(prev_csf, prev_aspect));
         self.csf =
             (prev_csf * self.scale.detect()).clamp(self.scale.min_factor, self.scale.max_factor);
         let size = self.size(self.csf, prev_aspect);
         if let Some(a) = &mut self.aspect_filter {
-            a.sample(frame, index, self.pos, size, channels);
+            a.sample(&at, size);
             let limit = self.params.aspect_limit;
             self.aspect =
                 (prev_aspect * a.detect().powf(self.params.aspect_rate)).clamp(1.0 / limit, limit);
@@ -944,21 +954,19 @@ impl Expert {
             Learner::Autotrack(_) if self.aspect == prev_aspect => {
                 if shift != 0 {
                     let before = self.size(prev_csf, prev_aspect);
-                    let pos = self.pos;
-                    self.scale
-                        .sample_shifted(frame, index, pos, before, size, shift, channels);
+                    self.scale.sample_shifted(&at, before, size, shift);
                 }
             }
             _ => {
                 if self.csf != prev_csf || self.aspect != prev_aspect {
-                    self.scale.sample(frame, index, self.pos, size, channels);
+                    self.scale.sample(&at, size);
                 }
             }
         }
         self.scale.learn(rate);
         if let Some(a) = &mut self.aspect_filter {
             if self.aspect != prev_aspect {
-                a.sample(frame, index, self.pos, size, channels);
+                a.sample(&at, size);
             }
             a.learn(rate);
         }
@@ -1160,18 +1168,35 @@ mod tests {
             .collect()
     }
 
+    /// A tracker of `p` started with `init` on the frame with the sliding
+    /// target at x = 60.
+    fn on_sliding(p: &Params, init: Rect) -> Tracker {
+        let first = sliding(60);
+        let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
+        Tracker::new(p, &f, init).unwrap()
+    }
+
+    /// `t` updated on the frame with the sliding target at `x`.
+    fn slide(t: &mut Tracker, x: usize) -> Estimate {
+        let pixels = sliding(x);
+        t.update(&Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap())
+    }
+
+    fn fused(t: &mut Tracker) -> &mut Fused {
+        match &mut t.0 {
+            Kind::Fused(f) => f,
+            Kind::Single(..) => panic!("not fused"),
+        }
+    }
+
     #[test]
     fn every_algorithm_follows_a_sliding_target() {
         for name in ["ibri-reference", "autotrack", "ibri-fused"] {
             let p = crate::presets::load(name, &[]).unwrap();
-            let first = sliding(60);
-            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
-            let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
+            let mut t = on_sliding(&p, rect(60.0, 50.0, 20.0, 16.0));
             assert_eq!(t.params(), &p);
             for x in (62..80).step_by(2) {
-                let pixels = sliding(x);
-                let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
-                let e = t.update(&f);
+                let e = slide(&mut t, x);
                 assert_eq!(e.status, TrackStatus::Tracking, "{name} at {x}");
                 assert_eq!(e.rect, t.rect());
             }
@@ -1183,16 +1208,12 @@ mod tests {
     #[test]
     fn a_fused_expert_that_parts_from_the_chosen_box_is_moved_onto_it() {
         let p = crate::presets::load("ibri-fused", &[]).unwrap();
-        let first = sliding(60);
-        let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
-        let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
-        let Kind::Fused(fused) = &mut t.0 else {
-            panic!("not fused")
-        };
+        let mut t = on_sliding(&p, rect(60.0, 50.0, 20.0, 16.0));
         // The second expert is pushed off the target; the first holds it.
-        fused.experts[1].pos[1] += 30.0;
-        let e = fused.update(&f);
-        let (a, b) = (fused.experts[0].rect(), fused.experts[1].rect());
+        fused(&mut t).experts[1].pos[1] += 30.0;
+        let e = slide(&mut t, 60);
+        let experts = &fused(&mut t).experts;
+        let (a, b) = (experts[0].rect(), experts[1].rect());
         assert!(a.iou(&e.rect) > 0.9, "{a:?} {e:?}");
         assert!(b.iou(&e.rect) > 0.8, "the drifted expert stays at {b:?}");
     }
@@ -1203,17 +1224,11 @@ mod tests {
             let mut p = crate::presets::load("ibri-fused", &[]).unwrap();
             // Scores that always favour the second expert.
             (p.fusion_bias, p.fusion_hold_agreed) = (-100.0, hold);
-            let first = sliding(60);
-            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
-            let mut t = Tracker::new(&p, &f, rect(60.0, 50.0, 20.0, 16.0)).unwrap();
+            let mut t = on_sliding(&p, rect(60.0, 50.0, 20.0, 16.0));
             for x in (62..80).step_by(2) {
-                let pixels = sliding(x);
-                let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
-                let e = t.update(&f);
-                let Kind::Fused(fused) = &t.0 else {
-                    unreachable!()
-                };
-                let (a, b) = (fused.experts[0].rect(), fused.experts[1].rect());
+                let e = slide(&mut t, x);
+                let experts = &fused(&mut t).experts;
+                let (a, b) = (experts[0].rect(), experts[1].rect());
                 assert!(a.iou(&b) >= p.fusion_agree_iou, "they agree at {x}");
                 assert_eq!(e.rect, if hold { a } else { b }, "hold {hold} at {x}");
             }
@@ -1224,28 +1239,13 @@ mod tests {
     fn following_experts_share_their_search_features_and_sharing_changes_no_number() {
         let mut p = crate::presets::load("ibri-fused", &[]).unwrap();
         p.fusion_follow = true;
-        let start = |unshare: bool| {
-            let first = sliding(60);
-            let f = Frame::packed(&first, 160, 120, PixelFormat::Gray8).unwrap();
-            let mut t = Tracker::new(&p, &f, rect(60.3, 50.6, 20.0, 16.0)).unwrap();
-            let Kind::Fused(fused) = &mut t.0 else {
-                panic!("not fused")
-            };
-            if unshare {
-                fused.unshare();
-            }
-            t
-        };
-        let (mut shared, mut alone) = (start(false), start(true));
+        let init = rect(60.3, 50.6, 20.0, 16.0);
+        let (mut shared, mut alone) = (on_sliding(&p, init), on_sliding(&p, init));
+        fused(&mut alone).unshare();
         for x in (61..80).step_by(3) {
-            let pixels = sliding(x);
-            let f = Frame::packed(&pixels, 160, 120, PixelFormat::Gray8).unwrap();
-            let (a, b) = (shared.update(&f), alone.update(&f));
+            let (a, b) = (slide(&mut shared, x), slide(&mut alone, x));
             assert_eq!((a.rect, a.confidence), (b.rect, b.confidence), "at {x}");
-            let Kind::Fused(fused) = &shared.0 else {
-                unreachable!()
-            };
-            let [e0, e1] = &fused.experts[..] else {
+            let [e0, e1] = &fused(&mut shared).experts[..] else {
                 panic!("two experts")
             };
             // Where both search in the next frame: one patch.

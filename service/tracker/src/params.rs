@@ -420,24 +420,13 @@ impl Params {
             unit(self.fusion_agree_iou),
             "0..=1",
         )?;
-        check(
-            "fusion_motion_weight",
-            self.fusion_motion_weight,
-            self.fusion_motion_weight >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "fusion_status_weight",
-            self.fusion_status_weight,
-            self.fusion_status_weight >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "fusion_cross_weight",
-            self.fusion_cross_weight,
-            self.fusion_cross_weight >= 0.0,
-            ">= 0",
-        )?;
+        for (name, v) in [
+            ("fusion_motion_weight", self.fusion_motion_weight),
+            ("fusion_status_weight", self.fusion_status_weight),
+            ("fusion_cross_weight", self.fusion_cross_weight),
+        ] {
+            check(name, v, v >= 0.0, ">= 0")?;
+        }
         check("fusion_bias", self.fusion_bias, true, "finite")?;
         check(
             "history_length",

@@ -66,24 +66,14 @@ impl Axis {
     }
 }
 
-/// Where a sample is taken: the frame, its index, the centre (1-based) and
-/// the frame's channels.
-struct Site<'a, 'f> {
-    frame: &'a Frame<'f>,
-    frame_index: u64,
-    pos: [f64; 2],
-    channels: usize,
-}
-
-impl<'a, 'f> Site<'a, 'f> {
-    fn new(frame: &'a Frame<'f>, frame_index: u64, pos: [f64; 2], channels: usize) -> Self {
-        Site {
-            frame,
-            frame_index,
-            pos,
-            channels,
-        }
-    }
+/// Where a sample is taken: the frame, its index (the tracker's count: it
+/// tells one frame's cached patches from the next's), the target's centre
+/// (1-based row, col) and the frame's channels.
+pub(crate) struct Site<'a, 'f> {
+    pub(crate) frame: &'a Frame<'f>,
+    pub(crate) frame_index: u64,
+    pub(crate) pos: [f64; 2],
+    pub(crate) channels: usize,
 }
 
 /// A 1-D correlation filter over patch sizes: the scale filter of one
@@ -379,19 +369,10 @@ impl ScaleFilter {
     }
 
     /// Samples the pyramid around the target of size `size` (rows, cols,
-    /// pixels: spec 10.2's `base * csf`) at `pos` (1-based, row/col) on
-    /// frame `frame_index` (the tracker's count) into `self.xs` (spec 10.2).
-    pub(crate) fn sample(
-        &mut self,
-        frame: &Frame<'_>,
-        frame_index: u64,
-        pos: [f64; 2],
-        size: [f64; 2],
-        channels: usize,
-    ) {
-        let at = Site::new(frame, frame_index, pos, channels);
+    /// pixels: spec 10.2's `base * csf`) at `at` into `self.xs` (spec 10.2).
+    pub(crate) fn sample(&mut self, at: &Site<'_, '_>, size: [f64; 2]) {
         for j in 0..self.sides.len() {
-            self.column(&at, j, size, j, self.window[j]);
+            self.column(at, j, size, j, self.window[j]);
         }
         self.transform();
     }
@@ -401,26 +382,21 @@ impl ScaleFilter {
     /// is the detection's column `shift` further on, its window divided out
     /// (plus 1e-5, as the code does) and this column's put in; the columns
     /// that move in from outside are sampled at `after`.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn sample_shifted(
         &mut self,
-        frame: &Frame<'_>,
-        frame_index: u64,
-        pos: [f64; 2],
+        at: &Site<'_, '_>,
         before: [f64; 2],
         after: [f64; 2],
         shift: isize,
-        channels: usize,
     ) {
-        let at = Site::new(frame, frame_index, pos, channels);
         let count = self.sides.len();
         for j in 0..count {
             let from = j as isize + shift;
             if (0..count as isize).contains(&from) {
                 let (wf, wj) = (self.window[from as usize], self.window[j]);
-                self.column(&at, j, before, from as usize, wf / (wf + 1e-5) * wj);
+                self.column(at, j, before, from as usize, wf / (wf + 1e-5) * wj);
             } else {
-                self.column(&at, j, after, j, self.window[j]);
+                self.column(at, j, after, j, self.window[j]);
             }
         }
         self.transform();
@@ -561,6 +537,16 @@ mod tests {
     use super::*;
     use crate::Frame;
 
+    /// A gray frame's site.
+    fn site<'a, 'f>(frame: &'a Frame<'f>, frame_index: u64, pos: [f64; 2]) -> Site<'a, 'f> {
+        Site {
+            frame,
+            frame_index,
+            pos,
+            channels: 1,
+        }
+    }
+
     /// A smooth texture about `(cy, cx)`, its rows scaled by `sides[0]` and
     /// its columns by `sides[1]`.
     fn textured(sides: [f64; 2], cy: f64, cx: f64) -> Vec<u8> {
@@ -593,14 +579,14 @@ mod tests {
         };
         let frame0 = textured([1.0, 1.0], cy, cx);
         let f0 = Frame::packed(&frame0, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
-        s.sample(&f0, 0, pos, target, 1);
+        s.sample(&site(&f0, 0, pos), target);
         s.learn(1.0);
         for (index, steps) in (1..).zip([-8i32, -3, -1, 0, 2, 5, 8]) {
             let img = textured(axis.sides(step.powi(steps)), cy, cx);
             let f = Frame::packed(&img, 200, 200, ibri_proto::PixelFormat::Gray8).unwrap();
             let mut estimate = 1.0;
             for round in 0..20 * interp {
-                s.sample(&f, index, pos, size(estimate), 1);
+                s.sample(&site(&f, index, pos), size(estimate));
                 let factor = s.detect();
                 if round == 0 {
                     let first = (factor.ln() / step.ln() * interp as f64).round() as i32;
@@ -753,14 +739,14 @@ mod tests {
         let pos = [101.0, 101.0];
         let fresh = |f: &Frame<'_>, size: [f64; 2]| {
             let mut s = new();
-            s.sample(f, 7, pos, size, 1);
+            s.sample(&site(f, 7, pos), size);
             s.xs
         };
         let mut s = new();
-        s.sample(&f0, 0, pos, [20.0, 20.0], 1);
-        s.sample(&f0, 0, pos, [20.6, 20.6], 1);
+        s.sample(&site(&f0, 0, pos), [20.0, 20.0]);
+        s.sample(&site(&f0, 0, pos), [20.6, 20.6]);
         assert_eq!(s.xs, fresh(&f0, [20.6, 20.6]));
-        s.sample(&f1, 1, pos, [20.6, 20.6], 1);
+        s.sample(&site(&f1, 1, pos), [20.6, 20.6]);
         assert_eq!(s.xs, fresh(&f1, [20.6, 20.6]));
         assert_ne!(s.xs, fresh(&f0, [20.6, 20.6]));
     }

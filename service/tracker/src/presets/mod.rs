@@ -34,8 +34,9 @@ pub enum Preset {
     /// AutoTrack: automatic spatio-temporal regularisation instead of the
     /// interval term.
     Autotrack,
-    /// `ibri-reference` and `autotrack` on every frame, the box of the one
-    /// that responds best against its own history.
+    /// `ibri-reference` and `autotrack` on every frame: IBRI's box while
+    /// they agree, where they part the one that responds best against its
+    /// own history and under the other's filter.
     IbriFused,
 }
 
