@@ -32,7 +32,7 @@ pub(crate) fn first_max(map: &[f32], n: usize) -> (usize, usize) {
 }
 
 /// Response spectrum `rf = sum_d conj(q_d) z_d`.
-pub(crate) fn response_spectrum(q: &[Complex32], z: &[Complex32], rf: &mut [Complex32]) {
+fn response_spectrum(q: &[Complex32], z: &[Complex32], rf: &mut [Complex32]) {
     let t = rf.len();
     rf.fill(Complex32::default());
     for (qd, zd) in q.chunks_exact(t).zip(z.chunks_exact(t)) {
@@ -42,10 +42,25 @@ pub(crate) fn response_spectrum(q: &[Complex32], z: &[Complex32], rf: &mut [Comp
     }
 }
 
+/// The response map of filter `q` to sample `z` (channels x n x n each):
+/// its spectrum into `rf`, the map into `resp`; `work` is scratch.
+pub(crate) fn response(
+    q: &[Complex32],
+    z: &[Complex32],
+    n: usize,
+    fft: &mut Fft2,
+    rf: &mut [Complex32],
+    work: &mut [Complex32],
+    resp: &mut [f32],
+) {
+    response_spectrum(q, z, rf);
+    symmetric_inverse(rf, n, fft, work, resp);
+}
+
 /// MATLAB's `ifft2(rf, 'symmetric')` (spec 9.1): the real inverse DFT of the
 /// Hermitian array built from the non-redundant half of `rf` (columns
 /// 0..=n/2; in columns 0 and n/2 only rows 0..=n/2). `work` is scratch.
-pub(crate) fn symmetric_inverse(
+fn symmetric_inverse(
     rf: &[Complex32],
     n: usize,
     fft: &mut Fft2,

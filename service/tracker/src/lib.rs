@@ -504,6 +504,7 @@ impl Expert {
             self.csf,
             &mut StageTimes::default(),
         );
+        let (x, y) = (flat(&self.sample), flat(&self.yhat));
         match &mut self.learner {
             Learner::Ibri(i) => {
                 i.model.assign(&self.sample);
@@ -511,19 +512,15 @@ impl Expert {
                 i.train(&self.yhat, &self.params);
                 // Step 4: the filter's response on its own training sample
                 // (the model is that sample in frame 1).
-                self.respond();
-                let Learner::Ibri(i) = &mut self.learner else {
-                    unreachable!()
-                };
                 let n = self.geometry.n;
-                history::fftshift(flat(&self.resp), flat_mut(&mut i.shifted), n);
+                let resp = flat_mut(&mut self.resp);
+                let (rf, work) = (flat_mut(&mut self.rf), flat_mut(&mut self.work));
+                detect::response(&i.admm.q, x, n, &mut self.fft, rf, work, resp);
+                history::fftshift(resp, flat_mut(&mut i.shifted), n);
                 let q = detect::first_max(flat(&i.shifted), n);
                 i.history.start(flat(&i.shifted), q);
             }
-            Learner::Autotrack(a) => {
-                let (x, y) = (flat(&self.sample), flat(&self.yhat));
-                a.train(x, y, &self.params, true);
-            }
+            Learner::Autotrack(a) => a.train(x, y, &self.params, true),
         }
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
@@ -554,18 +551,6 @@ impl Expert {
         // At aspect 1, r is exactly 1: the paper's base * csf to the bit.
         let r = aspect.sqrt();
         [base[0] * csf / r, base[1] * csf * r]
-    }
-
-    /// The filter's response to the current sample: `rf` and `resp`.
-    fn respond(&mut self) {
-        let q = self.learner.filter();
-        detect::response_spectrum(q, flat(&self.sample), flat_mut(&mut self.rf));
-        let (rf, work, resp) = (
-            flat(&self.rf),
-            flat_mut(&mut self.work),
-            flat_mut(&mut self.resp),
-        );
-        detect::symmetric_inverse(rf, self.geometry.n, &mut self.fft, work, resp);
     }
 
     /// Features of the patch centred at `centre` for scale factor `csf`,
@@ -716,7 +701,9 @@ impl Expert {
         self.take_sample(frame, cache, centre, csf, times);
         let clock = Instant::now();
         let n = self.geometry.n;
-        self.respond();
+        let (rf, work) = (flat_mut(&mut self.rf), flat_mut(&mut self.work));
+        let (q, z) = (self.learner.filter(), flat(&self.sample));
+        detect::response(q, z, n, &mut self.fft, rf, work, flat_mut(&mut self.resp));
         let peak: Peak = detect::refine_peak(
             flat(&self.rf),
             flat(&self.resp),

@@ -326,78 +326,147 @@ impl Params {
         if !(self.feature_gray || self.feature_hog || self.feature_colornames) {
             return Err(ParamsError::NoFeatures);
         }
-        let unit = |v: f64| (0.0..=1.0).contains(&v);
-        check(
-            "search_area_scale",
-            self.search_area_scale,
-            self.search_area_scale >= 1.0,
-            ">= 1",
-        )?;
-        check(
-            "min_image_sample_size",
-            self.min_image_sample_size,
-            self.min_image_sample_size >= 64.0,
-            ">= 64",
-        )?;
-        check(
-            "max_image_sample_size",
-            self.max_image_sample_size,
-            self.max_image_sample_size >= self.min_image_sample_size,
-            ">= min_image_sample_size",
-        )?;
-        check(
-            "output_sigma_factor",
-            self.output_sigma_factor,
-            self.output_sigma_factor > 0.0,
-            "> 0",
-        )?;
-        check(
-            "learning_rate",
-            self.learning_rate,
-            unit(self.learning_rate),
-            "0..=1",
-        )?;
-        check(
-            "learning_rate_early",
-            self.learning_rate_early,
-            unit(self.learning_rate_early),
-            "0..=1",
-        )?;
-        check(
-            "admm_iterations",
-            self.admm_iterations as f64,
-            self.admm_iterations >= 1,
-            ">= 1",
-        )?;
-        check("admm_mu0", self.admm_mu0, self.admm_mu0 > 0.0, "> 0")?;
-        check("admm_beta", self.admm_beta, self.admm_beta >= 1.0, ">= 1")?;
-        check(
-            "admm_mu_max",
-            self.admm_mu_max,
-            self.admm_mu_max >= self.admm_mu0,
-            ">= admm_mu0",
-        )?;
-        check(
-            "admm_lambda",
-            self.admm_lambda,
-            self.admm_lambda >= 0.0,
-            ">= 0",
-        )?;
+        // Values of one kind, checked alike.
         for (name, v) in [
+            ("output_sigma_factor", self.output_sigma_factor),
+            ("admm_mu0", self.admm_mu0),
             ("temporal_reference", self.temporal_reference),
             ("temporal_nu", self.temporal_nu),
             ("temporal_epsilon", self.temporal_epsilon),
             ("variation_threshold", self.variation_threshold),
             ("spatial_delta", self.spatial_delta),
             ("spatial_weight_min", self.spatial_weight_min),
+            ("disruptor_factor", self.disruptor_factor),
+            ("scale_sigma_factor", self.scale_sigma_factor),
+            ("scale_lambda", self.scale_lambda),
+            ("scale_model_factor", self.scale_model_factor),
         ] {
             check(name, v, v > 0.0, "> 0")?;
         }
+        for (name, v) in [
+            ("admm_lambda", self.admm_lambda),
+            ("fusion_motion_weight", self.fusion_motion_weight),
+            ("fusion_status_weight", self.fusion_status_weight),
+            ("fusion_cross_weight", self.fusion_cross_weight),
+            ("history_gamma_base", self.history_gamma_base),
+            ("scale_model_min_area", self.scale_model_min_area),
+            ("uncertain_ratio", self.uncertain_ratio),
+            ("lost_ratio", self.lost_ratio),
+            ("recover_ratio", self.recover_ratio),
+        ] {
+            check(name, v, v >= 0.0, ">= 0")?;
+        }
+        for (name, v) in [
+            ("learning_rate", self.learning_rate),
+            ("learning_rate_early", self.learning_rate_early),
+            ("fusion_agree_iou", self.fusion_agree_iou),
+            ("disruptor_threshold", self.disruptor_threshold),
+            ("scale_learning_rate", self.scale_learning_rate),
+            ("uncertain_learning", self.uncertain_learning),
+        ] {
+            check(name, v, (0.0..=1.0).contains(&v), "0..=1")?;
+        }
+        for (name, v) in [
+            ("fusion_rate", self.fusion_rate),
+            ("aspect_rate", self.aspect_rate),
+            ("loss_rate", self.loss_rate),
+            ("redetect_spacing", self.redetect_spacing),
+        ] {
+            check(name, v, v > 0.0 && v <= 1.0, "0 < value <= 1")?;
+        }
+        for (name, v, at_least, expected) in [
+            ("search_area_scale", self.search_area_scale, 1.0, ">= 1"),
+            (
+                "min_image_sample_size",
+                self.min_image_sample_size,
+                64.0,
+                ">= 64",
+            ),
+            (
+                "max_image_sample_size",
+                self.max_image_sample_size,
+                self.min_image_sample_size,
+                ">= min_image_sample_size",
+            ),
+            ("admm_beta", self.admm_beta, 1.0, ">= 1"),
+            (
+                "admm_mu_max",
+                self.admm_mu_max,
+                self.admm_mu0,
+                ">= admm_mu0",
+            ),
+            (
+                "spatial_weight_max",
+                self.spatial_weight_max,
+                self.spatial_weight_min,
+                ">= spatial_weight_min",
+            ),
+            (
+                "scale_model_max_area",
+                self.scale_model_max_area,
+                64.0,
+                ">= 64",
+            ),
+            ("aspect_limit", self.aspect_limit, 1.0, ">= 1"),
+        ] {
+            check(name, v, v >= at_least, expected)?;
+        }
+        for (name, v) in [
+            ("scale_step", self.scale_step),
+            ("aspect_step", self.aspect_step),
+        ] {
+            check(name, v, v > 1.0, "> 1")?;
+        }
+        check("fusion_bias", self.fusion_bias, true, "finite")?;
+        let any = u64::MAX;
+        for (name, v, range, expected) in [
+            (
+                "admm_iterations",
+                self.admm_iterations as u64,
+                1..=any,
+                ">= 1",
+            ),
+            (
+                "history_length",
+                self.history_length as u64,
+                0..=16,
+                "0..=16",
+            ),
+            ("bucket_count", self.bucket_count as u64, 1..=any, ">= 1"),
+            ("scale_count", self.scale_count as u64, 1..=255, "1..=255"),
+            (
+                "scale_interp_factor",
+                self.scale_interp_factor as u64,
+                1..=16,
+                "1..=16",
+            ),
+            ("lost_frames", self.lost_frames as u64, 1..=any, ">= 1"),
+            (
+                "redetect_windows",
+                self.redetect_windows as u64,
+                0..=24,
+                "0..=24",
+            ),
+            (
+                "redetect_grow_frames",
+                self.redetect_grow_frames as u64,
+                1..=any,
+                ">= 1",
+            ),
+            (
+                "redetect_max_rings",
+                self.redetect_max_rings as u64,
+                1..=8,
+                "1..=8",
+            ),
+        ] {
+            check(name, v as f64, range.contains(&v), expected)?;
+        }
         check(
-            "spatial_weight_max",
-            self.spatial_weight_max,
-            self.spatial_weight_max >= self.spatial_weight_min,
-            ">= spatial_weight_min",
+            "aspect_count",
+            self.aspect_count as f64,
+            self.aspect_count != 1 && self.aspect_count <= 255,
+            "0 or 2..=255",
         )?;
         if self.algorithm == Algorithm::Fused {
             if self.experts.len() < 2 {
@@ -408,178 +477,6 @@ impl Params {
             }
             self.expert_params()?;
         }
-        check(
-            "fusion_rate",
-            self.fusion_rate,
-            self.fusion_rate > 0.0 && self.fusion_rate <= 1.0,
-            "0 < rate <= 1",
-        )?;
-        check(
-            "fusion_agree_iou",
-            self.fusion_agree_iou,
-            unit(self.fusion_agree_iou),
-            "0..=1",
-        )?;
-        for (name, v) in [
-            ("fusion_motion_weight", self.fusion_motion_weight),
-            ("fusion_status_weight", self.fusion_status_weight),
-            ("fusion_cross_weight", self.fusion_cross_weight),
-        ] {
-            check(name, v, v >= 0.0, ">= 0")?;
-        }
-        check("fusion_bias", self.fusion_bias, true, "finite")?;
-        check(
-            "history_length",
-            self.history_length as f64,
-            self.history_length <= 16,
-            "0..=16",
-        )?;
-        check(
-            "history_gamma_base",
-            self.history_gamma_base,
-            self.history_gamma_base >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "bucket_count",
-            self.bucket_count as f64,
-            self.bucket_count >= 1,
-            ">= 1",
-        )?;
-        check(
-            "disruptor_threshold",
-            self.disruptor_threshold,
-            unit(self.disruptor_threshold),
-            "0..=1",
-        )?;
-        check(
-            "disruptor_factor",
-            self.disruptor_factor,
-            self.disruptor_factor > 0.0,
-            "> 0",
-        )?;
-        check(
-            "scale_count",
-            self.scale_count as f64,
-            (1..=255).contains(&self.scale_count),
-            "1..=255",
-        )?;
-        check("scale_step", self.scale_step, self.scale_step > 1.0, "> 1")?;
-        check(
-            "scale_sigma_factor",
-            self.scale_sigma_factor,
-            self.scale_sigma_factor > 0.0,
-            "> 0",
-        )?;
-        check(
-            "scale_learning_rate",
-            self.scale_learning_rate,
-            unit(self.scale_learning_rate),
-            "0..=1",
-        )?;
-        check(
-            "scale_lambda",
-            self.scale_lambda,
-            self.scale_lambda > 0.0,
-            "> 0",
-        )?;
-        check(
-            "scale_model_factor",
-            self.scale_model_factor,
-            self.scale_model_factor > 0.0,
-            "> 0",
-        )?;
-        check(
-            "scale_model_max_area",
-            self.scale_model_max_area,
-            self.scale_model_max_area >= 64.0,
-            ">= 64",
-        )?;
-        check(
-            "scale_model_min_area",
-            self.scale_model_min_area,
-            self.scale_model_min_area >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "scale_interp_factor",
-            self.scale_interp_factor as f64,
-            (1..=16).contains(&self.scale_interp_factor),
-            "1..=16",
-        )?;
-        check(
-            "aspect_count",
-            self.aspect_count as f64,
-            self.aspect_count != 1 && self.aspect_count <= 255,
-            "0 or 2..=255",
-        )?;
-        check(
-            "aspect_step",
-            self.aspect_step,
-            self.aspect_step > 1.0,
-            "> 1",
-        )?;
-        check(
-            "aspect_limit",
-            self.aspect_limit,
-            self.aspect_limit >= 1.0,
-            ">= 1",
-        )?;
-        check(
-            "aspect_rate",
-            self.aspect_rate,
-            self.aspect_rate > 0.0 && self.aspect_rate <= 1.0,
-            "0 < rate <= 1",
-        )?;
-        check(
-            "loss_rate",
-            self.loss_rate,
-            self.loss_rate > 0.0 && self.loss_rate <= 1.0,
-            "0 < rate <= 1",
-        )?;
-        for (name, v) in [
-            ("uncertain_ratio", self.uncertain_ratio),
-            ("lost_ratio", self.lost_ratio),
-            ("recover_ratio", self.recover_ratio),
-        ] {
-            check(name, v, v >= 0.0, ">= 0")?;
-        }
-        check(
-            "lost_frames",
-            self.lost_frames as f64,
-            self.lost_frames >= 1,
-            ">= 1",
-        )?;
-        check(
-            "uncertain_learning",
-            self.uncertain_learning,
-            unit(self.uncertain_learning),
-            "0..=1",
-        )?;
-        check(
-            "redetect_windows",
-            self.redetect_windows as f64,
-            self.redetect_windows <= 24,
-            "0..=24",
-        )?;
-        check(
-            "redetect_spacing",
-            self.redetect_spacing,
-            self.redetect_spacing > 0.0 && self.redetect_spacing <= 1.0,
-            "0 < spacing <= 1",
-        )?;
-        check(
-            "redetect_grow_frames",
-            self.redetect_grow_frames as f64,
-            self.redetect_grow_frames >= 1,
-            ">= 1",
-        )?;
-        check(
-            "redetect_max_rings",
-            self.redetect_max_rings as f64,
-            (1..=8).contains(&self.redetect_max_rings),
-            "1..=8",
-        )?;
         Ok(())
     }
 }
