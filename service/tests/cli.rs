@@ -62,19 +62,30 @@ fn synth_track_eval_round_trip() {
     let results = std::fs::read_to_string(out.join("synthetic.txt")).unwrap();
     assert_eq!(results.lines().count(), 40);
 
+    // The ground truth as a second tracker's results, to compare with.
+    let truth = dir.path().join("truth");
+    std::fs::create_dir(&truth).unwrap();
+    std::fs::copy(seq.join("groundtruth.txt"), truth.join("synthetic.txt")).unwrap();
     let json = dir.path().join("eval.json");
-    let o = ibri(
-        &[
-            "eval",
-            "--sequences",
-            dir.path().join("scenes").to_str().unwrap(),
-            "--results",
-            &format!("mine={}", out.display()),
-            "--json",
-            json.to_str().unwrap(),
-        ],
-        &[],
-    );
+    let eval = |agreement: &str| {
+        ibri(
+            &[
+                "eval",
+                "--sequences",
+                dir.path().join("scenes").to_str().unwrap(),
+                "--results",
+                &format!("mine={}", out.display()),
+                "--results",
+                &format!("truth={}", truth.display()),
+                "--agreement",
+                agreement,
+                "--json",
+                json.to_str().unwrap(),
+            ],
+            &[],
+        )
+    };
+    let o = eval("truth");
     assert!(o.status.success(), "{}", text(&o));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -83,6 +94,18 @@ fn synth_track_eval_round_trip() {
         (p - precision).abs() < 1e-3,
         "eval {p} vs track {precision}"
     );
+    // Frame 1 is the initial box, so the boxes part later if at all.
+    let agreement = &report["mine"]["agreement"]["synthetic"];
+    assert!(agreement["mean_iou"].as_f64().unwrap() > 0.5, "{agreement}");
+    assert_ne!(
+        agreement["first_difference"].as_u64(),
+        Some(1),
+        "{agreement}"
+    );
+    assert!(report["truth"].get("agreement").is_none());
+    let o = eval("nobody");
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--agreement nobody"), "{}", text(&o));
 }
 
 #[test]

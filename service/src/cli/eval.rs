@@ -7,7 +7,8 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use crate::eval::{plot, Score};
+use crate::eval::{plot, Agreement, Score};
+use ibri_tracker::Rect;
 
 #[derive(Debug, Args)]
 pub(crate) struct EvalArgs {
@@ -17,6 +18,10 @@ pub(crate) struct EvalArgs {
     /// A tracker's results: NAME=DIR, DIR holding <seq>.txt (repeatable).
     #[arg(long = "results", value_name = "NAME=DIR", required = true)]
     results: Vec<String>,
+    /// Also compare every other tracker's boxes with this one's (a NAME of
+    /// --results), frame by frame: how faithfully one reproduces another.
+    #[arg(long, value_name = "NAME")]
+    agreement: Option<String>,
     /// Write the precision and success plots to this PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -30,22 +35,48 @@ struct TrackerReport {
     sequences: BTreeMap<String, Score>,
     overall: Score,
     frame_weighted: Score,
+    /// Per sequence, against the tracker named by --agreement.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    agreement: Option<BTreeMap<String, Agreement>>,
 }
 
 pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
     let seqs = ibri_dataset::discover(&a.sequences)?;
-    let mut reports: Vec<(String, TrackerReport)> = Vec::new();
+    let mut runs: Vec<(String, Vec<Vec<Option<Rect>>>)> = Vec::new();
     for spec in &a.results {
         let (name, dir) = spec
             .split_once('=')
             .with_context(|| format!("--results {spec}: expected NAME=DIR"))?;
-        let mut per_seq = BTreeMap::new();
-        for seq in &seqs {
-            let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
-            let boxes =
-                ibri_dataset::read_results(&file).with_context(|| format!("results of {name}"))?;
-            per_seq.insert(seq.name.clone(), Score::new(&seq.groundtruth, &boxes));
-        }
+        let boxes = seqs
+            .iter()
+            .map(|seq| {
+                let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
+                ibri_dataset::read_results(&file).with_context(|| format!("results of {name}"))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        runs.push((name.to_string(), boxes));
+    }
+    let against = match &a.agreement {
+        Some(name) => Some(
+            runs.iter()
+                .find(|(n, _)| n == name)
+                .with_context(|| format!("--agreement {name}: no --results of that name"))?,
+        ),
+        None => None,
+    };
+    let mut reports: Vec<(String, TrackerReport)> = Vec::new();
+    for (name, boxes) in &runs {
+        let per_seq: BTreeMap<String, Score> = seqs
+            .iter()
+            .zip(boxes)
+            .map(|(seq, b)| (seq.name.clone(), Score::new(&seq.groundtruth, b)))
+            .collect();
+        let agreement = against.filter(|(n, _)| n != name).map(|(_, theirs)| {
+            seqs.iter()
+                .zip(boxes.iter().zip(theirs))
+                .map(|(seq, (b, t))| (seq.name.clone(), Agreement::new(b, t)))
+                .collect()
+        });
         let all: Vec<Score> = per_seq.values().cloned().collect();
         reports.push((
             name.to_string(),
@@ -53,6 +84,7 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
                 overall: Score::combine(&all, false),
                 frame_weighted: Score::combine(&all, true),
                 sequences: per_seq,
+                agreement,
             },
         ));
     }
@@ -76,6 +108,9 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
         );
     }
     println!("(precision at 20 px / success AUC; NaN frames excluded)");
+    if let Some(name) = &a.agreement {
+        print_agreement(name, &reports);
+    }
     if let Some(path) = &a.json {
         let map: BTreeMap<&str, &TrackerReport> =
             reports.iter().map(|(n, r)| (n.as_str(), r)).collect();
@@ -91,4 +126,33 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
         println!("plots written to {}", path.display());
     }
     Ok(())
+}
+
+/// One row a sequence, one column a tracker compared with `name`'s boxes.
+fn print_agreement(name: &str, reports: &[(String, TrackerReport)]) {
+    let compared: Vec<(&String, &BTreeMap<String, Agreement>)> = reports
+        .iter()
+        .filter_map(|(n, r)| Some((n, r.agreement.as_ref()?)))
+        .collect();
+    println!("\nagreement with {name}, boxes rounded to whole pixels: mean IoU / identical boxes / first differing frame");
+    print!("{:<16}", "sequence");
+    for (n, _) in &compared {
+        print!(" {n:>20}");
+    }
+    println!();
+    let Some((_, first)) = compared.first() else {
+        return;
+    };
+    for seq in first.keys() {
+        print!("{seq:<16}");
+        for (_, per_seq) in &compared {
+            let g = &per_seq[seq];
+            let at = g.first_difference.map_or("none".into(), |f| f.to_string());
+            print!(
+                " {:>20}",
+                format!("{:.3} / {:.3} / {at}", g.mean_iou, g.identical)
+            );
+        }
+        println!();
+    }
 }

@@ -182,6 +182,57 @@ pub fn mean_iou(a: &[Option<Rect>], b: &[Option<Rect>]) -> f64 {
     }
 }
 
+/// How closely one trajectory reproduces another's reported boxes, both
+/// rounded to whole pixels as the MATLAB trackers report them (13.1 of the
+/// specification), so that sub-pixel positions do not count as departures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Frames compared: the longer trajectory's.
+    pub frames: usize,
+    /// Mean IoU over the frames where both have a box.
+    pub mean_iou: f64,
+    /// Fraction of the frames with the same rounded box (or neither a box).
+    pub identical: f64,
+    /// The first frame (1-based) whose rounded boxes differ.
+    pub first_difference: Option<usize>,
+}
+
+impl Agreement {
+    pub fn new(a: &[Option<Rect>], b: &[Option<Rect>]) -> Agreement {
+        let round = |r: &Option<Rect>| {
+            r.map(|r| Rect {
+                x: r.x.round(),
+                y: r.y.round(),
+                width: r.width.round(),
+                height: r.height.round(),
+            })
+        };
+        let frames = a.len().max(b.len());
+        let (mut iou_sum, mut both, mut same) = (0.0, 0, 0);
+        let mut first_difference = None;
+        for i in 0..frames {
+            let x = a.get(i).and_then(round);
+            let y = b.get(i).and_then(round);
+            if let (Some(x), Some(y)) = (&x, &y) {
+                iou_sum += x.iou(y);
+                both += 1;
+            }
+            if x == y {
+                same += 1;
+            } else if first_difference.is_none() {
+                first_difference = Some(i + 1);
+            }
+        }
+        let frac = |k: f64, n: usize| if n == 0 { 0.0 } else { k / n as f64 };
+        Agreement {
+            frames,
+            mean_iou: frac(iou_sum, both),
+            identical: frac(same as f64, frames),
+            first_difference,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,6 +277,25 @@ mod tests {
         let s = Score::new(&[Some(a), Some(a)], &[Some(a), None]);
         assert_eq!(s.precision, 0.5);
         assert_eq!(s.success_curve[0], 0.5);
+    }
+
+    #[test]
+    fn agreement_rounds_to_whole_pixels_and_finds_the_first_departure() {
+        let ours = [
+            r(10.2, 5.0, 20.4, 10.0),
+            r(11.0, 5.0, 20.0, 10.0),
+            None,
+            r(0.0, 0.0, 4.0, 4.0),
+        ];
+        let theirs = [r(10.0, 5.0, 20.0, 10.0), r(12.0, 5.0, 20.0, 10.0), None];
+        let g = Agreement::new(&ours, &theirs);
+        assert_eq!(g.frames, 4);
+        assert_eq!(g.first_difference, Some(2));
+        // Frames 1 (after rounding) and 3 (neither a box) are the same.
+        assert_eq!(g.identical, 0.5);
+        assert!((g.mean_iou - (1.0 + 190.0 / 210.0) / 2.0).abs() < 1e-12);
+        let same = Agreement::new(&theirs, &theirs);
+        assert_eq!((same.first_difference, same.identical), (None, 1.0));
     }
 
     #[test]
