@@ -22,29 +22,34 @@ const VARIATION_SCALE: f64 = 1e4;
 pub(crate) struct SpatioTemporal {
     n: usize,
     channels: usize,
-    /// The learned filter (channels x n x n spectra), and the previous
-    /// frame's, which the temporal term pulls towards.
+    /// The learned filter (channels x n x n spectra).
     pub(crate) filter: Vec<Complex32>,
-    previous: Vec<Complex32>,
-    /// The ADMM's auxiliary filter and multiplier.
-    h: Vec<Complex32>,
-    l: Vec<Complex32>,
+    /// The training's arrays, channels x n x n (n x n for the per-bin
+    /// ones) as planes in the projection's layout (transposed for a tall
+    /// target; every step but the transforms is per bin): the sample and
+    /// the label, the filter being trained and the previous frame's, which
+    /// the temporal term pulls towards, the ADMM's auxiliary filter and
+    /// multiplier.
+    x: Planes,
+    yhat: Planes,
+    g: Planes,
+    previous: Planes,
+    h: Planes,
+    l: Planes,
     /// Per bin: sum_d |x_d|^2 and sum_d conj(x_d) times the previous
     /// filter, the auxiliary filter and the multiplier.
     sxx: Vec<f32>,
-    sxp: Vec<Complex32>,
-    sxh: Vec<Complex32>,
-    sxl: Vec<Complex32>,
-    shared: Vec<Complex32>,
+    sxp: Planes,
+    sxh: Planes,
+    sxl: Planes,
+    shared: Planes,
     /// Scratch of [`shift_spectra`].
     pub(crate) phases: Vec<Complex32>,
     /// The spatial step on the target's cells, one channel at a time: the
-    /// step's input and output spectra (interleaved and in the
-    /// projection's layout), and the support's values.
+    /// step's input and the DFT of its support part, and the support's
+    /// values.
     projection: CropDft,
-    plane: Vec<Complex32>,
-    moved: Vec<Complex32>,
-    input: Planes,
+    plane: Planes,
     output: Planes,
     support: Planes,
     /// Spatial weight on the target's cells, in the projection's support
@@ -81,19 +86,20 @@ impl SpatioTemporal {
             n,
             channels,
             filter: vec![z; channels * t],
-            previous: vec![z; channels * t],
-            h: vec![z; channels * t],
-            l: vec![z; channels * t],
+            x: Planes::zeros(channels * t),
+            yhat: Planes::zeros(t),
+            g: Planes::zeros(channels * t),
+            previous: Planes::zeros(channels * t),
+            h: Planes::zeros(channels * t),
+            l: Planes::zeros(channels * t),
             sxx: vec![0.0; t],
-            sxp: vec![z; t],
-            sxh: vec![z; t],
-            sxl: vec![z; t],
-            shared: vec![z; t],
+            sxp: Planes::zeros(t),
+            sxh: Planes::zeros(t),
+            sxl: Planes::zeros(t),
+            shared: Planes::zeros(t),
             phases: Vec::with_capacity(2 * n),
             projection,
-            plane: vec![z; t],
-            moved: vec![z; t],
-            input: Planes::zeros(t),
+            plane: Planes::zeros(t),
             output: Planes::zeros(t),
             support: Planes::zeros(cells),
             weight: vec![p.spatial_weight_min as f32; cells],
@@ -165,31 +171,47 @@ impl SpatioTemporal {
     ) {
         let t = self.n * self.n;
         let tf = t as f64;
+        self.projection.load(&mut self.x, x);
+        self.projection.load(&mut self.yhat, yhat);
+        // The products below are Complex32's, spelled out on the planes in
+        // the same order (planes.rs), so the numbers are the interleaved
+        // code's.
+        let (xr, xi) = (&self.x.re, &self.x.im);
         self.sxx.fill(0.0);
-        self.sxp.fill(Complex32::default());
-        for (xd, pd) in x.chunks_exact(t).zip(self.previous.chunks_exact(t)) {
+        self.sxp.clear();
+        for d in 0..self.channels {
+            let r = d * t..(d + 1) * t;
+            let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
+            let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r]);
+            let (sr, si) = self.sxp.all_mut();
             for i in 0..t {
-                self.sxx[i] += xd[i].norm_sqr();
-                self.sxp[i] += xd[i].conj() * pd[i];
+                self.sxx[i] += xr[i] * xr[i] + xi[i] * xi[i];
+                // conj(x) p
+                sr[i] += xr[i] * pr[i] - -xi[i] * pi[i];
+                si[i] += xr[i] * pi[i] + -xi[i] * pr[i];
             }
         }
-        self.h.fill(Complex32::default());
-        self.l.fill(Complex32::default());
+        self.h.clear();
+        self.l.clear();
         let mut gamma = p.admm_mu0;
         let mut mu = if first { 0.0 } else { p.temporal_reference };
         for iter in 1..=p.admm_iterations {
             // Subproblem g: Sherman-Morrison at every bin.
             let a = gamma + mu;
-            self.sxh.fill(Complex32::default());
-            self.sxl.fill(Complex32::default());
-            for ((xd, hd), ld) in x
-                .chunks_exact(t)
-                .zip(self.h.chunks_exact(t))
-                .zip(self.l.chunks_exact(t))
-            {
+            self.sxh.clear();
+            self.sxl.clear();
+            for d in 0..self.channels {
+                let r = d * t..(d + 1) * t;
+                let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
+                let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
+                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r]);
+                let (shr, shi) = self.sxh.all_mut();
+                let (slr, sli) = self.sxl.all_mut();
                 for i in 0..t {
-                    self.sxh[i] += xd[i].conj() * hd[i];
-                    self.sxl[i] += xd[i].conj() * ld[i];
+                    shr[i] += xr[i] * hr[i] - -xi[i] * hi[i];
+                    shi[i] += xr[i] * hi[i] + -xi[i] * hr[i];
+                    slr[i] += xr[i] * lr[i] - -xi[i] * li[i];
+                    sli[i] += xr[i] * li[i] + -xi[i] * lr[i];
                 }
             }
             let (k_y, k_l, k_h, k_p) = (
@@ -201,23 +223,31 @@ impl SpatioTemporal {
             // Per bin, what every channel's solution shares: the label's
             // factor and the Sherman-Morrison term over B = Sxx + T a.
             let b_add = (tf * a) as f32;
-            let sums = self.sxx.iter().zip(&self.sxp).zip(&self.sxl).zip(&self.sxh);
-            for ((shared, &y), (((&sxx, &sxp), &sxl), &sxh)) in
-                self.shared.iter_mut().zip(yhat).zip(sums)
-            {
-                let common = y * sxx * k_y + sxp * k_p - sxl * k_l + sxh * k_h;
-                *shared = y * k_y - common / (sxx + b_add);
+            let (yr, yi) = self.yhat.all();
+            let (pr, pi) = self.sxp.all();
+            let (lr, li) = self.sxl.all();
+            let (hr, hi) = self.sxh.all();
+            let (cr, ci) = self.shared.all_mut();
+            for i in 0..t {
+                let sxx = self.sxx[i];
+                let b = sxx + b_add;
+                let common_r = yr[i] * sxx * k_y + pr[i] * k_p - lr[i] * k_l + hr[i] * k_h;
+                let common_i = yi[i] * sxx * k_y + pi[i] * k_p - li[i] * k_l + hi[i] * k_h;
+                (cr[i], ci[i]) = (yr[i] * k_y - common_r / b, yi[i] * k_y - common_i / b);
             }
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
-                let (g, h, l, prev) = (
-                    &mut self.filter[r.clone()],
-                    &self.h[r.clone()],
-                    &self.l[r.clone()],
-                    &self.previous[r.clone()],
-                );
-                for (i, xi) in x[r].iter().enumerate() {
-                    g[i] = xi * self.shared[i] - l[i] * k_l + h[i] * k_h + prev[i] * k_p;
+                let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
+                let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
+                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
+                let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r.clone()]);
+                let (sr, si) = self.shared.all();
+                let (gr, gi) = self.g.range_mut(r);
+                for i in 0..t {
+                    let xs_r = xr[i] * sr[i] - xi[i] * si[i];
+                    let xs_i = xr[i] * si[i] + xi[i] * sr[i];
+                    gr[i] = xs_r - lr[i] * k_l + hr[i] * k_h + pr[i] * k_p;
+                    gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
                 }
             }
             // Subproblem h: h = s IDFT(q) with q = gamma (g + l) and the
@@ -234,21 +264,24 @@ impl SpatioTemporal {
             let (gamma32, outside) = (gamma as f32, outside as f32);
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
-                let (g, l) = (&self.filter[r.clone()], &self.l[r.clone()]);
-                for ((q, &g), &l) in self.plane.iter_mut().zip(g).zip(l) {
-                    *q = (g + l) * gamma32;
+                let (gr, gi) = (&self.g.re[r.clone()], &self.g.im[r.clone()]);
+                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
+                let (qr, qi) = self.plane.all_mut();
+                for i in 0..t {
+                    (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma32, (gi[i] + li[i]) * gamma32);
                 }
-                self.projection.load(&mut self.input, &self.plane);
-                let (re, im) = self.projection.inverse::<M>(self.input.all());
+                let (re, im) = self.projection.inverse::<M>(self.plane.all());
                 let (sr, si) = self.support.all_mut();
                 for (k, &e) in self.excess.iter().enumerate() {
                     (sr[k], si[k]) = (re[k] * e, im[k] * e);
                 }
                 self.projection
                     .forward::<M>(self.support.all(), self.output.all_mut());
-                self.projection.store(&self.output, &mut self.moved);
-                for ((h, &q), &m) in self.h[r].iter_mut().zip(&self.plane).zip(&self.moved) {
-                    *h = q * outside + m;
+                let (qr, qi) = self.plane.all();
+                let (mr, mi) = self.output.all();
+                let (hr, hi) = self.h.range_mut(r);
+                for i in 0..t {
+                    (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
                 }
             }
             // Subproblem mu, as the code computes it: from one element, the
@@ -258,18 +291,27 @@ impl SpatioTemporal {
                 .filter(|_| !first && iter < p.admm_iterations)
             {
                 let k = self.channels - 1;
-                let at = (k % self.n) * self.n + k / self.n;
-                let z = (self.filter[at] - self.previous[at]).norm_sqr() as f64
-                    / (2.0 * p.temporal_epsilon);
+                let at = self.projection.index(k % self.n, k / self.n);
+                let (dr, di) = (
+                    self.g.re[at] - self.previous.re[at],
+                    self.g.im[at] - self.previous.im[at],
+                );
+                let z = (dr * dr + di * di) as f64 / (2.0 * p.temporal_epsilon);
                 mu = reference - z;
             }
             // The multiplier, then the penalty.
-            for ((l, &g), &h) in self.l.iter_mut().zip(&self.filter).zip(&self.h) {
-                *l += (g - h) * gamma32;
+            let (lr, li) = self.l.all_mut();
+            let (gr, gi) = self.g.all();
+            let (hr, hi) = self.h.all();
+            for i in 0..lr.len() {
+                lr[i] += (gr[i] - hr[i]) * gamma32;
+                li[i] += (gi[i] - hi[i]) * gamma32;
             }
             gamma = (p.admm_beta * gamma).min(p.admm_mu_max);
         }
-        self.previous.copy_from_slice(&self.filter);
+        self.previous.re.copy_from_slice(&self.g.re);
+        self.previous.im.copy_from_slice(&self.g.im);
+        self.projection.store(&self.g, &mut self.filter);
     }
     }
 }

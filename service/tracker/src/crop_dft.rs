@@ -157,6 +157,16 @@ impl CropDft {
         }
     }
 
+    /// The index of element (row, col) of an `n x n` array in the layout
+    /// of [`Self::load`].
+    pub(crate) fn index(&self, row: usize, col: usize) -> usize {
+        if self.transposed {
+            col * self.n + row
+        } else {
+            row * self.n + col
+        }
+    }
+
     /// Values in the support, `rows x cols` in the layout of [`Self::load`].
     pub(crate) fn support_len(&self) -> usize {
         self.crop.rows * self.crop.cols
