@@ -199,36 +199,29 @@ pub struct Agreement {
 
 impl Agreement {
     pub fn new(a: &[Option<Rect>], b: &[Option<Rect>]) -> Agreement {
-        let round = |r: &Option<Rect>| {
-            r.map(|r| Rect {
+        let rounded = |boxes: &[Option<Rect>]| -> Vec<Option<Rect>> {
+            let round = |r: Rect| Rect {
                 x: r.x.round(),
                 y: r.y.round(),
                 width: r.width.round(),
                 height: r.height.round(),
-            })
+            };
+            boxes.iter().map(|r| r.map(round)).collect()
         };
+        let (a, b) = (rounded(a), rounded(b));
         let frames = a.len().max(b.len());
-        let (mut iou_sum, mut both, mut same) = (0.0, 0, 0);
-        let mut first_difference = None;
-        for i in 0..frames {
-            let x = a.get(i).and_then(round);
-            let y = b.get(i).and_then(round);
-            if let (Some(x), Some(y)) = (&x, &y) {
-                iou_sum += x.iou(y);
-                both += 1;
-            }
-            if x == y {
-                same += 1;
-            } else if first_difference.is_none() {
-                first_difference = Some(i + 1);
-            }
-        }
-        let frac = |k: f64, n: usize| if n == 0 { 0.0 } else { k / n as f64 };
+        let at = |v: &[Option<Rect>], i: usize| v.get(i).copied().flatten();
+        let differ = |&i: &usize| at(&a, i) != at(&b, i);
+        let different = (0..frames).filter(differ).count();
         Agreement {
             frames,
-            mean_iou: frac(iou_sum, both),
-            identical: frac(same as f64, frames),
-            first_difference,
+            mean_iou: mean_iou(&a, &b),
+            identical: if frames == 0 {
+                0.0
+            } else {
+                (frames - different) as f64 / frames as f64
+            },
+            first_difference: (0..frames).find(differ).map(|i| i + 1),
         }
     }
 }

@@ -77,17 +77,26 @@ pub(crate) struct SpatioTemporal {
 impl SpatioTemporal {
     /// For an `n x n` grid of `channels` channels whose target covers the
     /// cells of `region`.
-    pub(crate) fn new(n: usize, channels: usize, region: Crop, p: &Params) -> SpatioTemporal {
+    /// `yhat` is the label spectrum (n x n).
+    pub(crate) fn new(
+        n: usize,
+        channels: usize,
+        region: Crop,
+        yhat: &[Complex32],
+        p: &Params,
+    ) -> SpatioTemporal {
         let t = n * n;
         let z = Complex32::default();
-        let projection = CropDft::new(n, region);
+        let mut projection = CropDft::new(n, region);
         let cells = projection.support_len();
+        let mut label = Planes::zeros(t);
+        projection.load(&mut label, yhat);
         SpatioTemporal {
             n,
             channels,
             filter: vec![z; channels * t],
             x: Planes::zeros(channels * t),
-            yhat: Planes::zeros(t),
+            yhat: label,
             g: Planes::zeros(channels * t),
             previous: Planes::zeros(channels * t),
             h: Planes::zeros(channels * t),
@@ -159,20 +168,18 @@ impl SpatioTemporal {
     }
 
     avx2_dispatch! {
-    /// Trains the filter on the sample spectrum `x` (channels x n x n) with
-    /// label spectrum `yhat`; `first` on the tracker's first frame, which
-    /// has no previous filter to keep to.
+    /// Trains the filter on the sample spectrum `x` (channels x n x n);
+    /// `first` on the tracker's first frame, which has no previous filter
+    /// to keep to.
     pub(crate) fn train / train_avx2 / train_any<M>(
         &mut self,
         x: &[Complex32],
-        yhat: &[Complex32],
         p: &Params,
         first: bool,
     ) {
         let t = self.n * self.n;
         let tf = t as f64;
         self.projection.load(&mut self.x, x);
-        self.projection.load(&mut self.yhat, yhat);
         // The products below are Complex32's, spelled out on the planes in
         // the same order (planes.rs), so the numbers are the interleaved
         // code's.
@@ -182,14 +189,10 @@ impl SpatioTemporal {
         for d in 0..self.channels {
             let r = d * t..(d + 1) * t;
             let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
-            let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r]);
-            let (sr, si) = self.sxp.all_mut();
             for i in 0..t {
                 self.sxx[i] += xr[i] * xr[i] + xi[i] * xi[i];
-                // conj(x) p
-                sr[i] += xr[i] * pr[i] - -xi[i] * pi[i];
-                si[i] += xr[i] * pi[i] + -xi[i] * pr[i];
             }
+            add_conj_product(self.sxp.all_mut(), (xr, xi), self.previous.range(r));
         }
         self.h.clear();
         self.l.clear();
@@ -202,17 +205,9 @@ impl SpatioTemporal {
             self.sxl.clear();
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
-                let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
-                let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
-                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r]);
-                let (shr, shi) = self.sxh.all_mut();
-                let (slr, sli) = self.sxl.all_mut();
-                for i in 0..t {
-                    shr[i] += xr[i] * hr[i] - -xi[i] * hi[i];
-                    shi[i] += xr[i] * hi[i] + -xi[i] * hr[i];
-                    slr[i] += xr[i] * lr[i] - -xi[i] * li[i];
-                    sli[i] += xr[i] * li[i] + -xi[i] * lr[i];
-                }
+                let x = (&xr[r.clone()], &xi[r.clone()]);
+                add_conj_product(self.sxh.all_mut(), x, self.h.range(r.clone()));
+                add_conj_product(self.sxl.all_mut(), x, self.l.range(r));
             }
             let (k_y, k_l, k_h, k_p) = (
                 (1.0 / (tf * a)) as f32,
@@ -309,10 +304,21 @@ impl SpatioTemporal {
             }
             gamma = (p.admm_beta * gamma).min(p.admm_mu_max);
         }
-        self.previous.re.copy_from_slice(&self.g.re);
-        self.previous.im.copy_from_slice(&self.g.im);
-        self.projection.store(&self.g, &mut self.filter);
+        // The filter becomes the previous one; the g-step overwrites the
+        // other array whole before reading it.
+        std::mem::swap(&mut self.g, &mut self.previous);
+        self.projection.store(&self.previous, &mut self.filter);
     }
+    }
+}
+
+/// `s += conj(x) y` per bin, with Complex32's operations in its order.
+#[inline(always)]
+fn add_conj_product(s: (&mut [f32], &mut [f32]), x: (&[f32], &[f32]), y: (&[f32], &[f32])) {
+    let ((sr, si), (xr, xi), (yr, yi)) = (s, x, y);
+    for i in 0..sr.len() {
+        sr[i] += xr[i] * yr[i] - -xi[i] * yi[i];
+        si[i] += xr[i] * yi[i] + -xi[i] * yr[i];
     }
 }
 

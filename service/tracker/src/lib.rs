@@ -440,7 +440,7 @@ impl Expert {
         let d = extractor.channels();
         let z = Complex32::default();
         let learner = if autotrack {
-            Learner::Autotrack(SpatioTemporal::new(n, d, crop, &p))
+            Learner::Autotrack(SpatioTemporal::new(n, d, crop, flat(&yhat), &p))
         } else {
             let gammas: Vec<f64> = p.history_gammas().collect();
             Learner::Ibri(Interval {
@@ -504,7 +504,7 @@ impl Expert {
             self.csf,
             &mut StageTimes::default(),
         );
-        let (x, y) = (flat(&self.sample), flat(&self.yhat));
+        let x = flat(&self.sample);
         match &mut self.learner {
             Learner::Ibri(i) => {
                 i.model.assign(&self.sample);
@@ -520,7 +520,7 @@ impl Expert {
                 let q = detect::first_max(flat(&i.shifted), n);
                 i.history.start(flat(&i.shifted), q);
             }
-            Learner::Autotrack(a) => a.train(x, y, &self.params, true),
+            Learner::Autotrack(a) => a.train(x, &self.params, true),
         }
         // Step 5: scale model (and the aspect model).
         let size = self.size(self.csf, self.aspect);
@@ -922,8 +922,7 @@ impl Expert {
                 autotrack::shift_spectra(sample, self.geometry.n, moved, &mut a.phases);
                 self.sample_at = None;
                 if a.learn {
-                    let (x, y) = (flat(&self.sample), flat(&self.yhat));
-                    a.train(x, y, &self.params, false);
+                    a.train(flat(&self.sample), &self.params, false);
                 }
             }
         }

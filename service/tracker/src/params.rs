@@ -255,7 +255,7 @@ pub enum ParamsError {
     OutOfRange {
         name: &'static str,
         value: f64,
-        expected: &'static str,
+        expected: String,
     },
     #[error("no feature is enabled")]
     NoFeatures,
@@ -311,7 +311,7 @@ impl Params {
             name: &'static str,
             value: f64,
             ok: bool,
-            expected: &'static str,
+            expected: &str,
         ) -> Result<(), ParamsError> {
             if ok && value.is_finite() {
                 Ok(())
@@ -319,7 +319,7 @@ impl Params {
                 Err(ParamsError::OutOfRange {
                     name,
                     value,
-                    expected,
+                    expected: expected.to_string(),
                 })
             }
         }
@@ -418,49 +418,44 @@ impl Params {
             check(name, v, v > 1.0, "> 1")?;
         }
         check("fusion_bias", self.fusion_bias, true, "finite")?;
-        let any = u64::MAX;
-        for (name, v, range, expected) in [
-            (
-                "admm_iterations",
-                self.admm_iterations as u64,
-                1..=any,
-                ">= 1",
-            ),
-            (
-                "history_length",
-                self.history_length as u64,
-                0..=16,
-                "0..=16",
-            ),
-            ("bucket_count", self.bucket_count as u64, 1..=any, ">= 1"),
-            ("scale_count", self.scale_count as u64, 1..=255, "1..=255"),
+        // Counts: at least `lo`, at most `hi` where there is one.
+        for (name, v, lo, hi) in [
+            ("admm_iterations", self.admm_iterations as u64, 1, None),
+            ("history_length", self.history_length as u64, 0, Some(16)),
+            ("bucket_count", self.bucket_count as u64, 1, None),
+            ("scale_count", self.scale_count as u64, 1, Some(255)),
             (
                 "scale_interp_factor",
                 self.scale_interp_factor as u64,
-                1..=16,
-                "1..=16",
+                1,
+                Some(16),
             ),
-            ("lost_frames", self.lost_frames as u64, 1..=any, ">= 1"),
+            ("lost_frames", self.lost_frames as u64, 1, None),
             (
                 "redetect_windows",
                 self.redetect_windows as u64,
-                0..=24,
-                "0..=24",
+                0,
+                Some(24),
             ),
             (
                 "redetect_grow_frames",
                 self.redetect_grow_frames as u64,
-                1..=any,
-                ">= 1",
+                1,
+                None,
             ),
             (
                 "redetect_max_rings",
                 self.redetect_max_rings as u64,
-                1..=8,
-                "1..=8",
+                1,
+                Some(8),
             ),
         ] {
-            check(name, v as f64, range.contains(&v), expected)?;
+            let expected = match hi {
+                Some(hi) => format!("{lo}..={hi}"),
+                None => format!(">= {lo}"),
+            };
+            let ok = v >= lo && hi.is_none_or(|hi| v <= hi);
+            check(name, v as f64, ok, &expected)?;
         }
         check(
             "aspect_count",

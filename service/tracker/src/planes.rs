@@ -30,6 +30,11 @@ impl Planes {
     }
 
     /// Both planes of a range.
+    pub(crate) fn range(&self, r: std::ops::Range<usize>) -> (&[f32], &[f32]) {
+        (&self.re[r.clone()], &self.im[r])
+    }
+
+    /// Both planes of a range, to write.
     pub(crate) fn range_mut(&mut self, r: std::ops::Range<usize>) -> (&mut [f32], &mut [f32]) {
         (&mut self.re[r.clone()], &mut self.im[r])
     }
