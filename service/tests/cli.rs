@@ -21,6 +21,29 @@ fn text(o: &Output) -> String {
     )
 }
 
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Three synthetic scenes `a`, `b`, `c` under `root`, of these seeds.
+fn synth_scenes(root: &Path, seeds: [&str; 3], frames: &str) {
+    for (name, seed) in ["a", "b", "c"].into_iter().zip(seeds) {
+        let seq = root.join(name);
+        let o = ibri(
+            &[
+                "synth",
+                seq.to_str().unwrap(),
+                "--frames",
+                frames,
+                "--seed",
+                seed,
+            ],
+            &[],
+        );
+        assert!(o.status.success(), "{}", text(&o));
+    }
+}
+
 #[test]
 fn synth_track_eval_round_trip() {
     let dir = tempfile::tempdir().unwrap();
@@ -87,8 +110,7 @@ fn synth_track_eval_round_trip() {
     };
     let o = eval("truth");
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     let p = report["mine"]["overall"]["precision"].as_f64().unwrap();
     assert!(
         (p - precision).abs() < 1e-3,
@@ -233,21 +255,7 @@ fn bad_presets_and_overrides_are_explained() {
 fn bench_prints_per_stage_figures_as_json() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("scenes");
-    for (name, seed) in [("a", "1"), ("b", "2"), ("c", "3")] {
-        let seq = root.join(name);
-        let o = ibri(
-            &[
-                "synth",
-                seq.to_str().unwrap(),
-                "--frames",
-                "12",
-                "--seed",
-                seed,
-            ],
-            &[],
-        );
-        assert!(o.status.success(), "{}", text(&o));
-    }
+    synth_scenes(&root, ["1", "2", "3"], "12");
     // The paper's behaviour learns on every frame, so every stage runs (the
     // 12-frame scene moves too fast for a loss-handling preset to stay sure
     // of it).
@@ -287,4 +295,68 @@ fn bench_prints_per_stage_figures_as_json() {
     );
     assert!(!o.status.success());
     assert!(text(&o).contains("missing"), "{}", text(&o));
+}
+
+#[test]
+fn tune_holds_out_every_stride_of_a_sequence_together() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("scenes");
+    synth_scenes(&root, ["4", "5", "6"], "16");
+    let json = dir.path().join("tune.json");
+    let root = root.to_str().unwrap();
+    let tune = |strides: &str| {
+        ibri(
+            &[
+                "tune",
+                root,
+                "--grid",
+                "admm_iterations=1,2",
+                "--strides",
+                strides,
+                "--json",
+                json.to_str().unwrap(),
+            ],
+            &[],
+        )
+    };
+    let o = tune("1,2");
+    assert!(o.status.success(), "{}", text(&o));
+    let v = read_json(&json);
+    let names: Vec<&str> = v["sequences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["a", "a@2", "b", "b@2", "c", "c@2"]);
+    // Each column's choice is the best candidate on the other sequences'
+    // columns, both strides of its own left out.
+    let auc = |c: usize, s: usize| v["cells"][c][s]["auc"].as_f64().unwrap();
+    let candidates = v["candidates"].as_array().unwrap();
+    let folds = v["folds"].as_array().unwrap();
+    for (s, fold) in folds.iter().enumerate() {
+        let others = |c: usize| {
+            (0..6)
+                .filter(|t| t / 2 != s / 2)
+                .map(|t| auc(c, t))
+                .sum::<f64>()
+        };
+        let want = if others(1) > others(0) { 1 } else { 0 };
+        assert_eq!(fold["chosen"], candidates[want], "{}", names[s]);
+        assert_eq!(fold["out_of_fold"]["auc"].as_f64().unwrap(), auc(want, s));
+    }
+    let stride2 = &v["by_stride"][1];
+    assert_eq!(stride2["stride"], 2);
+    let mean2 = [1, 3, 5]
+        .iter()
+        .map(|&s| folds[s]["out_of_fold"]["auc"].as_f64().unwrap())
+        .sum::<f64>()
+        / 3.0;
+    assert!((stride2["out_of_fold"][1].as_f64().unwrap() - mean2).abs() < 1e-12);
+    // Bad strides are refused before any run.
+    for bad in ["0", "2,2"] {
+        let o = tune(bad);
+        assert!(!o.status.success());
+        assert!(text(&o).contains("--strides"), "{}", text(&o));
+    }
 }

@@ -333,7 +333,8 @@ fn the_default_is_the_preset_cross_validation_supports() {
         .iter()
         .map(|row| row.iter().map(|c| c.auc).collect())
         .collect();
-    let chosen = tune::leave_one_out(&auc);
+    let each: Vec<usize> = (0..seqs.len()).collect();
+    let chosen = tune::leave_one_out(&auc, &each);
     let out_of_fold: Vec<&Score> = chosen
         .iter()
         .enumerate()
@@ -351,7 +352,7 @@ fn the_default_is_the_preset_cross_validation_supports() {
         );
     }
     let supported = if meets_the_bar(&out_of_fold) {
-        candidates[tune::best(&auc, None)]
+        candidates[tune::best(&auc, &each, None)]
     } else {
         "ibri-reference"
     };

@@ -115,6 +115,23 @@ impl Sequence {
     pub fn initial_box(&self) -> Rect {
         self.groundtruth[0].expect("first box checked when parsed")
     }
+
+    /// Every `stride`-th frame from the first, named `name@stride`: the same
+    /// footage with the camera and the target moving `stride` times as far
+    /// between frames (UAV123@10fps is UAV123 at stride 3). Stride 1 is the
+    /// sequence itself.
+    pub fn every(&self, stride: usize) -> Sequence {
+        assert!(stride >= 1, "a stride is at least 1");
+        if stride == 1 {
+            return self.clone();
+        }
+        Sequence {
+            name: format!("{}@{stride}", self.name),
+            dir: self.dir.clone(),
+            frames: self.frames.iter().step_by(stride).cloned().collect(),
+            groundtruth: self.groundtruth.iter().step_by(stride).copied().collect(),
+        }
+    }
 }
 
 /// Parses `x,y,w,h` rows (1-based) into 0-based rects; rows with a NaN or a
@@ -262,6 +279,35 @@ mod tests {
             parse_groundtruth("1,2,3,4\na,b,c,d\n", p),
             Err(DatasetError::BadLine { line: 2, .. })
         ));
+    }
+
+    #[test]
+    fn every_stride_keeps_the_first_frame_and_its_box() {
+        let boxes: Vec<Option<Rect>> = (0..7)
+            .map(|i| {
+                (i != 2).then_some(Rect {
+                    x: i as f64,
+                    y: 0.0,
+                    width: 5.0,
+                    height: 5.0,
+                })
+            })
+            .collect();
+        let seq = Sequence {
+            name: "walk".into(),
+            dir: PathBuf::from("walk"),
+            frames: (0..7).map(|i| PathBuf::from(format!("{i}.jpg"))).collect(),
+            groundtruth: boxes,
+        };
+        let third = seq.every(3);
+        assert_eq!(third.name, "walk@3");
+        assert_eq!(third.frames, ["0.jpg", "3.jpg", "6.jpg"].map(PathBuf::from));
+        let xs: Vec<f64> = third.groundtruth.iter().map(|b| b.unwrap().x).collect();
+        assert_eq!(xs, [0.0, 3.0, 6.0]);
+        assert_eq!(third.initial_box(), seq.initial_box());
+        let second = seq.every(2);
+        assert_eq!((second.frames.len(), second.groundtruth[1]), (4, None));
+        assert_eq!(seq.every(1).name, "walk");
     }
 
     #[test]

@@ -13,6 +13,8 @@ use serde::Serialize;
 use super::TrackerArgs;
 use crate::eval::run::{decode_all, run_decoded};
 use crate::eval::tune::{self, Axis};
+use ibri_dataset::images::Image;
+use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
@@ -33,6 +35,17 @@ pub(crate) struct TuneArgs {
     /// uncertain or lost where there are any).
     #[arg(long, value_enum, default_value_t = Objective::Auc)]
     objective: Objective,
+    /// Also run every sequence at these frame strides (every k-th frame:
+    /// the camera and target moving k times as far between frames); the
+    /// choice averages over all runs, and a sequence's strides are held out
+    /// together.
+    #[arg(
+        long,
+        value_name = "K1,K2,...",
+        value_delimiter = ',',
+        default_value = "1"
+    )]
+    strides: Vec<usize>,
     /// A preset scored beside the out-of-fold figures, sequence by
     /// sequence.
     #[arg(long, default_value = "ibri-reference")]
@@ -82,18 +95,30 @@ struct Fold<'a> {
 }
 
 #[derive(Debug, Serialize)]
+struct StrideMeans {
+    stride: usize,
+    out_of_fold: [f64; 2],
+    compare: [f64; 2],
+}
+
+#[derive(Debug, Serialize)]
 struct Report<'a> {
     preset: &'a str,
     overrides: &'a [String],
     compare: &'a str,
     objective: Objective,
+    /// One column per sequence and stride (`name@stride`; stride 1 is
+    /// the name alone).
     sequences: Vec<&'a str>,
+    strides: &'a [usize],
     candidates: &'a [Vec<String>],
     /// `cells[candidate][sequence]`, in-fold.
     cells: &'a [Vec<Cell>],
     folds: Vec<Fold<'a>>,
+    /// Precision and AUC averaged over all columns, then per stride.
     out_of_fold: [f64; 2],
     compare_overall: [f64; 2],
+    by_stride: Vec<StrideMeans>,
     /// The candidate chosen on all sequences: what a preset should use.
     chosen_on_all: &'a [String],
 }
@@ -107,6 +132,20 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         seqs.len() >= 2,
         "cross-validation needs at least two sequences"
     );
+    let strides = &a.strides;
+    anyhow::ensure!(
+        strides.iter().all(|&k| k >= 1),
+        "--strides: every stride is at least 1"
+    );
+    anyhow::ensure!(
+        (0..strides.len()).all(|i| !strides[..i].contains(&strides[i])),
+        "--strides: a stride is given twice"
+    );
+    // The columns: every sequence at every stride, and each one's sequence.
+    let columns: Vec<(usize, usize)> = (0..seqs.len())
+        .flat_map(|s| strides.iter().map(move |&k| (s, k)))
+        .collect();
+    let sequence_of: Vec<usize> = columns.iter().map(|&(s, _)| s).collect();
     let axes = a
         .grid
         .iter()
@@ -127,26 +166,37 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
     let table = a.tracker.colornames()?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "{} candidates x {} sequences, and {} beside them, on {threads} threads",
+        "{} candidates x {} sequences x {} strides, and {} beside them, on {threads} threads",
         candidates.len(),
         seqs.len(),
+        strides.len(),
         a.compare
     );
 
-    // cells[run][sequence]; the last run is the comparison preset.
+    // cells[run][column]; the last run is the comparison preset.
     let mut cells: Vec<Vec<Cell>> = vec![Vec::new(); params.len()];
+    let mut names = Vec::with_capacity(columns.len());
     let started = Instant::now();
     for (i, seq) in seqs.iter().enumerate() {
         let frames = decode_all(seq)?;
+        let runs: Vec<(Sequence, Vec<&Image>)> = strides
+            .iter()
+            .map(|&k| (seq.every(k), frames.iter().step_by(k).collect()))
+            .collect();
+        // Work item `k`: parameters `k / strides`, stride `k % strides`.
         let next = AtomicUsize::new(0);
+        let items = params.len() * runs.len();
         let done: Mutex<Vec<Option<anyhow::Result<Cell>>>> =
-            Mutex::new((0..params.len()).map(|_| None).collect());
+            Mutex::new((0..items).map(|_| None).collect());
         std::thread::scope(|scope| {
             for _ in 0..threads {
                 scope.spawn(|| loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(p) = params.get(k) else { break };
-                    let cell = run_decoded(p, table.clone(), seq, &frames)
+                    if k >= items {
+                        break;
+                    }
+                    let (p, (seq, frames)) = (&params[k / runs.len()], &runs[k % runs.len()]);
+                    let cell = run_decoded(p, table.clone(), seq, frames)
                         .map_err(anyhow::Error::from)
                         .map(|run| {
                             let score = run.score(&seq.groundtruth);
@@ -168,14 +218,15 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
             .into_iter()
             .enumerate()
         {
-            cells[k].push(cell.expect("every run was taken")?);
+            cells[k / runs.len()].push(cell.expect("every run was taken")?);
         }
+        names.extend(runs.into_iter().map(|(seq, _)| seq.name));
         println!(
             "  {} ({}/{}): {} runs, {:.0} s so far",
             seq.name,
             i + 1,
             seqs.len(),
-            params.len(),
+            items,
             started.elapsed().as_secs_f64()
         );
     }
@@ -184,24 +235,47 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         .iter()
         .map(|row| row.iter().map(|c| c.objective(a.objective)).collect())
         .collect();
-    let chosen = tune::leave_one_out(&score);
-    let folds: Vec<Fold> = seqs
+    let chosen = tune::leave_one_out(&score, &sequence_of);
+    let folds: Vec<Fold> = names
         .iter()
         .enumerate()
-        .map(|(s, seq)| Fold {
-            sequence: &seq.name,
+        .map(|(s, name)| Fold {
+            sequence: name,
             chosen: &candidates[chosen[s]],
             out_of_fold: cells[chosen[s]][s],
             compare: compare[s],
         })
         .collect();
-    let mean = |f: &dyn Fn(&Fold) -> f64| folds.iter().map(f).sum::<f64>() / folds.len() as f64;
-    let oof = [
-        mean(&|f| f.out_of_fold.precision),
-        mean(&|f| f.out_of_fold.auc),
-    ];
-    let cmp = [mean(&|f| f.compare.precision), mean(&|f| f.compare.auc)];
-    let on_all = tune::best(&score, None);
+    // Precision and AUC, out of fold and of the comparison, averaged over
+    // the columns of one stride (all of them with `None`).
+    let means = |stride: Option<usize>| {
+        let kept: Vec<&Fold> = (folds.iter().zip(&columns))
+            .filter(|(_, &(_, k))| stride.is_none_or(|s| s == k))
+            .map(|(f, _)| f)
+            .collect();
+        let mean =
+            |f: &dyn Fn(&Fold) -> f64| kept.iter().map(|x| f(x)).sum::<f64>() / kept.len() as f64;
+        (
+            [
+                mean(&|f| f.out_of_fold.precision),
+                mean(&|f| f.out_of_fold.auc),
+            ],
+            [mean(&|f| f.compare.precision), mean(&|f| f.compare.auc)],
+        )
+    };
+    let (oof, cmp) = means(None);
+    let by_stride: Vec<StrideMeans> = strides
+        .iter()
+        .map(|&stride| {
+            let (out_of_fold, compare) = means(Some(stride));
+            StrideMeans {
+                stride,
+                out_of_fold,
+                compare,
+            }
+        })
+        .collect();
+    let on_all = tune::best(&score, &sequence_of, None);
 
     println!(
         "\nout of fold: each sequence scored with the candidate chosen on the others \
@@ -233,15 +307,23 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         .iter()
         .map(|f| f.out_of_fold.precision - f.compare.precision)
         .fold(f64::INFINITY, f64::min);
-    println!(
-        "{:<14} {:>13} {:>8} {:>8} {:>13} {:>+7.3}",
-        "overall",
-        format!("{:.3}/{:.3}", oof[0], oof[1]),
-        "",
-        "",
-        format!("{:.3}/{:.3}", cmp[0], cmp[1]),
-        oof[1] - cmp[1]
-    );
+    let overall = |label: &str, oof: [f64; 2], cmp: [f64; 2]| {
+        println!(
+            "{:<14} {:>13} {:>8} {:>8} {:>13} {:>+7.3}",
+            label,
+            format!("{:.3}/{:.3}", oof[0], oof[1]),
+            "",
+            "",
+            format!("{:.3}/{:.3}", cmp[0], cmp[1]),
+            oof[1] - cmp[1]
+        )
+    };
+    if strides.len() > 1 {
+        for m in &by_stride {
+            overall(&format!("stride {}", m.stride), m.out_of_fold, m.compare);
+        }
+    }
+    overall("overall", oof, cmp);
     println!(
         "worst sequence against {}: AUC {worst_auc:+.3}, precision {worst_precision:+.3}",
         a.compare
@@ -250,7 +332,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         "chosen on all sequences (for a preset): {} (in-fold mean {:?} {:.3})",
         candidates[on_all].join(" "),
         a.objective,
-        score[on_all].iter().sum::<f64>() / seqs.len() as f64
+        score[on_all].iter().sum::<f64>() / columns.len() as f64
     );
     if let Some(path) = &a.json {
         let report = Report {
@@ -258,12 +340,14 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
             overrides: &a.tracker.overrides,
             compare: &a.compare,
             objective: a.objective,
-            sequences: seqs.iter().map(|s| s.name.as_str()).collect(),
+            sequences: names.iter().map(String::as_str).collect(),
+            strides,
             candidates: &candidates,
             cells: &cells,
             folds,
             out_of_fold: oof,
             compare_overall: cmp,
+            by_stride,
             chosen_on_all: &candidates[on_all],
         };
         std::fs::write(path, serde_json::to_string_pretty(&report)?)

@@ -1,5 +1,6 @@
 //! Running a tracker over a whole sequence, timing the update calls only.
 
+use std::borrow::Borrow;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -78,13 +79,13 @@ pub fn run_sequence(
 }
 
 /// Tracks `seq` over already decoded `frames` (all of them, the first included).
-pub fn run_decoded(
+pub fn run_decoded<I: Borrow<Image>>(
     params: &Params,
     colornames: Arc<ColorNames>,
     seq: &Sequence,
-    frames: &[Image],
+    frames: &[I],
 ) -> Result<Run, RunError> {
-    let frames = frames.iter().map(Ok);
+    let frames = frames.iter().map(|f| Ok(f.borrow()));
     run_frames(params, colornames, seq, frames, |_| {})
 }
 
@@ -98,7 +99,7 @@ pub fn decode_all(seq: &Sequence) -> Result<Vec<Image>, ImageError> {
     seq.frames.iter().map(|p| images::decode(p)).collect()
 }
 
-fn run_frames<I: std::borrow::Borrow<Image>>(
+fn run_frames<I: Borrow<Image>>(
     params: &Params,
     colornames: Arc<ColorNames>,
     seq: &Sequence,

@@ -1,12 +1,13 @@
 //! Leave-one-sequence-out cross-validation of parameter choices.
 //!
 //! Every candidate (one combination of the grid's values) is run on every
-//! sequence. For each sequence in turn, the candidate with the highest
-//! sequence-averaged AUC on all the *other* sequences is chosen, and the
-//! held-out sequence is scored with it: the out-of-fold figure, which is
-//! what a choice made on these sequences can be expected to do on footage
-//! it has not seen. Ties go to the candidate listed first, so the grid's
-//! first values (conventionally the published behaviour) win a tie.
+//! sequence (and, asked for, on every stride of it: every k-th frame). For
+//! each sequence in turn, the candidate with the highest AUC averaged over
+//! all the *other* sequences' runs is chosen, and the held-out sequence is
+//! scored with it: the out-of-fold figure, which is what a choice made on
+//! these sequences can be expected to do on footage it has not seen. Ties
+//! go to the candidate listed first, so the grid's first values
+//! (conventionally the published behaviour) win a tie.
 
 use thiserror::Error;
 
@@ -65,12 +66,13 @@ pub fn candidates(axes: &[Axis]) -> Result<Vec<Vec<String>>, GridError> {
     Ok(all)
 }
 
-/// The candidate of the highest mean of `score[c][s]` over the sequences
-/// other than `held_out` (all of them with `None`); the first on a tie.
-pub fn best(score: &[Vec<f64>], held_out: Option<usize>) -> usize {
+/// The candidate of the highest mean of `score[c][s]` over the columns `s`
+/// whose sequence (`sequence_of[s]`) is not `held_out` (all of them with
+/// `None`); the first on a tie.
+pub fn best(score: &[Vec<f64>], sequence_of: &[usize], held_out: Option<usize>) -> usize {
     let mean = |row: &[f64]| {
         let kept: Vec<f64> = (0..row.len())
-            .filter(|&s| Some(s) != held_out)
+            .filter(|&s| Some(sequence_of[s]) != held_out)
             .map(|s| row[s])
             .collect();
         kept.iter().sum::<f64>() / kept.len().max(1) as f64
@@ -84,10 +86,14 @@ pub fn best(score: &[Vec<f64>], held_out: Option<usize>) -> usize {
     chosen
 }
 
-/// For each sequence, the candidate chosen without it.
-pub fn leave_one_out(score: &[Vec<f64>]) -> Vec<usize> {
-    let sequences = score.first().map_or(0, |r| r.len());
-    (0..sequences).map(|s| best(score, Some(s))).collect()
+/// For each column of `score`, the candidate chosen without every column
+/// of its sequence (a sequence's strides are held out together, so that no
+/// choice is scored on the footage it was made on).
+pub fn leave_one_out(score: &[Vec<f64>], sequence_of: &[usize]) -> Vec<usize> {
+    sequence_of
+        .iter()
+        .map(|&s| best(score, sequence_of, Some(s)))
+        .collect()
 }
 
 #[cfg(test)]
@@ -119,10 +125,22 @@ mod tests {
         // Candidate 1 is best overall only because of sequence 0; without
         // sequence 0 candidate 0 wins.
         let score = vec![vec![0.5, 0.6, 0.6], vec![1.0, 0.55, 0.55]];
-        assert_eq!(best(&score, None), 1);
-        assert_eq!(leave_one_out(&score), [0, 1, 1]);
+        let each = [0, 1, 2];
+        assert_eq!(best(&score, &each, None), 1);
+        assert_eq!(leave_one_out(&score, &each), [0, 1, 1]);
         // A tie goes to the first candidate.
         let tie = vec![vec![0.5, 0.5], vec![0.5, 0.5]];
-        assert_eq!(leave_one_out(&tie), [0, 0]);
+        assert_eq!(leave_one_out(&tie, &[0, 1]), [0, 0]);
+    }
+
+    #[test]
+    fn the_strides_of_a_sequence_are_held_out_together() {
+        // Columns: sequence 0 at two strides, sequence 1, sequence 2.
+        // Candidate 1 wins only on sequence 0: held out without its other
+        // stride, each of sequence 0's columns would be scored with the
+        // choice that column's twin made.
+        let score = vec![vec![0.5, 0.5, 0.6, 0.6], vec![0.65, 1.0, 0.55, 0.55]];
+        assert_eq!(leave_one_out(&score, &[0, 0, 1, 2]), [0, 0, 1, 1]);
+        assert_eq!(leave_one_out(&score, &[0, 1, 2, 3]), [1, 1, 1, 1]);
     }
 }
