@@ -221,14 +221,14 @@ fn bad_presets_and_overrides_are_explained() {
     assert!(o.status.success());
     let t = text(&o);
     for name in [
-        "ibri-reference (default)",
+        "# preset: ibri-reference\n",
         "ibri-redetect",
         "# preset: ibri\n",
         "ibri-no-da",
         "ibri-shape",
         "arcf",
         "autotrack",
-        "ibri-fused",
+        "ibri-fused (default)",
     ] {
         assert!(t.contains(name), "{name} missing from: {t}");
     }

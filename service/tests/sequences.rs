@@ -289,36 +289,50 @@ fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
     }
 }
 
-/// The default preset is the one cross-validation supports. The choice
-/// between the paper's tracking (`ibri-reference`) and loss handling
-/// (`ibri-redetect`) is made by leave-one-sequence-out cross-validation over
-/// the dev and calibration sequences; loss handling may be the default only
-/// if, out of fold, no held-out sequence scores more than 0.02 AUC or 0.05
-/// precision below `ibri-reference` and the overall AUC is not below it.
-/// Whatever it is, the default itself must meet the same bar.
+/// The dev and calibration sequences together; `None` without the data.
+fn all_sequences() -> Option<Vec<Sequence>> {
+    let mut seqs = ibri_dataset::discover(&ibri_dataset::dev_data("sequences")?).unwrap();
+    seqs.extend(ibri_dataset::discover(&ibri_dataset::dev_data("calibration")?).unwrap());
+    Some(seqs)
+}
+
+/// The preset's scores on each of `seqs`.
+fn scores(name: &str, seqs: &[Sequence]) -> Vec<Score> {
+    let (params, table) = (presets::load(name, &[]).unwrap(), colornames());
+    seqs.iter()
+        .map(|seq| {
+            run_sequence(&params, table.clone(), seq, |_| {})
+                .unwrap()
+                .score(&seq.groundtruth)
+        })
+        .collect()
+}
+
+/// The default is what cross-validation supports, in two parts.
+///
+/// The IBRI it tracks with (its first expert): the choice between the
+/// paper's tracking (`ibri-reference`) and loss handling (`ibri-redetect`)
+/// is made by leave-one-sequence-out cross-validation over the dev and
+/// calibration sequences; loss handling may be chosen only if, out of
+/// fold, no held-out sequence scores more than 0.02 AUC or 0.05 precision
+/// below `ibri-reference` and the overall AUC is not below it. The default
+/// itself must meet the same bar.
+///
+/// The fusion: the default is the fused tracker, scoring better than each
+/// of its experts alone, higher mean precision and AUC than each and no
+/// sequence more than 0.05 AUC below the better of them. Its parameters
+/// were chosen by that rule out of fold (`ibri tune --strides 1,2,3`,
+/// docs/fusion.md); this holds the preset to it.
 #[test]
-fn the_default_is_the_preset_cross_validation_supports() {
-    let (Some(dev), Some(calibration)) = (
-        ibri_dataset::dev_data("sequences"),
-        ibri_dataset::dev_data("calibration"),
-    ) else {
+fn the_default_is_what_cross_validation_supports() {
+    let Some(seqs) = all_sequences() else {
         return;
     };
-    let mut seqs = ibri_dataset::discover(&dev).unwrap();
-    seqs.extend(ibri_dataset::discover(&calibration).unwrap());
-    let table = colornames();
-    let score = |name: &str| -> Vec<Score> {
-        let params = presets::load(name, &[]).unwrap();
-        seqs.iter()
-            .map(|seq| {
-                run_sequence(&params, table.clone(), seq, |_| {})
-                    .unwrap()
-                    .score(&seq.groundtruth)
-            })
-            .collect()
-    };
+    let default = presets::Preset::default();
+    let params = default.params();
+    assert_eq!(params.algorithm, ibri_tracker::Algorithm::Fused);
     let candidates = ["ibri-reference", "ibri-redetect"];
-    let cells: Vec<Vec<Score>> = candidates.iter().map(|c| score(c)).collect();
+    let cells: Vec<Vec<Score>> = candidates.iter().map(|c| scores(c, &seqs)).collect();
     let meets_the_bar = |got: &[&Score]| {
         let base = &cells[0];
         let per_sequence = got
@@ -356,7 +370,42 @@ fn the_default_is_the_preset_cross_validation_supports() {
     } else {
         "ibri-reference"
     };
-    assert_eq!(presets::Preset::default().name(), supported);
-    let default = score(presets::Preset::default().name());
-    assert!(meets_the_bar(&default.iter().collect::<Vec<_>>()));
+    assert_eq!(params.experts[0], supported);
+    let fused = scores(default.name(), &seqs);
+    assert!(meets_the_bar(&fused.iter().collect::<Vec<_>>()));
+
+    // Each expert's scores alone (the first one's are already at hand).
+    let alone: Vec<Vec<Score>> = params
+        .experts
+        .iter()
+        .map(|e| match candidates.iter().position(|c| c == e) {
+            Some(c) => cells[c].clone(),
+            None => scores(e, &seqs),
+        })
+        .collect();
+    // Mean precision and AUC over the sequences.
+    let means = |s: &[Score]| {
+        let n = s.len() as f64;
+        [
+            s.iter().map(|c| c.precision).sum::<f64>() / n,
+            s.iter().map(|c| c.auc).sum::<f64>() / n,
+        ]
+    };
+    for (name, expert) in params.experts.iter().zip(&alone) {
+        let (got, theirs) = (means(&fused), means(expert));
+        assert!(
+            got[0] > theirs[0] && got[1] > theirs[1],
+            "mean precision / AUC: {} {got:.3?}, {name} {theirs:.3?}",
+            default.name()
+        );
+    }
+    for (s, seq) in seqs.iter().enumerate() {
+        let better = alone.iter().map(|a| a[s].auc).fold(f64::MIN, f64::max);
+        assert!(
+            fused[s].auc >= better - 0.05,
+            "{}: AUC {:.3} against the better expert's {better:.3}",
+            seq.name,
+            fused[s].auc
+        );
+    }
 }

@@ -16,9 +16,8 @@ use crate::Params;
 /// The built-in presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Preset {
-    /// The authors' final code, to the bit (the default: it measures best
-    /// out of fold, docs/loss-detection.md).
-    #[default]
+    /// The authors' final code, to the bit (what loss handling and fusion
+    /// are measured against, docs/loss-detection.md).
     IbriReference,
     /// `ibri-reference` that learns less while uncertain and searches for a
     /// lost target.
@@ -36,7 +35,9 @@ pub enum Preset {
     Autotrack,
     /// `ibri-reference` and `autotrack` on every frame: IBRI's box while
     /// they agree, where they part the one that responds best against its
-    /// own history and under the other's filter.
+    /// own history and under the other's filter (the default: it measures
+    /// best out of fold, docs/fusion.md).
+    #[default]
     IbriFused,
 }
 
@@ -267,7 +268,7 @@ mod tests {
             assert_eq!(preset.params(), params);
             assert_eq!(preset.name().parse::<Preset>().unwrap(), preset);
         }
-        assert_eq!(Params::default(), Preset::IbriReference.params());
+        assert_eq!(Params::default(), Preset::IbriFused.params());
     }
 
     #[test]
