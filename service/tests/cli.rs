@@ -360,3 +360,61 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
         assert!(text(&o).contains("--strides"), "{}", text(&o));
     }
 }
+
+#[test]
+fn eval_leaves_out_sequences_a_results_folder_lacks() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("scenes");
+    synth_scenes(&root, ["7", "8", "9"], "6");
+    // The ground truth as two trackers' results, one of them without b.
+    let (all, some, none) = (
+        dir.path().join("all"),
+        dir.path().join("some"),
+        dir.path().join("none"),
+    );
+    for (folder, names) in [
+        (&all, &["a", "b", "c"][..]),
+        (&some, &["a", "c"]),
+        (&none, &[]),
+    ] {
+        std::fs::create_dir(folder).unwrap();
+        for n in names {
+            let truth = root.join(n).join("groundtruth.txt");
+            std::fs::copy(truth, folder.join(format!("{n}.txt"))).unwrap();
+        }
+    }
+    let json = dir.path().join("eval.json");
+    let eval = |second: &Path| {
+        ibri(
+            &[
+                "eval",
+                "--sequences",
+                root.to_str().unwrap(),
+                "--results",
+                &format!("all={}", all.display()),
+                "--results",
+                &format!("other={}", second.display()),
+                "--json",
+                json.to_str().unwrap(),
+            ],
+            &[],
+        )
+    };
+    let o = eval(&some);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("b (none from other)"), "{}", text(&o));
+    let report = read_json(&json);
+    for name in ["all", "other"] {
+        let seqs: Vec<&String> = report[name]["sequences"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .collect();
+        assert_eq!(seqs, ["a", "c"], "{name}");
+        let precision = report[name]["overall"]["precision"].as_f64();
+        assert_eq!(precision, Some(1.0), "{name}");
+    }
+    let o = eval(&none);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("no sequence"), "{}", text(&o));
+}

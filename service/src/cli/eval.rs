@@ -8,6 +8,7 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::eval::{plot, Agreement, Score};
+use ibri_dataset::DatasetError;
 use ibri_tracker::Rect;
 
 #[derive(Debug, Args)]
@@ -30,6 +31,9 @@ pub(crate) struct EvalArgs {
     json: Option<PathBuf>,
 }
 
+/// One result file's boxes (`None` for a NaN row).
+type Boxes = Vec<Option<Rect>>;
+
 #[derive(Debug, Serialize)]
 struct TrackerReport {
     sequences: BTreeMap<String, Score>,
@@ -41,8 +45,9 @@ struct TrackerReport {
 }
 
 pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
-    let seqs = ibri_dataset::discover(&a.sequences)?;
-    let mut runs: Vec<(String, Vec<Vec<Option<Rect>>>)> = Vec::new();
+    let mut seqs = ibri_dataset::discover(&a.sequences)?;
+    // Per tracker and sequence its boxes, `None` without a result file.
+    let mut found: Vec<(String, Vec<Option<Boxes>>)> = Vec::new();
     for spec in &a.results {
         let (name, dir) = spec
             .split_once('=')
@@ -51,11 +56,51 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
             .iter()
             .map(|seq| {
                 let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
-                ibri_dataset::read_results(&file).with_context(|| format!("results of {name}"))
+                match ibri_dataset::read_results(&file) {
+                    Err(DatasetError::Io { source, .. })
+                        if source.kind() == std::io::ErrorKind::NotFound =>
+                    {
+                        Ok(None)
+                    }
+                    read => read.map(Some).with_context(|| format!("results of {name}")),
+                }
             })
             .collect::<anyhow::Result<_>>()?;
-        runs.push((name.to_string(), boxes));
+        found.push((name.to_string(), boxes));
     }
+    // A sequence some tracker has no results for is left out of every
+    // tracker's scores, so that the overall figures compare alike.
+    let mut left_out = Vec::new();
+    for (s, seq) in seqs.iter().enumerate() {
+        let without: Vec<&str> = (found.iter())
+            .filter(|(_, boxes)| boxes[s].is_none())
+            .map(|(name, _)| name.as_str())
+            .collect();
+        if !without.is_empty() {
+            left_out.push(format!("{} (none from {})", seq.name, without.join(", ")));
+        }
+    }
+    let kept: Vec<bool> = (0..seqs.len())
+        .map(|s| found.iter().all(|(_, boxes)| boxes[s].is_some()))
+        .collect();
+    anyhow::ensure!(
+        kept.contains(&true),
+        "no sequence of {} has a result file in every --results folder: {}",
+        a.sequences.display(),
+        left_out.join("; ")
+    );
+    if !left_out.is_empty() {
+        println!("left out, without a result file: {}", left_out.join("; "));
+    }
+    let mut keep = kept.iter();
+    seqs.retain(|_| *keep.next().expect("one flag a sequence"));
+    let runs: Vec<(String, Vec<Boxes>)> = found
+        .into_iter()
+        .map(|(name, boxes)| {
+            let kept_boxes = boxes.into_iter().zip(&kept).filter(|(_, &k)| k);
+            (name, kept_boxes.filter_map(|(b, _)| b).collect())
+        })
+        .collect();
     let against = match &a.agreement {
         Some(name) => Some(
             runs.iter()
