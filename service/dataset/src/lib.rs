@@ -119,7 +119,7 @@ impl Sequence {
     /// Every `stride`-th frame from the first, named `name@stride`: the same
     /// footage with the camera and the target moving `stride` times as far
     /// between frames (UAV123@10fps is UAV123 at stride 3). Stride 1 is the
-    /// sequence itself.
+    /// sequence itself. Panics on stride 0 (callers check what users give).
     pub fn every(&self, stride: usize) -> Sequence {
         assert!(stride >= 1, "a stride is at least 1");
         if stride == 1 {
