@@ -21,6 +21,22 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// `ibri eval` of the `(NAME, DIR)` results on the sequences under `root`,
+/// with `extra` options, its report written to `json`.
+fn eval(root: &Path, results: &[(&str, &Path)], extra: &[&str], json: &Path) -> Output {
+    let mut args = vec![
+        "eval".to_string(),
+        "--sequences".into(),
+        root.display().to_string(),
+    ];
+    for (name, dir) in results {
+        args.extend(["--results".into(), format!("{name}={}", dir.display())]);
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args.extend(["--json".into(), json.display().to_string()]);
+    ibri(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[])
+}
+
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -90,23 +106,10 @@ fn synth_track_eval_round_trip() {
     std::fs::create_dir(&truth).unwrap();
     std::fs::copy(seq.join("groundtruth.txt"), truth.join("synthetic.txt")).unwrap();
     let json = dir.path().join("eval.json");
+    let scenes = dir.path().join("scenes");
     let eval = |agreement: &str| {
-        ibri(
-            &[
-                "eval",
-                "--sequences",
-                dir.path().join("scenes").to_str().unwrap(),
-                "--results",
-                &format!("mine={}", out.display()),
-                "--results",
-                &format!("truth={}", truth.display()),
-                "--agreement",
-                agreement,
-                "--json",
-                json.to_str().unwrap(),
-            ],
-            &[],
-        )
+        let results = [("mine", out.as_path()), ("truth", truth.as_path())];
+        eval(&scenes, &results, &["--agreement", agreement], &json)
     };
     let o = eval("truth");
     assert!(o.status.success(), "{}", text(&o));
@@ -384,22 +387,7 @@ fn eval_leaves_out_sequences_a_results_folder_lacks() {
         }
     }
     let json = dir.path().join("eval.json");
-    let eval = |second: &Path| {
-        ibri(
-            &[
-                "eval",
-                "--sequences",
-                root.to_str().unwrap(),
-                "--results",
-                &format!("all={}", all.display()),
-                "--results",
-                &format!("other={}", second.display()),
-                "--json",
-                json.to_str().unwrap(),
-            ],
-            &[],
-        )
-    };
+    let eval = |second: &Path| eval(&root, &[("all", &all), ("other", second)], &[], &json);
     let o = eval(&some);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("b (none from other)"), "{}", text(&o));

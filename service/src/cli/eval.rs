@@ -71,17 +71,17 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
     // A sequence some tracker has no results for is left out of every
     // tracker's scores, so that the overall figures compare alike.
     let mut left_out = Vec::new();
-    for (s, seq) in seqs.iter().enumerate() {
-        let without: Vec<&str> = (found.iter())
-            .filter(|(_, boxes)| boxes[s].is_none())
-            .map(|(name, _)| name.as_str())
-            .collect();
-        if !without.is_empty() {
-            left_out.push(format!("{} (none from {})", seq.name, without.join(", ")));
-        }
-    }
-    let kept: Vec<bool> = (0..seqs.len())
-        .map(|s| found.iter().all(|(_, boxes)| boxes[s].is_some()))
+    let kept: Vec<bool> = (seqs.iter().enumerate())
+        .map(|(s, seq)| {
+            let without: Vec<&str> = (found.iter())
+                .filter(|(_, boxes)| boxes[s].is_none())
+                .map(|(name, _)| name.as_str())
+                .collect();
+            if !without.is_empty() {
+                left_out.push(format!("{} (none from {})", seq.name, without.join(", ")));
+            }
+            without.is_empty()
+        })
         .collect();
     anyhow::ensure!(
         kept.contains(&true),
@@ -97,8 +97,11 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
     let runs: Vec<(String, Vec<Boxes>)> = found
         .into_iter()
         .map(|(name, boxes)| {
-            let kept_boxes = boxes.into_iter().zip(&kept).filter(|(_, &k)| k);
-            (name, kept_boxes.filter_map(|(b, _)| b).collect())
+            let kept_boxes = boxes.into_iter().zip(&kept);
+            (
+                name,
+                kept_boxes.filter_map(|(b, &k)| b.filter(|_| k)).collect(),
+            )
         })
         .collect();
     let against = match &a.agreement {
