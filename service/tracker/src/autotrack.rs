@@ -196,19 +196,14 @@ impl SpatioTemporal {
         }
         self.h.clear();
         self.l.clear();
+        // With h = l = 0 their sums with the sample are 0 too.
+        self.sxh.clear();
+        self.sxl.clear();
         let mut gamma = p.admm_mu0;
         let mut mu = if first { 0.0 } else { p.temporal_reference };
         for iter in 1..=p.admm_iterations {
             // Subproblem g: Sherman-Morrison at every bin.
             let a = gamma + mu;
-            self.sxh.clear();
-            self.sxl.clear();
-            for d in 0..self.channels {
-                let r = d * t..(d + 1) * t;
-                let x = (&xr[r.clone()], &xi[r.clone()]);
-                add_conj_product(self.sxh.all_mut(), x, self.h.range(r.clone()));
-                add_conj_product(self.sxl.all_mut(), x, self.l.range(r));
-            }
             let (k_y, k_l, k_h, k_p) = (
                 (1.0 / (tf * a)) as f32,
                 (1.0 / a) as f32,
@@ -245,18 +240,39 @@ impl SpatioTemporal {
                     gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
                 }
             }
+            // The filter is the last g: the last iteration's h, l and mu
+            // would not be read.
+            if iter == p.admm_iterations {
+                break;
+            }
+            // Subproblem mu, as the code computes it: from one element, the
+            // one at the channel count's linear (column-major) index.
+            if let Some(reference) = self.reference.filter(|_| !first) {
+                let k = self.channels - 1;
+                let at = self.projection.index(k % self.n, k / self.n);
+                let (dr, di) = (
+                    self.g.re[at] - self.previous.re[at],
+                    self.g.im[at] - self.previous.im[at],
+                );
+                let z = (dr * dr + di * di) as f64 / (2.0 * p.temporal_epsilon);
+                mu = reference - z;
+            }
             // Subproblem h: h = s IDFT(q) with q = gamma (g + l) and the
             // cell's factor s = T / (lambda w^2 + gamma T). Outside the
             // target s is one constant s_out, so DFT(h) = s_out q +
             // DFT(P((s - s_out) IDFT(q))), P keeping the target's cells:
             // the pruned transforms of the support instead of two full 2-D
-            // DFTs per channel (equal up to rounding).
+            // DFTs per channel (equal up to rounding). Then, channel by
+            // channel while it is in cache, the multiplier and the next
+            // iteration's sums with the sample.
             let factor = |w: f64| tf / (p.admm_lambda * w * w + gamma * tf);
             let outside = factor(p.spatial_weight_max);
             for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
                 *e = (factor(w as f64) - outside) as f32;
             }
             let (gamma32, outside) = (gamma as f32, outside as f32);
+            self.sxh.clear();
+            self.sxl.clear();
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
                 let (gr, gi) = (&self.g.re[r.clone()], &self.g.im[r.clone()]);
@@ -274,33 +290,16 @@ impl SpatioTemporal {
                     .forward::<M>(self.support.all(), self.output.all_mut());
                 let (qr, qi) = self.plane.all();
                 let (mr, mi) = self.output.all();
-                let (hr, hi) = self.h.range_mut(r);
+                let (hr, hi) = self.h.range_mut(r.clone());
+                let (lr, li) = self.l.range_mut(r.clone());
                 for i in 0..t {
                     (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
+                    lr[i] += (gr[i] - hr[i]) * gamma32;
+                    li[i] += (gi[i] - hi[i]) * gamma32;
                 }
-            }
-            // Subproblem mu, as the code computes it: from one element, the
-            // one at the channel count's linear (column-major) index.
-            if let Some(reference) = self
-                .reference
-                .filter(|_| !first && iter < p.admm_iterations)
-            {
-                let k = self.channels - 1;
-                let at = self.projection.index(k % self.n, k / self.n);
-                let (dr, di) = (
-                    self.g.re[at] - self.previous.re[at],
-                    self.g.im[at] - self.previous.im[at],
-                );
-                let z = (dr * dr + di * di) as f64 / (2.0 * p.temporal_epsilon);
-                mu = reference - z;
-            }
-            // The multiplier, then the penalty.
-            let (lr, li) = self.l.all_mut();
-            let (gr, gi) = self.g.all();
-            let (hr, hi) = self.h.all();
-            for i in 0..lr.len() {
-                lr[i] += (gr[i] - hr[i]) * gamma32;
-                li[i] += (gi[i] - hi[i]) * gamma32;
+                let x = (&xr[r.clone()], &xi[r.clone()]);
+                add_conj_product(self.sxh.all_mut(), x, self.h.range(r.clone()));
+                add_conj_product(self.sxl.all_mut(), x, self.l.range(r));
             }
             gamma = (p.admm_beta * gamma).min(p.admm_mu_max);
         }
