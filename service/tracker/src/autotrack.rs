@@ -189,8 +189,8 @@ impl SpatioTemporal {
         for d in 0..self.channels {
             let r = d * t..(d + 1) * t;
             let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
-            for i in 0..t {
-                self.sxx[i] += xr[i] * xr[i] + xi[i] * xi[i];
+            for ((s, &r), &i) in self.sxx.iter_mut().zip(xr).zip(xi) {
+                *s += r * r + i * i;
             }
             add_conj_product(self.sxp.all_mut(), (xr, xi), self.previous.range(r));
         }
@@ -225,24 +225,62 @@ impl SpatioTemporal {
                 let common_i = yi[i] * sxx * k_y + pi[i] * k_p - li[i] * k_l + hi[i] * k_h;
                 (cr[i], ci[i]) = (yr[i] * k_y - common_r / b, yi[i] * k_y - common_i / b);
             }
+            // The filter is the last g: the last iteration's h, l and mu
+            // would not be read.
+            let last = iter == p.admm_iterations;
+            // Subproblem h: h = s IDFT(q) with q = gamma (g + l) and the
+            // cell's factor s = T / (lambda w^2 + gamma T). Outside the
+            // target s is one constant s_out, so DFT(h) = s_out q +
+            // DFT(P((s - s_out) IDFT(q))), P keeping the target's cells:
+            // the pruned transforms of the support instead of two full 2-D
+            // DFTs per channel (equal up to rounding). Each channel's g, h,
+            // multiplier and share of the next iteration's sums with the
+            // sample are computed while the channel is in cache.
+            let factor = |w: f64| tf / (p.admm_lambda * w * w + gamma * tf);
+            let outside = factor(p.spatial_weight_max);
+            for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
+                *e = (factor(w as f64) - outside) as f32;
+            }
+            let (gamma32, outside) = (gamma as f32, outside as f32);
+            self.sxh.clear();
+            self.sxl.clear();
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
                 let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
-                let (hr, hi) = (&self.h.re[r.clone()], &self.h.im[r.clone()]);
-                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
                 let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r.clone()]);
                 let (sr, si) = self.shared.all();
-                let (gr, gi) = self.g.range_mut(r);
+                let (hr, hi) = self.h.range_mut(r.clone());
+                let (lr, li) = self.l.range_mut(r.clone());
+                let (gr, gi) = self.g.range_mut(r.clone());
+                let (qr, qi) = self.plane.all_mut();
                 for i in 0..t {
                     let xs_r = xr[i] * sr[i] - xi[i] * si[i];
                     let xs_i = xr[i] * si[i] + xi[i] * sr[i];
                     gr[i] = xs_r - lr[i] * k_l + hr[i] * k_h + pr[i] * k_p;
                     gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
+                    (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma32, (gi[i] + li[i]) * gamma32);
                 }
+                if last {
+                    continue;
+                }
+                let (re, im) = self.projection.inverse::<M>(self.plane.all());
+                let (sr, si) = self.support.all_mut();
+                for (k, &e) in self.excess.iter().enumerate() {
+                    (sr[k], si[k]) = (re[k] * e, im[k] * e);
+                }
+                self.projection
+                    .forward::<M>(self.support.all(), self.output.all_mut());
+                let (qr, qi) = self.plane.all();
+                let (mr, mi) = self.output.all();
+                for i in 0..t {
+                    (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
+                    lr[i] += (gr[i] - hr[i]) * gamma32;
+                    li[i] += (gi[i] - hi[i]) * gamma32;
+                }
+                add_conj_product(self.sxh.all_mut(), (xr, xi), (hr, hi));
+                add_conj_product(self.sxl.all_mut(), (xr, xi), (lr, li));
             }
-            // The filter is the last g: the last iteration's h, l and mu
-            // would not be read.
-            if iter == p.admm_iterations {
+            if last {
                 break;
             }
             // Subproblem mu, as the code computes it: from one element, the
@@ -256,50 +294,6 @@ impl SpatioTemporal {
                 );
                 let z = (dr * dr + di * di) as f64 / (2.0 * p.temporal_epsilon);
                 mu = reference - z;
-            }
-            // Subproblem h: h = s IDFT(q) with q = gamma (g + l) and the
-            // cell's factor s = T / (lambda w^2 + gamma T). Outside the
-            // target s is one constant s_out, so DFT(h) = s_out q +
-            // DFT(P((s - s_out) IDFT(q))), P keeping the target's cells:
-            // the pruned transforms of the support instead of two full 2-D
-            // DFTs per channel (equal up to rounding). Then, channel by
-            // channel while it is in cache, the multiplier and the next
-            // iteration's sums with the sample.
-            let factor = |w: f64| tf / (p.admm_lambda * w * w + gamma * tf);
-            let outside = factor(p.spatial_weight_max);
-            for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
-                *e = (factor(w as f64) - outside) as f32;
-            }
-            let (gamma32, outside) = (gamma as f32, outside as f32);
-            self.sxh.clear();
-            self.sxl.clear();
-            for d in 0..self.channels {
-                let r = d * t..(d + 1) * t;
-                let (gr, gi) = (&self.g.re[r.clone()], &self.g.im[r.clone()]);
-                let (lr, li) = (&self.l.re[r.clone()], &self.l.im[r.clone()]);
-                let (qr, qi) = self.plane.all_mut();
-                for i in 0..t {
-                    (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma32, (gi[i] + li[i]) * gamma32);
-                }
-                let (re, im) = self.projection.inverse::<M>(self.plane.all());
-                let (sr, si) = self.support.all_mut();
-                for (k, &e) in self.excess.iter().enumerate() {
-                    (sr[k], si[k]) = (re[k] * e, im[k] * e);
-                }
-                self.projection
-                    .forward::<M>(self.support.all(), self.output.all_mut());
-                let (qr, qi) = self.plane.all();
-                let (mr, mi) = self.output.all();
-                let (hr, hi) = self.h.range_mut(r.clone());
-                let (lr, li) = self.l.range_mut(r.clone());
-                for i in 0..t {
-                    (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
-                    lr[i] += (gr[i] - hr[i]) * gamma32;
-                    li[i] += (gi[i] - hi[i]) * gamma32;
-                }
-                let x = (&xr[r.clone()], &xi[r.clone()]);
-                add_conj_product(self.sxh.all_mut(), x, self.h.range(r.clone()));
-                add_conj_product(self.sxl.all_mut(), x, self.l.range(r));
             }
             gamma = (p.admm_beta * gamma).min(p.admm_mu_max);
         }
