@@ -12,10 +12,10 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use ibri_dataset::Sequence;
-use ibri_service::eval::run::run_sequence;
+use ibri_service::eval::run::{run_sequence, Run};
 use ibri_service::eval::{mean_iou, tune, LossFlags, Score};
 use ibri_service::resources;
 use ibri_tracker::presets;
@@ -53,18 +53,31 @@ struct PresetRun {
     scores: Vec<Score>,
 }
 
+/// The preset's run on `seq`, made once: several tests score the same
+/// presets on the same sequences, and a run takes seconds. A test asking
+/// for a run another one is making waits for it.
+fn run(name: &str, seq: &Sequence) -> Arc<Run> {
+    type Runs = BTreeMap<(String, String), Arc<OnceLock<Arc<Run>>>>;
+    static RUNS: Mutex<Runs> = Mutex::new(BTreeMap::new());
+    let key = (name.to_owned(), seq.name.clone());
+    let cell = RUNS.lock().unwrap().entry(key).or_default().clone();
+    cell.get_or_init(|| {
+        let params = presets::load(name, &[]).unwrap();
+        Arc::new(run_sequence(&params, colornames(), seq, |_| {}).unwrap())
+    })
+    .clone()
+}
+
 /// The preset's run on the dev sequences; `None` without the data.
 fn run_preset(name: &str) -> Option<PresetRun> {
-    let params = presets::load(name, &[]).unwrap();
     let seqs = ibri_dataset::discover(&ibri_dataset::dev_data("sequences")?).unwrap();
-    let table = colornames();
     let mut boxes = Vec::new();
     let mut statuses = Vec::new();
     let mut scores = Vec::new();
     for seq in &seqs {
-        let run = run_sequence(&params, table.clone(), seq, |_| {}).unwrap();
-        statuses.push(run.statuses);
-        let b: Vec<Option<Rect>> = run.boxes.into_iter().map(Some).collect();
+        let run = run(name, seq);
+        statuses.push(run.statuses.clone());
+        let b: Vec<Option<Rect>> = run.boxes.iter().copied().map(Some).collect();
         scores.push(Score::new(&seq.groundtruth, &b));
         boxes.push(b);
     }
@@ -298,13 +311,8 @@ fn all_sequences() -> Option<Vec<Sequence>> {
 
 /// The preset's scores on each of `seqs`.
 fn scores(name: &str, seqs: &[Sequence]) -> Vec<Score> {
-    let (params, table) = (presets::load(name, &[]).unwrap(), colornames());
     seqs.iter()
-        .map(|seq| {
-            run_sequence(&params, table.clone(), seq, |_| {})
-                .unwrap()
-                .score(&seq.groundtruth)
-        })
+        .map(|seq| run(name, seq).score(&seq.groundtruth))
         .collect()
 }
 
@@ -374,15 +382,8 @@ fn the_default_is_what_cross_validation_supports() {
     let fused = scores(default.name(), &seqs);
     assert!(meets_the_bar(&fused.iter().collect::<Vec<_>>()));
 
-    // Each expert's scores alone (the first one's are already at hand).
-    let alone: Vec<Vec<Score>> = params
-        .experts
-        .iter()
-        .map(|e| match candidates.iter().position(|c| c == e) {
-            Some(c) => cells[c].clone(),
-            None => scores(e, &seqs),
-        })
-        .collect();
+    // Each expert's scores alone.
+    let alone: Vec<Vec<Score>> = params.experts.iter().map(|e| scores(e, &seqs)).collect();
     // Mean precision and AUC over the sequences.
     let means = |s: &[Score]| {
         let n = s.len() as f64;
