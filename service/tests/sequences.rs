@@ -42,8 +42,12 @@ fn table_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/regression.toml")
 }
 
+/// The Color Names table, read once for every run.
 fn colornames() -> Arc<ColorNames> {
-    resources::colornames(None).expect("Color Names table")
+    static TABLE: OnceLock<Arc<ColorNames>> = OnceLock::new();
+    TABLE
+        .get_or_init(|| resources::colornames(None).expect("Color Names table"))
+        .clone()
 }
 
 struct PresetRun {
@@ -57,9 +61,9 @@ struct PresetRun {
 /// presets on the same sequences, and a run takes seconds. A test asking
 /// for a run another one is making waits for it.
 fn run(name: &str, seq: &Sequence) -> Arc<Run> {
-    type Runs = BTreeMap<(String, String), Arc<OnceLock<Arc<Run>>>>;
+    type Runs = BTreeMap<(String, PathBuf), Arc<OnceLock<Arc<Run>>>>;
     static RUNS: Mutex<Runs> = Mutex::new(BTreeMap::new());
-    let key = (name.to_owned(), seq.name.clone());
+    let key = (name.to_owned(), seq.dir.clone());
     let cell = RUNS.lock().unwrap().entry(key).or_default().clone();
     cell.get_or_init(|| {
         let params = presets::load(name, &[]).unwrap();
@@ -77,9 +81,8 @@ fn run_preset(name: &str) -> Option<PresetRun> {
     for seq in &seqs {
         let run = run(name, seq);
         statuses.push(run.statuses.clone());
-        let b: Vec<Option<Rect>> = run.boxes.iter().copied().map(Some).collect();
-        scores.push(Score::new(&seq.groundtruth, &b));
-        boxes.push(b);
+        scores.push(run.score(&seq.groundtruth));
+        boxes.push(run.boxes.iter().copied().map(Some).collect());
     }
     Some(PresetRun {
         seqs,
