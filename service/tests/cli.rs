@@ -269,11 +269,14 @@ fn bench_prints_per_stage_figures_as_json() {
             "--json",
             "--preset",
             "ibri-reference",
+            "--rounds",
+            "2",
         ],
         &[],
     );
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(v["rounds"], 2);
     let seqs = v["sequences"].as_object().unwrap();
     assert_eq!(seqs.len(), 3);
     let mut fps: Vec<f64> = seqs
@@ -291,6 +294,10 @@ fn bench_prints_per_stage_figures_as_json() {
         .collect();
     fps.sort_by(f64::total_cmp);
     assert_eq!(v["median_fps"].as_f64().unwrap(), fps[1]);
+    // No run at all is not a benchmark.
+    let o = ibri(&["bench", root.to_str().unwrap(), "--rounds", "0"], &[]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--rounds"), "{}", text(&o));
     // Not a sequence: a clear error, no output.
     let o = ibri(
         &["bench", dir.path().join("missing").to_str().unwrap()],

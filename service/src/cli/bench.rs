@@ -17,12 +17,16 @@ pub(crate) struct BenchArgs {
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Print one JSON object (`sequences`: name -> fps and per-stage
-    /// milliseconds, `median_fps`) instead of the table.
+    /// milliseconds, `median_fps`, `rounds`) instead of the table.
     #[arg(long)]
     json: bool,
     /// The core to run on [default: the last one this process may use].
     #[arg(long)]
     core: Option<usize>,
+    /// Runs per sequence; each sequence's figures are its fastest run's
+    /// (other processes only add time to a run).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    rounds: u16,
 }
 
 pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
@@ -39,8 +43,12 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let table = a.tracker.colornames()?;
     let core = bench::pin_to_core(a.core).context("pinning to one core")?;
     if !a.json {
+        let runs = match a.rounds {
+            1 => String::new(),
+            n => format!(", fastest of {n} runs"),
+        };
         println!(
-            "preset {}, one core (cpu {core}), frames decoded first; ms per frame:",
+            "preset {}, one core (cpu {core}), frames decoded first{runs}; ms per frame:",
             a.tracker.preset
         );
         println!(
@@ -50,7 +58,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let mut sequences = BTreeMap::new();
     for seq in &seqs {
-        let speed = bench::bench_sequence(&params, table.clone(), seq)?;
+        let speed = bench::bench_sequence(&params, table.clone(), seq, a.rounds.into())?;
         if !a.json {
             let s = &speed.stages_ms;
             println!(
@@ -71,6 +79,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let report = BenchReport {
         preset: a.tracker.preset.clone(),
         core,
+        rounds: a.rounds.into(),
         median_fps: bench::median(&fps),
         sequences,
     };

@@ -48,6 +48,8 @@ pub struct BenchReport {
     pub preset: String,
     /// The core the run was pinned to.
     pub core: usize,
+    /// Runs per sequence; each sequence's figures are its fastest run's.
+    pub rounds: usize,
     pub sequences: BTreeMap<String, SequenceSpeed>,
     pub median_fps: f64,
 }
@@ -69,20 +71,31 @@ pub fn pin_to_core(core: Option<usize>) -> std::io::Result<usize> {
     Ok(core)
 }
 
-/// Times the tracker on one sequence (decoding first, not timed).
+/// Times the tracker on one sequence (decoding first, not timed) in
+/// `rounds` runs (at least one) and keeps the fastest: the tracker's work
+/// is the same in every run, so what other processes on the machine take
+/// from it only adds time.
 pub fn bench_sequence(
     params: &Params,
     colornames: Arc<ColorNames>,
     seq: &Sequence,
+    rounds: usize,
 ) -> Result<SequenceSpeed, RunError> {
     let frames = decode_all(seq)?;
-    let run = run_decoded(params, colornames, seq, &frames)?;
-    let updates = run.boxes.len().saturating_sub(1);
-    Ok(SequenceSpeed {
-        updates,
-        fps: run.fps(),
-        stages_ms: StageMillis::per_update(&run.stages, updates),
-    })
+    let mut best: Option<SequenceSpeed> = None;
+    for _ in 0..rounds.max(1) {
+        let run = run_decoded(params, colornames.clone(), seq, &frames)?;
+        let updates = run.boxes.len().saturating_sub(1);
+        let speed = SequenceSpeed {
+            updates,
+            fps: run.fps(),
+            stages_ms: StageMillis::per_update(&run.stages, updates),
+        };
+        if best.as_ref().is_none_or(|b| speed.fps > b.fps) {
+            best = Some(speed);
+        }
+    }
+    Ok(best.expect("at least one round"))
 }
 
 /// The median of `values` (the mean of the middle two for an even count).
