@@ -211,8 +211,9 @@ impl Agreement {
         let (a, b) = (rounded(a), rounded(b));
         let frames = a.len().max(b.len());
         let at = |v: &[Option<Rect>], i: usize| v.get(i).copied().flatten();
-        let differ = |&i: &usize| at(&a, i) != at(&b, i);
-        let different = (0..frames).filter(differ).count();
+        let mut differing = (0..frames).filter(|&i| at(&a, i) != at(&b, i));
+        let first_difference = differing.next().map(|i| i + 1);
+        let different = first_difference.map_or(0, |_| 1 + differing.count());
         Agreement {
             frames,
             mean_iou: mean_iou(&a, &b),
@@ -221,7 +222,7 @@ impl Agreement {
             } else {
                 (frames - different) as f64 / frames as f64
             },
-            first_difference: (0..frames).find(differ).map(|i| i + 1),
+            first_difference,
         }
     }
 }

@@ -45,10 +45,9 @@ impl Fused {
         frame: &Frame<'_>,
         init: Rect,
     ) -> Result<Fused, TrackerError> {
-        params.validate()?;
         let (mut experts, mut caches, mut cache_of) =
             (Vec::<Expert>::new(), Vec::new(), Vec::new());
-        for p in params.expert_params()? {
+        for p in params.validated_experts()? {
             let mut cache = FeatureCache::default();
             let e = Expert::with_colornames(&p, colornames.clone(), frame, init, &mut cache)?;
             let shared = (0..experts.len()).find(|&j| experts[j].extraction() == e.extraction());

@@ -266,7 +266,7 @@ pub enum ParamsError {
 impl Params {
     /// The parameters of the fused tracker's experts (their built-in
     /// presets'), each a single tracker.
-    pub fn expert_params(&self) -> Result<Vec<Params>, ParamsError> {
+    fn expert_params(&self) -> Result<Vec<Params>, ParamsError> {
         let expert = |name: &String| {
             let preset: crate::presets::Preset = name
                 .parse()
@@ -307,6 +307,12 @@ impl Params {
 
     /// Rejects values the algorithm cannot run with.
     pub fn validate(&self) -> Result<(), ParamsError> {
+        self.validated_experts().map(drop)
+    }
+
+    /// [`Params::validate`], and the fused tracker's experts' parameters
+    /// it resolved (none for a single tracker).
+    pub(crate) fn validated_experts(&self) -> Result<Vec<Params>, ParamsError> {
         fn check(
             name: &'static str,
             value: f64,
@@ -470,8 +476,8 @@ impl Params {
                     self.experts.len()
                 )));
             }
-            self.expert_params()?;
+            return self.expert_params();
         }
-        Ok(())
+        Ok(Vec::new())
     }
 }
