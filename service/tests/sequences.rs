@@ -19,7 +19,7 @@ use ibri_service::eval::run::{run_sequence, Run};
 use ibri_service::eval::{mean_iou, tune, LossFlags, Score};
 use ibri_service::resources;
 use ibri_tracker::presets;
-use ibri_tracker::{ColorNames, Rect, TrackStatus};
+use ibri_tracker::{ColorNames, Rect};
 use serde::{Deserialize, Serialize};
 
 /// Scores may move by this much before the table is considered broken.
@@ -52,8 +52,10 @@ fn colornames() -> Arc<ColorNames> {
 
 struct PresetRun {
     seqs: Vec<Sequence>,
+    /// The shared runs, one per sequence.
+    runs: Vec<Arc<Run>>,
+    /// Their boxes as the scoring functions take them.
     boxes: Vec<Vec<Option<Rect>>>,
-    statuses: Vec<Vec<TrackStatus>>,
     scores: Vec<Score>,
 }
 
@@ -75,19 +77,20 @@ fn run(name: &str, seq: &Sequence) -> Arc<Run> {
 /// The preset's run on the dev sequences; `None` without the data.
 fn run_preset(name: &str) -> Option<PresetRun> {
     let seqs = ibri_dataset::discover(&ibri_dataset::dev_data("sequences")?).unwrap();
-    let mut boxes = Vec::new();
-    let mut statuses = Vec::new();
-    let mut scores = Vec::new();
-    for seq in &seqs {
-        let run = run(name, seq);
-        statuses.push(run.statuses.clone());
-        scores.push(run.score(&seq.groundtruth));
-        boxes.push(run.boxes.iter().copied().map(Some).collect());
-    }
+    let runs: Vec<Arc<Run>> = seqs.iter().map(|seq| run(name, seq)).collect();
+    let boxes = runs
+        .iter()
+        .map(|r| r.boxes.iter().copied().map(Some).collect())
+        .collect();
+    let scores = runs
+        .iter()
+        .zip(&seqs)
+        .map(|(r, seq)| r.score(&seq.groundtruth))
+        .collect();
     Some(PresetRun {
         seqs,
+        runs,
         boxes,
-        statuses,
         scores,
     })
 }
@@ -293,7 +296,7 @@ fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
     };
     check_table("ibri-redetect", &run, None);
     for (i, seq) in run.seqs.iter().enumerate() {
-        let flags = LossFlags::new(&seq.groundtruth, &run.statuses[i]);
+        let flags = LossFlags::new(&seq.groundtruth, &run.runs[i].statuses);
         eprintln!("ibri-redetect {}: {flags:?}", seq.name);
         if let Some(flagged) = flags.absent_flagged {
             assert!(

@@ -82,20 +82,23 @@ pub fn bench_sequence(
     rounds: usize,
 ) -> Result<SequenceSpeed, RunError> {
     let frames = decode_all(seq)?;
-    let mut best: Option<SequenceSpeed> = None;
-    for _ in 0..rounds.max(1) {
+    let measure = || -> Result<SequenceSpeed, RunError> {
         let run = run_decoded(params, colornames.clone(), seq, &frames)?;
         let updates = run.boxes.len().saturating_sub(1);
-        let speed = SequenceSpeed {
+        Ok(SequenceSpeed {
             updates,
             fps: run.fps(),
             stages_ms: StageMillis::per_update(&run.stages, updates),
-        };
-        if best.as_ref().is_none_or(|b| speed.fps > b.fps) {
-            best = Some(speed);
+        })
+    };
+    let mut best = measure()?;
+    for _ in 1..rounds {
+        let speed = measure()?;
+        if speed.fps > best.fps {
+            best = speed;
         }
     }
-    Ok(best.expect("at least one round"))
+    Ok(best)
 }
 
 /// The median of `values` (the mean of the middle two for an even count).

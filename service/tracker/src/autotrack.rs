@@ -238,12 +238,14 @@ impl SpatioTemporal {
             // sample are computed while the channel is in cache.
             let factor = |w: f64| tf / (p.admm_lambda * w * w + gamma * tf);
             let outside = factor(p.spatial_weight_max);
-            for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
-                *e = (factor(w as f64) - outside) as f32;
+            if !last {
+                for (e, &w) in self.excess.iter_mut().zip(&self.weight) {
+                    *e = (factor(w as f64) - outside) as f32;
+                }
+                self.sxh.clear();
+                self.sxl.clear();
             }
             let (gamma32, outside) = (gamma as f32, outside as f32);
-            self.sxh.clear();
-            self.sxl.clear();
             for d in 0..self.channels {
                 let r = d * t..(d + 1) * t;
                 let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
