@@ -6,6 +6,8 @@
 //! between frames. The sequence of operations is the authors' code's
 //! (`AutoTrack_optimized.m`), quirks included; docs/autotrack.md lists them.
 
+use std::ops::Range;
+
 use rustfft::num_complex::Complex32;
 
 use super::crop_dft::CropDft;
@@ -13,6 +15,7 @@ use super::detect::signed_index;
 use super::filter::Crop;
 use super::params::Params;
 use super::planes::Planes;
+use super::simd::MulAdd;
 
 /// The code divides the response variation's spectral norm by this.
 const VARIATION_SCALE: f64 = 1e4;
@@ -194,9 +197,8 @@ impl SpatioTemporal {
             }
             add_conj_product(self.sxp.all_mut(), (xr, xi), self.previous.range(r));
         }
-        self.h.clear();
-        self.l.clear();
-        // With h = l = 0 their sums with the sample are 0 too.
+        // With h = l = 0 (the first iteration does not read them) their
+        // sums with the sample are 0 too.
         self.sxh.clear();
         self.sxl.clear();
         let mut gamma = p.admm_mu0;
@@ -245,42 +247,20 @@ impl SpatioTemporal {
                 self.sxh.clear();
                 self.sxl.clear();
             }
-            let (gamma32, outside) = (gamma as f32, outside as f32);
+            let step = Step {
+                k_l,
+                k_h,
+                k_p,
+                gamma: gamma as f32,
+                outside: outside as f32,
+                last,
+            };
             for d in 0..self.channels {
-                let r = d * t..(d + 1) * t;
-                let (xr, xi) = (&xr[r.clone()], &xi[r.clone()]);
-                let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r.clone()]);
-                let (sr, si) = self.shared.all();
-                let (hr, hi) = self.h.range_mut(r.clone());
-                let (lr, li) = self.l.range_mut(r.clone());
-                let (gr, gi) = self.g.range_mut(r.clone());
-                let (qr, qi) = self.plane.all_mut();
-                for i in 0..t {
-                    let xs_r = xr[i] * sr[i] - xi[i] * si[i];
-                    let xs_i = xr[i] * si[i] + xi[i] * sr[i];
-                    gr[i] = xs_r - lr[i] * k_l + hr[i] * k_h + pr[i] * k_p;
-                    gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
-                    (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma32, (gi[i] + li[i]) * gamma32);
+                if iter == 1 {
+                    self.channel_step::<M, true>(d * t..(d + 1) * t, step);
+                } else {
+                    self.channel_step::<M, false>(d * t..(d + 1) * t, step);
                 }
-                if last {
-                    continue;
-                }
-                let (re, im) = self.projection.inverse::<M>(self.plane.all());
-                let (sr, si) = self.support.all_mut();
-                for (k, &e) in self.excess.iter().enumerate() {
-                    (sr[k], si[k]) = (re[k] * e, im[k] * e);
-                }
-                self.projection
-                    .forward::<M>(self.support.all(), self.output.all_mut());
-                let (qr, qi) = self.plane.all();
-                let (mr, mi) = self.output.all();
-                for i in 0..t {
-                    (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
-                    lr[i] += (gr[i] - hr[i]) * gamma32;
-                    li[i] += (gi[i] - hi[i]) * gamma32;
-                }
-                add_conj_product(self.sxh.all_mut(), (xr, xi), (hr, hi));
-                add_conj_product(self.sxl.all_mut(), (xr, xi), (lr, li));
             }
             if last {
                 break;
@@ -305,6 +285,77 @@ impl SpatioTemporal {
         self.projection.store(&self.previous, &mut self.filter);
     }
     }
+
+    /// One iteration's g-step for the channel at `r` and, but in the last
+    /// iteration, its h-step, multiplier and share of the next iteration's
+    /// sums with the sample, while the channel is in cache. `FIRST`: h = l
+    /// = 0, not read.
+    #[inline(always)]
+    fn channel_step<M: MulAdd, const FIRST: bool>(&mut self, r: Range<usize>, step: Step) {
+        let t = r.len();
+        let Step {
+            k_l,
+            k_h,
+            k_p,
+            gamma,
+            outside,
+            last,
+        } = step;
+        let (xr, xi) = (&self.x.re[r.clone()], &self.x.im[r.clone()]);
+        let (pr, pi) = (&self.previous.re[r.clone()], &self.previous.im[r.clone()]);
+        let (sr, si) = self.shared.all();
+        let (hr, hi) = self.h.range_mut(r.clone());
+        let (lr, li) = self.l.range_mut(r.clone());
+        let (gr, gi) = self.g.range_mut(r);
+        let (qr, qi) = self.plane.all_mut();
+        for i in 0..t {
+            let xs_r = xr[i] * sr[i] - xi[i] * si[i];
+            let xs_i = xr[i] * si[i] + xi[i] * sr[i];
+            if FIRST {
+                gr[i] = xs_r + pr[i] * k_p;
+                gi[i] = xs_i + pi[i] * k_p;
+                (qr[i], qi[i]) = (gr[i] * gamma, gi[i] * gamma);
+            } else {
+                gr[i] = xs_r - lr[i] * k_l + hr[i] * k_h + pr[i] * k_p;
+                gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
+                (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma, (gi[i] + li[i]) * gamma);
+            }
+        }
+        if last {
+            return;
+        }
+        let (re, im) = self.projection.inverse::<M>(self.plane.all());
+        let (sr, si) = self.support.all_mut();
+        for (k, &e) in self.excess.iter().enumerate() {
+            (sr[k], si[k]) = (re[k] * e, im[k] * e);
+        }
+        self.projection
+            .forward::<M>(self.support.all(), self.output.all_mut());
+        let (qr, qi) = self.plane.all();
+        let (mr, mi) = self.output.all();
+        for i in 0..t {
+            (hr[i], hi[i]) = (qr[i] * outside + mr[i], qi[i] * outside + mi[i]);
+            let (l_r, l_i) = if FIRST { (0.0, 0.0) } else { (lr[i], li[i]) };
+            lr[i] = l_r + (gr[i] - hr[i]) * gamma;
+            li[i] = l_i + (gi[i] - hi[i]) * gamma;
+        }
+        add_conj_product(self.sxh.all_mut(), (xr, xi), (hr, hi));
+        add_conj_product(self.sxl.all_mut(), (xr, xi), (lr, li));
+    }
+}
+
+/// The constants of one iteration: the g-step's factors of the
+/// multiplier, the auxiliary filter and the previous filter, the penalty,
+/// the spatial step's factor outside the target and whether the iteration
+/// is the last.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    k_l: f32,
+    k_h: f32,
+    k_p: f32,
+    gamma: f32,
+    outside: f32,
+    last: bool,
 }
 
 /// `s += conj(x) y` per bin, with Complex32's operations in its order.
