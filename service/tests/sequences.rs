@@ -54,8 +54,6 @@ struct PresetRun {
     seqs: Vec<Sequence>,
     /// The shared runs, one per sequence.
     runs: Vec<Arc<Run>>,
-    /// Their boxes as the scoring functions take them.
-    boxes: Vec<Vec<Option<Rect>>>,
     scores: Vec<Score>,
 }
 
@@ -78,21 +76,12 @@ fn run(name: &str, seq: &Sequence) -> Arc<Run> {
 fn run_preset(name: &str) -> Option<PresetRun> {
     let seqs = ibri_dataset::discover(&ibri_dataset::dev_data("sequences")?).unwrap();
     let runs: Vec<Arc<Run>> = seqs.iter().map(|seq| run(name, seq)).collect();
-    let boxes = runs
-        .iter()
-        .map(|r| r.boxes.iter().copied().map(Some).collect())
-        .collect();
     let scores = runs
         .iter()
         .zip(&seqs)
         .map(|(r, seq)| r.score(&seq.groundtruth))
         .collect();
-    Some(PresetRun {
-        seqs,
-        runs,
-        boxes,
-        scores,
-    })
+    Some(PresetRun { seqs, runs, scores })
 }
 
 fn reference(kind: &str, seq: &str) -> Vec<Option<Rect>> {
@@ -110,7 +99,7 @@ fn check_table(preset: &str, run: &PresetRun, reference_kind: Option<&str>) {
         .enumerate()
         .map(|(i, seq)| {
             let reference_iou =
-                reference_kind.map(|k| mean_iou(&run.boxes[i], &reference(k, &seq.name)));
+                reference_kind.map(|k| mean_iou(&run.runs[i].boxes, &reference(k, &seq.name)));
             (
                 seq.name.clone(),
                 Row {
@@ -206,7 +195,7 @@ fn ibri_reference_agrees_with_the_authors_code() {
     let mut ref_scores = Vec::new();
     for (i, seq) in run.seqs.iter().enumerate() {
         let theirs = reference("IBRI-reference", &seq.name);
-        let iou = mean_iou(&run.boxes[i], &theirs);
+        let iou = mean_iou(&run.runs[i].boxes, &theirs);
         eprintln!("{}: mean IoU with the authors' code {iou:.3}", seq.name);
         close += (iou >= 0.9) as usize;
         ref_scores.push(Score::new(&seq.groundtruth, &theirs));
@@ -251,8 +240,8 @@ fn autotrack_agrees_with_the_original_autotrack_results() {
     let agreeing = run
         .seqs
         .iter()
-        .zip(&run.boxes)
-        .filter(|(seq, boxes)| mean_iou(boxes, &reference("AutoTrack", &seq.name)) >= 0.9)
+        .zip(&run.runs)
+        .filter(|(seq, r)| mean_iou(&r.boxes, &reference("AutoTrack", &seq.name)) >= 0.9)
         .count();
     assert!(
         2 * agreeing > run.seqs.len(),

@@ -80,9 +80,8 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             .collect();
         let path = out.join(format!("{}.status.txt", seq.name));
         std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
-        let boxes: Vec<_> = run.boxes.iter().copied().map(Some).collect();
         let score = run.score(&seq.groundtruth);
-        let otb = Score::otb(&seq.groundtruth, &boxes);
+        let otb = Score::otb(&seq.groundtruth, &run.boxes);
         let flags = run.loss_flags(&seq.groundtruth);
         println!(
             "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3}",

@@ -30,8 +30,14 @@ pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
 
 /// Centre error and overlap of one frame's result against its truth; a
 /// missing or non-finite result fails.
-fn frame_errors(gt: &Rect, result: Option<&Option<Rect>>) -> (f64, f64) {
-    match result.copied().flatten().filter(|r| r.is_finite()) {
+/// A trajectory's box at frame index `i`: its results are `Rect`s (a
+/// tracker's run) or `Option<Rect>`s (a result file's).
+fn frame_errors<R: Copy + Into<Option<Rect>>>(gt: &Rect, result: &[R], i: usize) -> (f64, f64) {
+    match result
+        .get(i)
+        .and_then(|&r| r.into())
+        .filter(|r| r.is_finite())
+    {
         Some(r) => (centre_error(gt, &r), gt.iou(&r)),
         None => (f64::INFINITY, 0.0),
     }
@@ -88,11 +94,11 @@ pub struct Score {
 impl Score {
     /// Scores `result` against `truth`, frame by frame. A missing result
     /// (or a missing frame at the end) counts as a failure.
-    pub fn new(truth: &[Option<Rect>], result: &[Option<Rect>]) -> Score {
+    pub fn new<R: Copy + Into<Option<Rect>>>(truth: &[Option<Rect>], result: &[R]) -> Score {
         let (errors, overlaps) = truth
             .iter()
             .enumerate()
-            .filter_map(|(i, gt)| Some(frame_errors(gt.as_ref()?, result.get(i))))
+            .filter_map(|(i, gt)| Some(frame_errors(gt.as_ref()?, result, i)))
             .unzip();
         Score::from_errors(errors, overlaps)
     }
@@ -101,12 +107,12 @@ impl Score {
     /// frames without ground truth count too, with centre error -1 (a hit
     /// at every precision threshold) and overlap -1 (a miss at every
     /// success threshold), whatever the tracker reported.
-    pub fn otb(truth: &[Option<Rect>], result: &[Option<Rect>]) -> Score {
+    pub fn otb<R: Copy + Into<Option<Rect>>>(truth: &[Option<Rect>], result: &[R]) -> Score {
         let (errors, overlaps) = truth
             .iter()
             .enumerate()
             .map(|(i, gt)| match gt {
-                Some(gt) => frame_errors(gt, result.get(i)),
+                Some(gt) => frame_errors(gt, result, i),
                 None => (-1.0, -1.0),
             })
             .unzip();
@@ -168,12 +174,17 @@ impl Score {
     }
 }
 
-/// Mean per-frame IoU between two trajectories (frames where both have a box).
-pub fn mean_iou(a: &[Option<Rect>], b: &[Option<Rect>]) -> f64 {
+/// Mean per-frame IoU between two trajectories (frames where both have a
+/// box; a tracker's run has one in every frame).
+pub fn mean_iou<A, B>(a: &[A], b: &[B]) -> f64
+where
+    A: Copy + Into<Option<Rect>>,
+    B: Copy + Into<Option<Rect>>,
+{
     let v: Vec<f64> = a
         .iter()
         .zip(b)
-        .filter_map(|(x, y)| Some(x.as_ref()?.iou(y.as_ref()?)))
+        .filter_map(|(&x, &y)| Some(x.into()?.iou(&y.into()?)))
         .collect();
     if v.is_empty() {
         0.0

@@ -46,8 +46,7 @@ pub struct Run {
 impl Run {
     /// The run's scores against `truth`.
     pub fn score(&self, truth: &[Option<Rect>]) -> Score {
-        let boxes: Vec<Option<Rect>> = self.boxes.iter().copied().map(Some).collect();
-        Score::new(truth, &boxes)
+        Score::new(truth, &self.boxes)
     }
 
     /// How the run's statuses match `truth`.
