@@ -28,10 +28,9 @@ pub fn centre_error(a: &Rect, b: &Rect) -> f64 {
     (ax - bx).hypot(ay - by)
 }
 
-/// Centre error and overlap of one frame's result against its truth; a
+/// Centre error and overlap against its truth of the result at frame index
+/// `i` (a tracker's run has `Rect`s, a result file `Option<Rect>`s); a
 /// missing or non-finite result fails.
-/// A trajectory's box at frame index `i`: its results are `Rect`s (a
-/// tracker's run) or `Option<Rect>`s (a result file's).
 fn frame_errors<R: Copy + Into<Option<Rect>>>(gt: &Rect, result: &[R], i: usize) -> (f64, f64) {
     match result
         .get(i)
