@@ -326,6 +326,36 @@ mod tests {
     }
 
     #[test]
+    fn a_run_of_boxes_scores_as_the_same_boxes_in_options() {
+        let gt = vec![r(0.0, 0.0, 10.0, 10.0), None, r(4.0, 2.0, 10.0, 10.0)];
+        let run: Vec<Rect> = [(1.0, 0.0), (50.0, 50.0), (5.0, 2.0)]
+            .map(|(x, y)| Rect {
+                x,
+                y,
+                width: 10.0,
+                height: 10.0,
+            })
+            .to_vec();
+        let options: Vec<Option<Rect>> = run.iter().copied().map(Some).collect();
+        let curves = |s: Score| (s.frames, s.precision_curve, s.success_curve);
+        assert_eq!(
+            curves(Score::new(&gt, &run)),
+            curves(Score::new(&gt, &options))
+        );
+        assert_eq!(
+            curves(Score::otb(&gt, &run)),
+            curves(Score::otb(&gt, &options))
+        );
+        assert_eq!(mean_iou(&run, &gt), mean_iou(&options, &gt));
+        // Frames 1 and 3 overlap their truth by 90 / 110, centres 1 px off.
+        assert!((mean_iou(&run, &gt) - 9.0 / 11.0).abs() < 1e-12);
+        assert_eq!(Score::new(&gt, &run).precision, 1.0);
+        // A run that ends early fails the frames it has no box for.
+        let short = Score::new(&gt, &run[..1]);
+        assert_eq!((short.frames, short.precision), (2, 0.5));
+    }
+
+    #[test]
     fn overall_scores_average_curves_per_sequence_or_per_frame() {
         let a = Rect {
             x: 0.0,
