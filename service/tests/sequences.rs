@@ -16,7 +16,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use ibri_dataset::Sequence;
 use ibri_service::eval::run::{run_sequence, Run};
-use ibri_service::eval::{mean_iou, tune, LossFlags, Score};
+use ibri_service::eval::{mean_iou, tune, Score};
 use ibri_service::resources;
 use ibri_tracker::presets;
 use ibri_tracker::{ColorNames, Rect};
@@ -285,7 +285,7 @@ fn ibri_redetect_holds_its_scores_and_flags_the_hidden_frames() {
     };
     check_table("ibri-redetect", &run, None);
     for (i, seq) in run.seqs.iter().enumerate() {
-        let flags = LossFlags::new(&seq.groundtruth, &run.runs[i].statuses);
+        let flags = run.runs[i].loss_flags(&seq.groundtruth);
         eprintln!("ibri-redetect {}: {flags:?}", seq.name);
         if let Some(flagged) = flags.absent_flagged {
             assert!(

@@ -311,15 +311,14 @@ impl SpatioTemporal {
         for i in 0..t {
             let xs_r = xr[i] * sr[i] - xi[i] * si[i];
             let xs_i = xr[i] * si[i] + xi[i] * sr[i];
-            if FIRST {
-                gr[i] = xs_r + pr[i] * k_p;
-                gi[i] = xs_i + pi[i] * k_p;
-                (qr[i], qi[i]) = (gr[i] * gamma, gi[i] * gamma);
+            let (l_r, l_i, h_r, h_i) = if FIRST {
+                (0.0, 0.0, 0.0, 0.0)
             } else {
-                gr[i] = xs_r - lr[i] * k_l + hr[i] * k_h + pr[i] * k_p;
-                gi[i] = xs_i - li[i] * k_l + hi[i] * k_h + pi[i] * k_p;
-                (qr[i], qi[i]) = ((gr[i] + lr[i]) * gamma, (gi[i] + li[i]) * gamma);
-            }
+                (lr[i], li[i], hr[i], hi[i])
+            };
+            gr[i] = xs_r - l_r * k_l + h_r * k_h + pr[i] * k_p;
+            gi[i] = xs_i - l_i * k_l + h_i * k_h + pi[i] * k_p;
+            (qr[i], qi[i]) = ((gr[i] + l_r) * gamma, (gi[i] + l_i) * gamma);
         }
         if last {
             return;
