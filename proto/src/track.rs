@@ -98,7 +98,7 @@ pub struct Telemetry {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("ibri::TrackUpdateV1")
+    type_name("ibri::TrackUpdateV2")
 )]
 #[repr(C)]
 pub struct TrackUpdate {
@@ -114,6 +114,11 @@ pub struct TrackUpdate {
     pub confidence: f32,
     /// Response peak value.
     pub peak: f32,
+    /// Size of the frame this box is for, in pixels (0 in a notice that
+    /// carries no frame): what a box in fractions of the frame is taken
+    /// against.
+    pub frame_width: u32,
+    pub frame_height: u32,
     pub reserved: u32,
     /// Target size relative to its initial box.
     pub scale: f64,

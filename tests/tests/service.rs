@@ -77,7 +77,16 @@ fn single_run(seq: &Path, rect: Rect, preset: &str) -> Run {
     run_sequence(&params, Arc::clone(&table), &s, |_| {}).unwrap()
 }
 
-fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run) {
+/// The size (width, height) of the frames of the sequence at `seq`.
+fn frame_size(seq: &Path) -> (u32, u32) {
+    let s = Sequence::open(seq).unwrap();
+    let first = ibri_dataset::images::decode(&s.frames[0]).unwrap();
+    (first.width as u32, first.height as u32)
+}
+
+/// The updates served for a target carry the boxes and statuses of `track`
+/// and the size of the frames they are for.
+fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run, frame: (u32, u32)) {
     assert_eq!(service.len(), track.boxes.len(), "{what}: frames");
     let expected = track.boxes.iter().zip(&track.statuses);
     for (k, (u, (r, status))) in service.iter().zip(expected).enumerate() {
@@ -88,6 +97,12 @@ fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run) {
         );
         assert_eq!(u.rect, *r, "{what}: frame {}", k + 1);
         assert_eq!(u.status(), *status, "{what}: frame {}", k + 1);
+        assert_eq!(
+            (u.frame_width, u.frame_height),
+            frame,
+            "{what}: frame {}",
+            k + 1
+        );
     }
 }
 
@@ -157,7 +172,7 @@ fn served_as_ibri_track_computes(preset: &str) {
         "{preset}: the service's boxes and ibri track's"
     );
     let computed = single_run(&seq, s.initial_box(), preset);
-    assert_same_boxes(preset, &got[&target], &computed);
+    assert_same_boxes(preset, &got[&target], &computed, frame_size(&seq));
 }
 
 #[test]
@@ -221,9 +236,15 @@ fn targets_on_two_cameras_are_independent() {
         (ids[2], sb.frames.len()),
     ]);
     let got = collect(&mut updates, &frames);
-    assert_same_boxes("cam-a target 1", &got[&ids[0]], &single_run(&a, a1, PRESET));
-    assert_same_boxes("cam-a target 2", &got[&ids[1]], &single_run(&a, a2, PRESET));
-    assert_same_boxes("cam-b target", &got[&ids[2]], &single_run(&b, b1, PRESET));
+    // The cameras' frames differ in size: each target's updates carry its own.
+    let (size_a, size_b) = (frame_size(&a), frame_size(&b));
+    assert_ne!(size_a, size_b);
+    let same = |what, id: usize, seq, rect, size| {
+        assert_same_boxes(what, &got[&ids[id]], &single_run(seq, rect, PRESET), size)
+    };
+    same("cam-a target 1", 0, &a, a1, size_a);
+    same("cam-a target 2", 1, &a, a2, size_a);
+    same("cam-b target", 2, &b, b1, size_b);
 }
 
 #[test]

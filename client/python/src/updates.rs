@@ -126,6 +126,10 @@ pub struct Update {
     confidence: f32,
     /// Response peak value.
     peak: f32,
+    /// Size of the frame the box is for, in pixels (0 in a notice such as
+    /// `stopped`, which carries no frame).
+    frame_width: u32,
+    frame_height: u32,
     /// Target size relative to its initial box.
     scale: f64,
     telemetry: Telemetry,
@@ -142,6 +146,8 @@ impl From<TrackUpdate> for Update {
             status: u.status().into(),
             confidence: u.confidence,
             peak: u.peak,
+            frame_width: u.frame_width,
+            frame_height: u.frame_height,
             scale: u.scale,
             telemetry: Telemetry {
                 capture_ns: t.capture_ns,

@@ -98,6 +98,7 @@ def test_a_target_drawn_into_loans_is_followed(instance):
     assert np.median(errors) < 2.0, errors
     assert max(errors) < 8.0, errors
     assert all(u.status == ibri.Status.TRACKING for u in got[1:])
+    assert all((u.frame_width, u.frame_height) == (320, 240) for u in got)
 
 
 def shm_mapping_of(address, instance_name):

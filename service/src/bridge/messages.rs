@@ -36,8 +36,8 @@ pub enum Report<'a> {
     Idle,
     /// Tracking asked for, but the daemon cannot be reached or lost it.
     Error,
-    /// The target's newest update, if one came, on frames of this size.
-    Following(Option<&'a TrackUpdate>, Option<(u32, u32)>),
+    /// The target's newest update, if one came.
+    Following(Option<&'a TrackUpdate>),
 }
 
 pub fn heartbeat() -> MavMessage {
@@ -150,11 +150,15 @@ pub fn tracking_status(report: Report<'_>, mode: TrackingMode) -> MavMessage {
     let (status, placed) = match report {
         Report::Idle => (S::CAMERA_TRACKING_STATUS_FLAGS_IDLE, None),
         Report::Error => (S::CAMERA_TRACKING_STATUS_FLAGS_ERROR, None),
-        Report::Following(None, _) => (S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE, None),
-        Report::Following(Some(u), frame) => match u.status() {
+        Report::Following(None) => (S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE, None),
+        Report::Following(Some(u)) => match u.status() {
             TrackStatus::Tracking | TrackStatus::Uncertain => (
                 S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE,
-                frame.map(|(w, h)| (u.rect, w as f64, h as f64)),
+                (u.frame_width > 0 && u.frame_height > 0).then_some((
+                    u.rect,
+                    u.frame_width as f64,
+                    u.frame_height as f64,
+                )),
             ),
             TrackStatus::Starting => (S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE, None),
             TrackStatus::SourceLost => (S::CAMERA_TRACKING_STATUS_FLAGS_ERROR, None),
@@ -240,19 +244,32 @@ mod tests {
                 height: 24.0,
             },
             status_code: TrackStatus::Tracking as u32,
+            frame_width: 640,
+            frame_height: 480,
             ..TrackUpdate::default()
         };
-        let vga = Some((640, 480));
-        let m = status(Report::Following(Some(&u), vga), TrackingMode::Rectangle);
+        let m = status(Report::Following(Some(&u)), TrackingMode::Rectangle);
         assert_eq!(m.tracking_status, S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE);
         assert_eq!((m.rec_top_x, m.rec_top_y), (0.25, 0.25));
         assert_eq!((m.rec_bottom_x, m.rec_bottom_y), (0.3, 0.3));
+        // Without the frame's size the box cannot be given in fractions.
+        let unsized_update = TrackUpdate {
+            frame_width: 0,
+            frame_height: 0,
+            ..u
+        };
+        let m = status(
+            Report::Following(Some(&unsized_update)),
+            TrackingMode::Rectangle,
+        );
+        assert_eq!(m.tracking_status, S::CAMERA_TRACKING_STATUS_FLAGS_ACTIVE);
+        assert!(m.rec_top_x.is_nan() && m.point_x.is_nan());
         u.status_code = TrackStatus::Lost as u32;
-        let m = status(Report::Following(Some(&u), vga), TrackingMode::Rectangle);
+        let m = status(Report::Following(Some(&u)), TrackingMode::Rectangle);
         assert_eq!(m.tracking_status, S::CAMERA_TRACKING_STATUS_FLAGS_IDLE);
         assert!(m.rec_top_x.is_nan() && m.point_x.is_nan());
         u.status_code = TrackStatus::SourceLost as u32;
-        let m = status(Report::Following(Some(&u), vga), TrackingMode::Point);
+        let m = status(Report::Following(Some(&u)), TrackingMode::Point);
         assert_eq!(m.tracking_status, S::CAMERA_TRACKING_STATUS_FLAGS_ERROR);
         assert_eq!(
             m.tracking_mode,

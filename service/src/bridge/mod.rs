@@ -92,8 +92,6 @@ struct Followed {
     mode: TrackingMode,
     /// Its newest update.
     last: Option<TrackUpdate>,
-    /// Size of the target's frames, once known.
-    frame: Option<(u32, u32)>,
     /// The daemon lost it (restart) or cannot be reached: reported as an
     /// error, re-started from `restart_rect` while it lasts.
     broken: bool,
@@ -102,7 +100,7 @@ struct Followed {
     restart_rect: Rect,
     restart_normalized: bool,
     /// A point's box (fractions of the frame) to square up in pixels once
-    /// the frame's size is known.
+    /// an update gives the frame's size.
     unsquared: Option<Rect>,
     renewed: Instant,
 }
@@ -311,19 +309,16 @@ impl Bridge {
         match self.start_on_daemon(rect, true) {
             Ok(target) => {
                 info!(target = target.0, ?rect, "tracking started");
-                let frame = self.frame_size(target);
                 self.followed = Some(Followed {
                     target,
                     mode,
                     last: None,
-                    frame,
                     broken: false,
                     restart_rect: rect,
                     restart_normalized: true,
                     unsquared: (mode == TrackingMode::Point).then_some(rect),
                     renewed: Instant::now(),
                 });
-                self.square_up();
                 Reply::ack(MavResult::MAV_RESULT_ACCEPTED)
             }
             Err(ClientError::Timeout { .. }) => Reply::refuse(
@@ -354,15 +349,14 @@ impl Bridge {
 
     /// A point's box is square in pixels, which takes the frame's aspect:
     /// started as a square in fractions, it is re-initialised to the square
-    /// in pixels once the daemon has the frame's size.
-    fn square_up(&mut self) {
+    /// in pixels on the first update, which gives the frame's size `w x h`.
+    fn square_up(&mut self, w: u32, h: u32) {
         let Some(f) = self.followed.as_mut() else {
             return;
         };
-        let (Some(fractions), Some((w, h))) = (f.unsquared, f.frame) else {
+        let Some(fractions) = f.unsquared.take() else {
             return;
         };
-        f.unsquared = None;
         let target = f.target;
         let px = fractions.from_fractions(w as usize, h as usize);
         let side = px.width;
@@ -375,22 +369,6 @@ impl Bridge {
         if let Err(e) = self.control.reinitialise(target, square) {
             warn!(error = %e, "squaring the point's box");
         }
-    }
-
-    /// The size of `target`'s frames, as the daemon lists it.
-    fn frame_size(&mut self, target: TargetId) -> Option<(u32, u32)> {
-        // The listing is updated just after the start's reply: look twice.
-        for _ in 0..2 {
-            let listed = self.control.list_targets().ok()?;
-            if let Some(t) = listed
-                .iter()
-                .find(|t| t.target == target && t.frame_width > 0)
-            {
-                return Some((t.frame_width, t.frame_height));
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        None
     }
 
     fn stop_target(&mut self) {
@@ -422,6 +400,9 @@ impl Bridge {
         if matches!(u.status(), TrackStatus::Tracking | TrackStatus::Uncertain) {
             f.restart_rect = u.rect;
             f.restart_normalized = false;
+        }
+        if u.frame_width > 0 && u.frame_height > 0 {
+            self.square_up(u.frame_width, u.frame_height);
         }
         Some(u)
     }
@@ -476,14 +457,6 @@ impl Bridge {
                 f.last = None;
             }
         }
-        if f.frame.is_none() && !f.broken {
-            let target = f.target;
-            let size = self.frame_size(target);
-            if let Some(f) = self.followed.as_mut() {
-                f.frame = size;
-            }
-            self.square_up();
-        }
     }
 
     fn maybe_send_status(&mut self, now: Instant) {
@@ -518,7 +491,7 @@ impl Bridge {
         let report = if f.broken {
             Report::Error
         } else {
-            Report::Following(f.last.as_ref(), f.frame)
+            Report::Following(f.last.as_ref())
         };
         let message = messages::tracking_status(report, f.mode);
         self.stats.status_messages += 1;

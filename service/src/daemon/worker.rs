@@ -643,6 +643,8 @@ impl Worker {
             status_code: status as u32,
             confidence,
             peak,
+            frame_width: frame.width() as u32,
+            frame_height: frame.height() as u32,
             reserved: 0,
             scale,
             telemetry,

@@ -131,6 +131,8 @@ class Update:
     status: Status
     confidence: float
     peak: float
+    frame_width: int
+    frame_height: int
     scale: float
     telemetry: Telemetry
 
