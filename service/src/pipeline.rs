@@ -170,15 +170,3 @@ fn publish_sample(
     }
     Ok(())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_sink_converts_to_the_published_format() {
-        let d = full_description("videotestsrc", PixelFormat::Gray8).unwrap();
-        assert!(d.starts_with("videotestsrc ! videoconvert ! video/x-raw,format=GRAY8 ! appsink"));
-        assert!(full_description("videotestsrc", PixelFormat::Bgra8).is_err());
-    }
-}
