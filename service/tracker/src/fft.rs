@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use rustfft::num_complex::Complex32;
-use rustfft::{Fft, FftPlanner};
+use rustfft::{Fft, FftDirection};
 
 /// Forward and inverse DFT of `n x n` row-major complex arrays.
 pub struct Fft2 {
@@ -24,9 +24,8 @@ impl std::fmt::Debug for Fft2 {
 
 impl Fft2 {
     pub fn new(n: usize) -> Fft2 {
-        let mut planner = FftPlanner::new();
-        let forward = planner.plan_fft_forward(n);
-        let inverse = planner.plan_fft_inverse(n);
+        let forward = ibri_fft::plan_f32(n, FftDirection::Forward);
+        let inverse = ibri_fft::plan_f32(n, FftDirection::Inverse);
         let len = forward
             .get_inplace_scratch_len()
             .max(inverse.get_inplace_scratch_len());

@@ -398,8 +398,11 @@ mod tests {
             g.iter().map(|&v| z(v)).collect(),
         );
         let d = x.len() / t;
-        let mut planner = rustfft::FftPlanner::<f64>::new();
-        let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+        let plan = |direction| ibri_fft::plan_f64(n, direction);
+        let (fwd, inv) = (
+            plan(rustfft::FftDirection::Forward),
+            plan(rustfft::FftDirection::Inverse),
+        );
         let dft2 = |a: &mut Vec<Complex64>, plan: &dyn rustfft::Fft<f64>| {
             for row in a.chunks_exact_mut(n) {
                 plan.process(row);

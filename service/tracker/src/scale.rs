@@ -15,7 +15,7 @@
 use std::sync::Arc;
 
 use rustfft::num_complex::Complex64;
-use rustfft::{Fft, FftPlanner};
+use rustfft::{Fft, FftDirection};
 
 use super::features::fhog::{cells, Fhog, HOG_CHANNELS};
 use super::frame::Frame;
@@ -299,9 +299,8 @@ impl ScaleFilter {
             })
             .collect();
         let interp = p.scale_interp_factor;
-        let mut planner = FftPlanner::new();
-        let forward = planner.plan_fft_forward(count);
-        let inverse = planner.plan_fft_inverse(count * interp);
+        let forward = ibri_fft::plan_f64(count, FftDirection::Forward);
+        let inverse = ibri_fft::plan_f64(count * interp, FftDirection::Inverse);
         let mut scratch = vec![
             Complex64::default();
             forward
@@ -619,7 +618,7 @@ mod tests {
                     .map(|j| ((l * 7 + j * 3) as f64 * 0.37).sin())
                     .collect()
             };
-            let fft = FftPlanner::new().plan_fft_forward(count);
+            let fft = ibri_fft::plan_f64(count, FftDirection::Forward);
             let mut pairs: Vec<Complex64> = (0..rows.div_ceil(2))
                 .flat_map(|p| {
                     let (a, b) = (row(2 * p), row(2 * p + 1));
