@@ -42,7 +42,9 @@ fn the_pytest_suites_pass() {
         );
     }
     // The extension builds in a target folder of its own: this `cargo
-    // test` holds the workspace's.
+    // test` holds the workspace's. The suites test behaviour, not speed:
+    // the release build without link-time optimisation and with parallel
+    // code generation takes a fraction of the time.
     run(
         "pip install ./client/python[test] pymavlink",
         Command::new(&python)
@@ -55,7 +57,10 @@ fn the_pytest_suites_pass() {
             ])
             .arg(format!("{}[test]", root.join("client/python").display()))
             .arg("pymavlink")
-            .env("CARGO_TARGET_DIR", target.join("python-build")),
+            .env("CARGO_TARGET_DIR", target.join("python-build"))
+            .env("CARGO_PROFILE_RELEASE_LTO", "false")
+            .env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "16")
+            .env("CARGO_PROFILE_RELEASE_DEBUG", "false"),
     );
     run(
         "pytest",
