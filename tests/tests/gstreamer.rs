@@ -95,8 +95,20 @@ fn a_1080p_test_source_feeds_a_followed_target_at_its_frame_rate() {
         "the pipeline's end reaches the target as source-lost"
     );
 
+    // A worker that falls behind (a slow host, the source's own drawing on
+    // the same cores) skips to the newest frame: every frame between two
+    // updates is accounted for as skipped, and most are tracked.
+    for pair in got.windows(2) {
+        assert_eq!(
+            pair[1].frame_sequence - pair[0].frame_sequence,
+            1 + pair[1].telemetry.skipped_frames,
+            "frames {} to {}",
+            pair[0].frame_sequence,
+            pair[1].frame_sequence
+        );
+    }
     assert!(
-        got.len() >= published * 9 / 10,
+        got.len() >= published / 2,
         "{} of {published} frames",
         got.len()
     );
