@@ -115,9 +115,15 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
             }
         },
     )?;
-    // Score every frame: a skipped frame keeps the last box shown.
+    // Score every frame: a skipped frame keeps the last box shown. Notices
+    // (a camera gone silent after its last frame) carry no frame.
+    let framed: Vec<_> = f
+        .updates
+        .iter()
+        .filter(|u| u.status().carries_frame())
+        .collect();
     let mut boxes: Vec<Option<Rect>> = vec![None; seq.frames.len()];
-    for u in &f.updates {
+    for u in &framed {
         if let Some(slot) = boxes.get_mut(u.frame_sequence.saturating_sub(1) as usize) {
             *slot = Some(u.rect);
         }
@@ -131,10 +137,10 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
         }
     }
     let score = Score::new(&seq.groundtruth, &boxes);
-    let skipped: u64 = f.updates.iter().map(|u| u.telemetry.skipped_frames).sum();
+    let skipped: u64 = framed.iter().map(|u| u.telemetry.skipped_frames).sum();
     println!(
         "\nsummary: {} updates for {} frames, {skipped} frames skipped; precision {:.3}, success AUC {:.3}",
-        f.updates.len(),
+        framed.len(),
         seq.frames.len(),
         score.precision,
         score.auc
