@@ -97,7 +97,7 @@ fn a_1080p_test_source_feeds_a_followed_target_at_its_frame_rate() {
 
     // A worker that falls behind (a slow host, the source's own drawing on
     // the same cores) skips to the newest frame: every frame between two
-    // updates is accounted for as skipped, and most are tracked.
+    // updates is accounted for as skipped, and at least half are tracked.
     for pair in got.windows(2) {
         assert_eq!(
             pair[1].frame_sequence - pair[0].frame_sequence,

@@ -42,9 +42,9 @@ fn the_pytest_suites_pass() {
         );
     }
     // The extension builds in a target folder of its own: this `cargo
-    // test` holds the workspace's. The suites test behaviour, not speed:
-    // the release build without link-time optimisation and with parallel
-    // code generation takes a fraction of the time.
+    // test` holds the workspace's. The suites test behaviour, not speed,
+    // so the release build leaves out link-time optimisation and generates
+    // code in parallel units.
     run(
         "pip install ./client/python[test] pymavlink",
         Command::new(&python)
