@@ -115,13 +115,8 @@ pub(crate) fn run(a: DemoArgs) -> anyhow::Result<()> {
             }
         },
     )?;
-    // Score every frame: a skipped frame keeps the last box shown. Notices
-    // (a camera gone silent after its last frame) carry no frame.
-    let framed: Vec<_> = f
-        .updates
-        .iter()
-        .filter(|u| u.status().carries_frame())
-        .collect();
+    // Score every frame: a skipped frame keeps the last box shown.
+    let framed: Vec<_> = f.framed().collect();
     let mut boxes: Vec<Option<Rect>> = vec![None; seq.frames.len()];
     for u in &framed {
         if let Some(slot) = boxes.get_mut(u.frame_sequence.saturating_sub(1) as usize) {

@@ -19,6 +19,14 @@ pub struct Followed {
     pub latency: Latency,
 }
 
+impl Followed {
+    /// The updates that carry a frame's box: all but the notices (a camera
+    /// gone silent, a target stopped), which the latency leaves out too.
+    pub fn framed(&self) -> impl Iterator<Item = &TrackUpdate> {
+        self.updates.iter().filter(|u| u.status().carries_frame())
+    }
+}
+
 /// Starts `rect` on `camera` and collects updates until `idle` passes
 /// without one (or `max_updates` arrived). `each` sees every update.
 pub fn follow(
