@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 use ibri_client::{Control, Updates};
 use ibri_dataset::Sequence;
 use ibri_proto::TrackStatus;
+use ibri_service::follow::follow;
 use ibri_tests::{camera, daemon, rss_kib, start_target, synth, Process, TestInstance};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
@@ -115,6 +116,49 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     // Re-initialising on the restarted camera works too.
     c.reinitialise(ta, Sequence::open(&sa).unwrap().initial_box())
         .unwrap();
+}
+
+/// A follower asked for N frames gets N frames' boxes even when a notice
+/// (the camera gone silent and back) arrives between them.
+#[test]
+fn a_follow_counts_frames_not_the_notices_between_them() {
+    let t = TestInstance::new("follownotice");
+    let _d = daemon(&t, &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "a", 600, 5);
+    let first = Sequence::open(&seq).unwrap().initial_box();
+    let cam = camera(&t, &seq, "cam", 30);
+    // `follow` starts its target at once: wait for the camera's stream.
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
+    let probe = start_target(&mut c, "cam", first, None, None);
+    c.stop(probe).unwrap();
+    let (mut framed, mut killed, mut restarted) = (0, false, None);
+    let f = follow(
+        &t.instance,
+        "cam",
+        first,
+        None,
+        Duration::from_secs(10),
+        30,
+        |u, _| {
+            framed += usize::from(u.status().carries_frame());
+            if framed == 10 && !killed {
+                cam.signal(Signal::KILL);
+                killed = true;
+            }
+            if u.status() == TrackStatus::SourceLost && restarted.is_none() {
+                restarted = Some(camera(&t, &seq, "cam", 30));
+            }
+        },
+    )
+    .unwrap();
+    assert!(
+        restarted.is_some(),
+        "no source-lost notice: {:?}",
+        f.updates
+    );
+    assert_eq!(f.framed().count(), 30);
+    assert_eq!(f.updates.len(), 31);
 }
 
 /// New frames on a camera's stream, read with a plain subscriber.

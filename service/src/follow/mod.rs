@@ -28,7 +28,9 @@ impl Followed {
 }
 
 /// Starts `rect` on `camera` and collects updates until `idle` passes
-/// without one (or `max_updates` arrived). `each` sees every update.
+/// without one or `max_updates` frames' updates arrived (notices do not
+/// count, so one cannot end the follow a frame early). `each` sees every
+/// update.
 pub fn follow(
     instance: &Instance,
     camera: &str,
@@ -51,8 +53,12 @@ pub fn follow(
         target,
         ..Followed::default()
     };
-    for u in updates.only(target).with_timeout(idle).take(max_updates) {
+    let mut framed = 0;
+    let mut stream = updates.only(target).with_timeout(idle);
+    while framed < max_updates {
+        let Some(u) = stream.next() else { break };
         let u = u?;
+        framed += usize::from(u.status().carries_frame());
         out.latency.record(&u);
         each(&u, &out.latency);
         out.updates.push(u);
