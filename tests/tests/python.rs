@@ -41,10 +41,10 @@ fn the_pytest_suites_pass() {
             Command::new("python3").arg("-m").arg("venv").arg(&venv),
         );
     }
-    // The extension builds in a target folder of its own: this `cargo
-    // test` holds the workspace's. The suites test behaviour, not speed,
-    // so the release build leaves out link-time optimisation and generates
-    // code in parallel units.
+    // The extension builds in a target folder of its own with the release
+    // profile, as pip builds it. The suites test behaviour, not speed, so
+    // that build optimises less (opt-level 1), leaves out link-time
+    // optimisation and generates code in parallel units.
     run(
         "pip install ./client/python[test] pymavlink",
         Command::new(&python)
@@ -60,7 +60,8 @@ fn the_pytest_suites_pass() {
             .env("CARGO_TARGET_DIR", target.join("python-build"))
             .env("CARGO_PROFILE_RELEASE_LTO", "false")
             .env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "16")
-            .env("CARGO_PROFILE_RELEASE_DEBUG", "false"),
+            .env("CARGO_PROFILE_RELEASE_DEBUG", "false")
+            .env("CARGO_PROFILE_RELEASE_OPT_LEVEL", "1"),
     );
     run(
         "pytest",
