@@ -20,7 +20,8 @@ pub(crate) struct FollowArgs {
     camera: String,
     #[arg(long)]
     preset: Option<String>,
-    /// Stop after this many updates (default: one per frame of the sequence).
+    /// Stop after this many frames' updates, notices not counted (default:
+    /// one per frame of the sequence).
     #[arg(long)]
     updates: Option<usize>,
 }
