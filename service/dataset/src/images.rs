@@ -73,29 +73,23 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Image, String> {
     // mozjpeg reports fatal libjpeg errors by unwinding; keep them errors.
     std::panic::catch_unwind(|| -> Result<Image, String> {
         let d = mozjpeg::Decompress::new_mem(bytes).map_err(|e| e.to_string())?;
-        let gray = d.color_space() == mozjpeg::ColorSpace::JCS_GRAYSCALE;
         let (width, height) = (d.width(), d.height());
-        if gray {
-            let mut s = d.grayscale().map_err(|e| e.to_string())?;
-            let data: Vec<u8> = s.read_scanlines().map_err(|e| e.to_string())?;
-            s.finish().map_err(|e| e.to_string())?;
-            Ok(Image {
-                data,
-                width,
-                height,
-                format: PixelFormat::Gray8,
-            })
+        let (s, format) = if d.color_space() == mozjpeg::ColorSpace::JCS_GRAYSCALE {
+            (d.grayscale(), PixelFormat::Gray8)
         } else {
-            let mut s = d.rgb().map_err(|e| e.to_string())?;
-            let px: Vec<[u8; 3]> = s.read_scanlines().map_err(|e| e.to_string())?;
-            s.finish().map_err(|e| e.to_string())?;
-            Ok(Image {
-                data: px.concat(),
-                width,
-                height,
-                format: PixelFormat::Rgb8,
-            })
-        }
+            (d.rgb(), PixelFormat::Rgb8)
+        };
+        let mut s = s.map_err(|e| e.to_string())?;
+        // Bytes straight into the image: pixels as `[u8; 3]` would need a
+        // copy to flatten them.
+        let data: Vec<u8> = s.read_scanlines().map_err(|e| e.to_string())?;
+        s.finish().map_err(|e| e.to_string())?;
+        Ok(Image {
+            data,
+            width,
+            height,
+            format,
+        })
     })
     .unwrap_or_else(|_| Err("corrupt JPEG data".into()))
 }
@@ -120,4 +114,60 @@ pub fn write_png(path: &Path, img: &Image) -> Result<(), ImageError> {
         image::ImageFormat::Png,
     )
     .map_err(|e| err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smooth gradient encoded at the highest quality, so that decoding
+    /// must give back nearly the pixels it was made from.
+    fn encoded(color: mozjpeg::ColorSpace, channels: usize) -> (Vec<u8>, Vec<u8>) {
+        let (w, h) = (37, 21);
+        let pixels: Vec<u8> = (0..w * h * channels)
+            .map(|i| {
+                let (x, y, c) = (i / channels % w, i / channels / w, i % channels);
+                (40 + 2 * x + 3 * y + 20 * c) as u8
+            })
+            .collect();
+        let mut c = mozjpeg::Compress::new(color);
+        c.set_size(w, h);
+        c.set_quality(100.0);
+        let mut started = c.start_compress(Vec::new()).unwrap();
+        started.write_scanlines(&pixels).unwrap();
+        (pixels, started.finish().unwrap())
+    }
+
+    fn assert_round_trip(color: mozjpeg::ColorSpace, channels: usize, format: PixelFormat) {
+        let (pixels, jpeg) = encoded(color, channels);
+        let img = decode_jpeg(&jpeg).unwrap();
+        assert_eq!((img.width, img.height, img.format), (37, 21, format));
+        assert_eq!(img.data.len(), pixels.len());
+        let worst = pixels
+            .iter()
+            .zip(&img.data)
+            .map(|(&a, &b)| a.abs_diff(b))
+            .max()
+            .unwrap();
+        assert!(worst <= 4, "a pixel is off by {worst} grey levels");
+    }
+
+    #[test]
+    fn colour_jpeg_decodes_to_packed_rgb() {
+        assert_round_trip(mozjpeg::ColorSpace::JCS_RGB, 3, PixelFormat::Rgb8);
+    }
+
+    #[test]
+    fn grey_jpeg_decodes_to_gray8() {
+        assert_round_trip(mozjpeg::ColorSpace::JCS_GRAYSCALE, 1, PixelFormat::Gray8);
+    }
+
+    #[test]
+    fn a_jpeg_cut_before_its_image_is_an_error_not_a_panic() {
+        // libjpeg fails on a stream cut in its headers; one cut inside the
+        // scan data decodes, the missing rows grey, as its warning says.
+        let (_, jpeg) = encoded(mozjpeg::ColorSpace::JCS_RGB, 3);
+        assert!(decode_jpeg(&jpeg[..40]).is_err());
+        assert!(decode_jpeg(b"not a jpeg").is_err());
+    }
 }
