@@ -413,3 +413,42 @@ fn eval_leaves_out_sequences_a_results_folder_lacks() {
     assert!(!o.status.success());
     assert!(text(&o).contains("no sequence"), "{}", text(&o));
 }
+
+#[test]
+fn a_sequence_that_fails_costs_only_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("scenes");
+    synth_scenes(&root, ["4", "5", "6"], "8");
+    let mut frames: Vec<_> = std::fs::read_dir(root.join("b/img"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    frames.sort();
+    std::fs::write(&frames[4], b"not an image").unwrap();
+    let out = dir.path().join("results");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("b.txt"), "1,1,1,1\n").unwrap();
+
+    let o = ibri(
+        &[
+            "track",
+            root.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(!o.status.success(), "{}", text(&o));
+    let frame = frames[4].display().to_string();
+    assert!(text(&o).contains(&frame), "{}", text(&o));
+    assert!(
+        text(&o).contains("1 of 3 sequences failed, without result files: b"),
+        "{}",
+        text(&o)
+    );
+    for name in ["a", "c"] {
+        let results = std::fs::read_to_string(out.join(format!("{name}.txt"))).unwrap();
+        assert_eq!(results.lines().count(), 8, "{name}");
+    }
+    assert!(!out.join("b.txt").exists(), "the stale result file is left");
+}

@@ -41,7 +41,9 @@ pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
 }
 
 /// Tracks every sequence, writes `<out>/<seq>.txt` and prints a table;
-/// returns the sequence-averaged score.
+/// returns the sequence-averaged score. A sequence that fails (a frame that
+/// does not decode, say) is reported and the others go on; the call then
+/// fails, naming it.
 pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyhow::Result<Score> {
     let params = t.params()?;
     let table = t.colornames()?;
@@ -56,6 +58,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         "sequence", "frames", "fps", "precision", "AUC", "OTB prec/AUC", "absent", "vis lost"
     );
     let mut scores = Vec::new();
+    let mut failed = Vec::new();
     let mut total_frames = 0usize;
     let mut total_time = 0.0f64;
     for seq in seqs {
@@ -69,8 +72,25 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         bar.set_message(seq.name.clone());
         let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
         bar.finish_and_clear();
-        let run = result?;
         let path = out.join(format!("{}.txt", seq.name));
+        let run = match result {
+            Ok(run) => run,
+            Err(e) => {
+                // One bad sequence costs only itself; a stale result file
+                // of an earlier run must not pass for this run's.
+                println!("{:<14} failed: {e}", seq.name);
+                for stale in [path.clone(), out.join(format!("{}.status.txt", seq.name))] {
+                    match std::fs::remove_file(&stale) {
+                        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                            return Err(e).with_context(|| format!("removing {}", stale.display()));
+                        }
+                        _ => {}
+                    }
+                }
+                failed.push(seq.name.as_str());
+                continue;
+            }
+        };
         std::fs::write(&path, ibri_dataset::format_results(&run.boxes))
             .with_context(|| format!("writing {}", path.display()))?;
         let statuses: String = run
@@ -101,7 +121,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         scores.push(score);
     }
     let overall = Score::combine(&scores, false);
-    if seqs.len() > 1 {
+    if scores.len() > 1 {
         let weighted = Score::combine(&scores, true);
         let fps = if total_time > 0.0 {
             total_frames as f64 / total_time
@@ -117,6 +137,14 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             overall.auc,
             weighted.precision,
             weighted.auc
+        );
+    }
+    if !failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} sequences failed, without result files: {}",
+            failed.len(),
+            seqs.len(),
+            failed.join(", ")
         );
     }
     Ok(overall)
