@@ -25,9 +25,9 @@ pub enum ClientError {
     },
     /// The daemon refused the request.
     #[error("daemon refused: {0}")]
-    Rejected(#[from] ControlError),
+    Rejected(ControlError),
     #[error("reply undecodable: {0}")]
-    Codec(#[from] CodecError),
+    Codec(CodecError),
     #[error("unexpected reply to {request}: {reply}")]
     Unexpected {
         request: &'static str,
@@ -35,4 +35,18 @@ pub enum ClientError {
     },
     #[error("frame: {0}")]
     Frame(String),
+}
+
+// By hand, not `#[from]`, which would also make the cause the error's
+// `source`: it is in the message already, and a chain would print it twice.
+impl From<ControlError> for ClientError {
+    fn from(e: ControlError) -> Self {
+        ClientError::Rejected(e)
+    }
+}
+
+impl From<CodecError> for ClientError {
+    fn from(e: CodecError) -> Self {
+        ClientError::Codec(e)
+    }
 }

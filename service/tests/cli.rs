@@ -247,11 +247,17 @@ fn bad_presets_and_overrides_are_explained() {
     assert!(!o.status.success() && text(&o).contains("unknown preset 'nope'"));
     let o = ibri(&["track", s, "--set", "admm_lambdaa=1"], &[]);
     assert!(!o.status.success() && text(&o).contains("unknown parameter"));
-    let o = ibri(
-        &["track", dir.path().join("missing").to_str().unwrap()],
-        &[],
-    );
-    assert!(!o.status.success() && text(&o).contains("missing"));
+    // Each cause once: a message that holds its cause does not chain it too.
+    let missing = dir.path().join("missing");
+    for args in [
+        vec!["track", missing.to_str().unwrap()],
+        vec!["track", s, "--preset", "missing.toml"],
+    ] {
+        let o = ibri(&args, &[]);
+        let t = text(&o);
+        assert!(!o.status.success() && t.contains("missing"), "{t}");
+        assert_eq!(t.matches("No such file").count(), 1, "{t}");
+    }
 }
 
 #[test]

@@ -13,10 +13,12 @@ use ibri_proto::Rect;
 
 #[derive(Debug, Error)]
 pub enum DatasetError {
-    #[error("{path}: {source}")]
+    // The cause is in the message, not a `source`, so that a chain of
+    // causes prints it once.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{0}: neither a sequence (img/ and groundtruth.txt) nor a folder of sequences")]
     NotASequence(PathBuf),
@@ -49,9 +51,9 @@ pub struct Sequence {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
-    move |source| DatasetError::Io {
+    move |error| DatasetError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 

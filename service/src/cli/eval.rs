@@ -57,8 +57,8 @@ pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
             .map(|seq| {
                 let file = PathBuf::from(dir).join(format!("{}.txt", seq.name));
                 match ibri_dataset::read_results(&file) {
-                    Err(DatasetError::Io { source, .. })
-                        if source.kind() == std::io::ErrorKind::NotFound =>
+                    Err(DatasetError::Io { error, .. })
+                        if error.kind() == std::io::ErrorKind::NotFound =>
                     {
                         Ok(None)
                     }

@@ -17,10 +17,11 @@ use ibri_tracker::{
 pub enum RunError {
     #[error(transparent)]
     Image(#[from] ImageError),
-    #[error("{sequence}: {source}")]
+    // The cause in the message, not a `source`: a chain prints it once.
+    #[error("{sequence}: {error}")]
     Tracker {
         sequence: String,
-        source: TrackerError,
+        error: TrackerError,
     },
     #[error("{sequence} frame {frame}: {message}")]
     Frame {
@@ -114,9 +115,9 @@ fn run_frames<I: Borrow<Image>>(
     let first = frames.next().ok_or_else(no_frames)??;
     let first = view(first.borrow()).map_err(|e| frame_err(1, e.to_string()))?;
     let mut tracker = Tracker::with_colornames(params, colornames, &first, seq.initial_box())
-        .map_err(|source| RunError::Tracker {
+        .map_err(|error| RunError::Tracker {
             sequence: seq.name.clone(),
-            source,
+            error,
         })?;
     let mut boxes = vec![seq.initial_box()];
     let mut statuses = vec![TrackStatus::Tracking];

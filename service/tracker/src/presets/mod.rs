@@ -164,15 +164,14 @@ fn unknown(name: &str) -> PresetError {
 pub enum PresetError {
     #[error("unknown preset '{name}' (built-in: {known}; or a path to a .toml file)")]
     Unknown { name: String, known: String },
-    #[error("cannot read preset file {path}: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("preset {name}: {source}")]
+    // Causes are in the messages, not `source`s, so that a chain of
+    // causes prints each once.
+    #[error("cannot read preset file {path}: {error}")]
+    Read { path: String, error: std::io::Error },
+    #[error("preset {name}: {error}")]
     Toml {
         name: String,
-        source: toml::de::Error,
+        error: toml::de::Error,
     },
     #[error("preset {0}: 'base' must be a preset name")]
     BadBase(String),
@@ -229,16 +228,16 @@ fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
     let text = match Preset::from_str(name) {
         Ok(preset) => preset.toml().to_string(),
         Err(_) if name.ends_with(".toml") => {
-            std::fs::read_to_string(Path::new(name)).map_err(|source| PresetError::Read {
+            std::fs::read_to_string(Path::new(name)).map_err(|error| PresetError::Read {
                 path: name.into(),
-                source,
+                error,
             })?
         }
         Err(e) => return Err(e),
     };
-    let mut table: Table = text.parse().map_err(|source| PresetError::Toml {
+    let mut table: Table = text.parse().map_err(|error| PresetError::Toml {
         name: name.into(),
-        source,
+        error,
     })?;
     match table.remove("base") {
         None => Ok(table),
