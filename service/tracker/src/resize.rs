@@ -309,8 +309,13 @@ impl Resizer {
                     src: s,
                     dst: dx,
                     weight: o,
+                    last: false,
                 })
             });
+            // Every destination column overlaps some source column.
+            if let Some(t) = taps.last_mut() {
+                t.last = true;
+            }
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
@@ -338,8 +343,13 @@ impl Resizer {
                     terms.for_each(|(v, &p)| *v += oy * S::from(p));
                 }
             }
-            acc.fill(S::default());
-            with_literal_channels!(ch, sum_row(&self.area_x, &vsum, &mut acc, ch));
+            if ch == 3 {
+                sum_row::<S, 3>(&self.area_x, &vsum, &mut acc, ch, 0);
+            } else {
+                for c in 0..ch {
+                    sum_row::<S, 1>(&self.area_x, &vsum, &mut acc, ch, c);
+                }
+            }
             S::average(&acc, denom, &mut out[dy * width..][..width]);
             self.area_y = rows;
         }
@@ -439,23 +449,38 @@ macro_rules! area_sum {
 area_sum!(u32, i32, sums32);
 area_sum!(u64, i64, sums64);
 
-/// One (source column, destination column, overlap) term of an area shrink.
+/// One (source column, destination column, overlap) term of an area shrink;
+/// a destination column's terms are consecutive, `last` marking the end.
 #[derive(Debug, Clone, Copy)]
 struct AreaTap {
     src: usize,
     dst: usize,
     weight: u32,
+    last: bool,
 }
 
-/// `sums[dst] += weight * row[src]` over the taps, per channel.
+/// `sums[dst] = sum of weight * row[src]` over the taps, for channels
+/// `c0..c0 + C` of `ch`. Each destination is summed in registers and
+/// stored once: adding every term into memory chained each store to the
+/// next term's load (half the sampler's time on large targets).
 #[inline(always)]
-fn sum_row<S: AreaSum>(taps: &[AreaTap], row: &[S], sums: &mut [S], ch: usize) {
+fn sum_row<S: AreaSum, const C: usize>(
+    taps: &[AreaTap],
+    row: &[S],
+    sums: &mut [S],
+    ch: usize,
+    c0: usize,
+) {
+    let mut v = [S::default(); C];
     for t in taps {
-        let p = &row[t.src * ch..][..ch];
-        let s = &mut sums[t.dst * ch..][..ch];
+        let p = &row[t.src * ch + c0..][..C];
         let weight = S::weight(t.weight);
-        for (s, &p) in s.iter_mut().zip(p) {
-            *s += weight * p;
+        for (v, &p) in v.iter_mut().zip(p) {
+            *v += weight * p;
+        }
+        if t.last {
+            sums[t.dst * ch + c0..][..C].copy_from_slice(&v);
+            v = [S::default(); C];
         }
     }
 }
@@ -555,6 +580,46 @@ mod tests {
             100, 0, 0, 0, 0, 0,
         ];
         assert_eq!(resize(&src, 3, 3, 5, 5), want);
+    }
+
+    #[test]
+    fn area_shrink_is_the_exact_overlap_mean_for_any_channel_count() {
+        let (rows, cols, out_rows, out_cols) = (23, 29, 10, 13);
+        // Overlap of destination pixel `d` and source pixel `s` in units
+        // where a source pixel is `l_out` long and a destination one `l`.
+        let overlap = |d: usize, s: usize, l: usize, l_out: usize| {
+            let lo = (d * l).max(s * l_out);
+            let hi = ((d + 1) * l).min((s + 1) * l_out);
+            hi.saturating_sub(lo) as u64
+        };
+        for ch in 1..=4 {
+            let data = crate::simd::noise_bytes(rows * cols * ch, ch as u32);
+            let img = Image {
+                data: &data,
+                rows,
+                cols,
+                channels: ch,
+            };
+            let mut got = vec![0; out_rows * out_cols * ch];
+            let mut r = Resizer::default();
+            r.src_row.resize(cols * ch, 0);
+            r.area_exact::<u32>(&img, out_rows, out_cols, &mut got);
+            let denom = (rows * cols) as u64;
+            for (i, &g) in got.iter().enumerate() {
+                let (dy, dx, c) = (i / ch / out_cols, i / ch % out_cols, i % ch);
+                let mut sum = 0u64;
+                for y in 0..rows {
+                    for x in 0..cols {
+                        let weight =
+                            overlap(dy, y, rows, out_rows) * overlap(dx, x, cols, out_cols);
+                        sum += weight * data[(y * cols + x) * ch + c] as u64;
+                    }
+                }
+                let (q, r) = (sum / denom, sum % denom);
+                let want = q + (2 * r > denom || (2 * r == denom && q % 2 == 1)) as u64;
+                assert_eq!(g as u64, want, "{ch} channels, pixel {i}");
+            }
+        }
     }
 
     #[test]
