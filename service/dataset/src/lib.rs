@@ -81,6 +81,8 @@ pub fn discover(path: &Path) -> Result<Vec<Sequence>, DatasetError> {
 
 impl Sequence {
     pub fn open(dir: &Path) -> Result<Sequence, DatasetError> {
+        // A missing folder is named itself, not by its img/.
+        std::fs::metadata(dir).map_err(io_err(dir))?;
         let img = dir.join("img");
         let mut frames: Vec<PathBuf> = std::fs::read_dir(&img)
             .map_err(io_err(&img))?
@@ -236,6 +238,14 @@ pub fn dev_data(part: &str) -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_missing_sequence_folder_is_named_itself() {
+        let dir = std::env::temp_dir().join("ibri-dataset-no-such-sequence");
+        let e = Sequence::open(&dir).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{}: ", dir.display())), "{e}");
+        assert!(!e.contains("img"), "{e}");
+    }
 
     #[test]
     fn the_default_data_root_lies_beside_the_workspace() {
