@@ -79,6 +79,19 @@ fn sleep_until(t: Instant) {
     }
 }
 
+/// Decodes frame `k` (0-based) of `seq`; one whose JPEG data ends early is
+/// published as decoded, with a warning.
+fn decode_frame(seq: &Sequence, k: usize) -> anyhow::Result<images::Image> {
+    let img = images::decode(&seq.frames[k])?;
+    if img.truncated {
+        eprintln!(
+            "warning: {}: the JPEG data ends early; its missing rows were decoded grey",
+            seq.frames[k].display()
+        );
+    }
+    Ok(img)
+}
+
 /// Publishes every frame of `seq` as camera `name`; returns the number of
 /// frames published.
 pub fn replay(
@@ -87,7 +100,7 @@ pub fn replay(
     seq: &Sequence,
     opts: &ReplayOptions,
 ) -> anyhow::Result<u64> {
-    let first = images::decode(&seq.frames[0])?;
+    let first = decode_frame(seq, 0)?;
     let connection = Connection::open(instance)?;
     let mut camera = connection.camera(name, first.data.len())?;
     let lockstep = opts.lockstep && opts.wait_targets > 0;
@@ -126,10 +139,8 @@ pub fn replay(
         Duration::ZERO
     };
     let looped = match opts.duration {
-        Some(_) => seq
-            .frames
-            .iter()
-            .map(|p| images::decode(p))
+        Some(_) => (0..seq.frames.len())
+            .map(|k| decode_frame(seq, k))
             .collect::<Result<Vec<_>, _>>()?,
         None => Vec::new(),
     };
@@ -150,7 +161,7 @@ pub fn replay(
             Some(d) if start.elapsed() >= d => break,
             Some(_) => std::borrow::Cow::Borrowed(&looped[looped_frame(k, looped.len())]),
             None if k == 0 => std::borrow::Cow::Borrowed(&first),
-            None => std::borrow::Cow::Owned(images::decode(&seq.frames[k])?),
+            None => std::borrow::Cow::Owned(decode_frame(seq, k)?),
         };
         let stride = (img.width * img.format.bytes_per_pixel()) as u32;
         let loan = camera

@@ -201,6 +201,7 @@ pub fn render(cfg: &SynthConfig) -> Scene {
             width: cfg.width,
             height: cfg.height,
             format: PixelFormat::Gray8,
+            truncated: false,
         };
         for y in 0..cfg.height {
             let row = &ground.texels[(y + cam.1) * ground.width + cam.0..][..cfg.width];

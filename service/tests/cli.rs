@@ -37,6 +37,23 @@ fn eval(root: &Path, results: &[(&str, &Path)], extra: &[&str], json: &Path) -> 
     ibri(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[])
 }
 
+/// `ibri track` of the sequences under `root`, results into `out`.
+fn track(root: &Path, out: &Path) -> Output {
+    let args = [
+        "track",
+        root.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    ibri(&args, &[])
+}
+
+/// Asserts that `o`'s output says `what`.
+fn assert_says(o: &Output, what: &str) {
+    let t = text(o);
+    assert!(t.contains(what), "{what:?} missing from: {t}");
+}
+
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -435,26 +452,62 @@ fn a_sequence_that_fails_costs_only_itself() {
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("b.txt"), "1,1,1,1\n").unwrap();
 
-    let o = ibri(
-        &[
-            "track",
-            root.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[],
-    );
+    let o = track(&root, &out);
     assert!(!o.status.success(), "{}", text(&o));
-    let frame = frames[4].display().to_string();
-    assert!(text(&o).contains(&frame), "{}", text(&o));
-    assert!(
-        text(&o).contains("1 of 3 sequences failed, without result files: b"),
-        "{}",
-        text(&o)
-    );
+    assert_says(&o, &frames[4].display().to_string());
+    assert_says(&o, "1 of 3 sequences failed, without result files: b");
     for name in ["a", "c"] {
         let results = std::fs::read_to_string(out.join(format!("{name}.txt"))).unwrap();
         assert_eq!(results.lines().count(), 8, "{name}");
     }
     assert!(!out.join("b.txt").exists(), "the stale result file is left");
+}
+
+#[test]
+fn a_jpeg_frame_cut_short_is_tracked_with_a_warning() {
+    let Some(root) = ibri_dataset::dev_data("sequences") else {
+        return;
+    };
+    let source = ibri_dataset::Sequence::open(&root.join("S0601")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("cut");
+    std::fs::create_dir_all(seq.join("img")).unwrap();
+    for (k, frame) in source.frames[..6].iter().enumerate() {
+        let mut bytes = std::fs::read(frame).unwrap();
+        if k == 3 {
+            bytes.truncate(bytes.len() / 2);
+        }
+        std::fs::write(seq.join("img").join(frame.file_name().unwrap()), bytes).unwrap();
+    }
+    let truth = std::fs::read_to_string(source.dir.join("groundtruth.txt")).unwrap();
+    let truth: String = truth.lines().take(6).map(|l| format!("{l}\n")).collect();
+    std::fs::write(seq.join("groundtruth.txt"), truth).unwrap();
+
+    let out = dir.path().join("results");
+    let o = track(&seq, &out);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_says(&o, "warning: cut: the JPEG data of frame(s) 4 ends early");
+    let results = std::fs::read_to_string(out.join("cut.txt")).unwrap();
+    assert_eq!(results.lines().count(), 6);
+
+    // A camera replaying it publishes that frame too, with the same warning.
+    let instance = format!("clicut{}", std::process::id());
+    let o = ibri(
+        &[
+            "camera",
+            seq.to_str().unwrap(),
+            "--instance",
+            &instance,
+            "--fps",
+            "0",
+            "--no-wait",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_says(&o, "published 6 frames");
+    assert_says(
+        &o,
+        "the JPEG data ends early; its missing rows were decoded grey",
+    );
 }

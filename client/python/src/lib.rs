@@ -82,7 +82,8 @@ impl Connection {
 
 /// Reads a JPEG or PNG file into an H x W x C uint8 array (RGB, or one
 /// channel for grey images) with the decoder `ibri camera` and `ibri track`
-/// use, so that frames published from Python are the frames they see.
+/// use, so that frames published from Python are the frames they see. A
+/// JPEG cut short is returned as decoded, with a `UserWarning`.
 #[pyfunction]
 fn read_image<'py>(
     py: Python<'py>,
@@ -90,6 +91,16 @@ fn read_image<'py>(
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let img =
         ibri_dataset::images::decode(&path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    if img.truncated {
+        let message = format!(
+            "{}: the JPEG data ends early; its missing rows were decoded grey",
+            path.display()
+        );
+        let message =
+            std::ffi::CString::new(message).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, &category, &message, 1)?;
+    }
     let channels = img.format.bytes_per_pixel();
     let array = numpy::ndarray::Array3::from_shape_vec((img.height, img.width, channels), img.data)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,18 @@ def collect(updates, target, frames, timeout=60):
 
 def groundtruth_first(seq):
     return read_boxes(seq / "groundtruth.txt")[0]
+
+
+def test_read_image_warns_of_a_jpeg_cut_short(tmp_path):
+    frame = sorted((sequence("S0601") / "img").iterdir())[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        whole = ibri.read_image(frame)
+    cut = tmp_path / "cut.jpg"
+    cut.write_bytes(frame.read_bytes()[: frame.stat().st_size // 2])
+    with pytest.warns(UserWarning, match="JPEG data ends early"):
+        image = ibri.read_image(cut)
+    assert image.shape == whole.shape
 
 
 def test_boxes_equal_ibri_track_frame_for_frame(instance):

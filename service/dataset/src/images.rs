@@ -22,6 +22,9 @@ pub struct Image {
     pub width: usize,
     pub height: usize,
     pub format: PixelFormat,
+    /// The JPEG data ended before its end-of-image marker, as in a file cut
+    /// short: the decoder fills the rows it lacks with grey.
+    pub truncated: bool,
 }
 
 fn extension(path: &Path) -> String {
@@ -55,6 +58,7 @@ pub fn decode(path: &Path) -> Result<Image, ImageError> {
                     width,
                     height,
                     format: PixelFormat::Rgb8,
+                    truncated: false,
                 }
             } else {
                 Image {
@@ -62,6 +66,7 @@ pub fn decode(path: &Path) -> Result<Image, ImageError> {
                     width,
                     height,
                     format: PixelFormat::Gray8,
+                    truncated: false,
                 }
             })
         }
@@ -89,9 +94,25 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Image, String> {
             width,
             height,
             format,
+            truncated: !ends_its_image(bytes),
         })
     })
     .unwrap_or_else(|_| Err("corrupt JPEG data".into()))
+}
+
+/// Whether JPEG `bytes` hold an end-of-image marker after their last scan.
+/// libjpeg decodes a stream cut inside its scans with a warning that the
+/// `mozjpeg` crate silences. Entropy-coded data never holds a marker (an
+/// 0xFF byte there is followed by 0x00 or a restart marker), so the last
+/// end-of-image marker, found from the end, closes the image unless a
+/// start-of-scan follows it (the end of an embedded thumbnail, say).
+fn ends_its_image(bytes: &[u8]) -> bool {
+    const EOI: [u8; 2] = [0xFF, 0xD9];
+    const SOS: [u8; 2] = [0xFF, 0xDA];
+    match bytes.windows(2).rposition(|w| w == EOI) {
+        Some(end) => !bytes[end..].windows(2).any(|w| w == SOS),
+        None => false,
+    }
 }
 
 /// Writes a Gray8 or RGB8 image as PNG.
@@ -160,6 +181,18 @@ mod tests {
     #[test]
     fn grey_jpeg_decodes_to_gray8() {
         assert_round_trip(mozjpeg::ColorSpace::JCS_GRAYSCALE, 1, PixelFormat::Gray8);
+    }
+
+    #[test]
+    fn a_jpeg_cut_in_its_scan_decodes_and_says_so() {
+        let (pixels, jpeg) = encoded(mozjpeg::ColorSpace::JCS_RGB, 3);
+        assert!(!decode_jpeg(&jpeg).unwrap().truncated);
+        let cut = decode_jpeg(&jpeg[..jpeg.len() * 3 / 4]).unwrap();
+        assert!(cut.truncated);
+        assert_eq!(cut.data.len(), pixels.len());
+        // Bytes after the end-of-image marker are not a cut.
+        let padded = [&jpeg[..], &[0; 16]].concat();
+        assert!(!decode_jpeg(&padded).unwrap().truncated);
     }
 
     #[test]

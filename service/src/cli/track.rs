@@ -100,6 +100,14 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             .collect();
         let path = out.join(format!("{}.status.txt", seq.name));
         std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
+        if !run.truncated.is_empty() {
+            let frames: Vec<String> = run.truncated.iter().map(|k| k.to_string()).collect();
+            eprintln!(
+                "warning: {}: the JPEG data of frame(s) {} ends early; their missing rows were decoded grey",
+                seq.name,
+                frames.join(", ")
+            );
+        }
         let score = run.score(&seq.groundtruth);
         let otb = Score::otb(&seq.groundtruth, &run.boxes);
         let flags = run.loss_flags(&seq.groundtruth);

@@ -42,6 +42,9 @@ pub struct Run {
     pub update_time: Duration,
     /// Per-stage totals over all updates.
     pub stages: StageTimes,
+    /// Frames (1-based) whose JPEG data ended early, tracked on what the
+    /// decoder made of them.
+    pub truncated: Vec<usize>,
 }
 
 impl Run {
@@ -113,6 +116,10 @@ fn run_frames<I: Borrow<Image>>(
     };
     let no_frames = || frame_err(1, "the sequence has no frames".into());
     let first = frames.next().ok_or_else(no_frames)??;
+    let mut truncated = Vec::new();
+    if first.borrow().truncated {
+        truncated.push(1);
+    }
     let first = view(first.borrow()).map_err(|e| frame_err(1, e.to_string()))?;
     let mut tracker = Tracker::with_colornames(params, colornames, &first, seq.initial_box())
         .map_err(|error| RunError::Tracker {
@@ -126,6 +133,9 @@ fn run_frames<I: Borrow<Image>>(
     progress(1);
     for (k, img) in frames.enumerate() {
         let img = img?;
+        if img.borrow().truncated {
+            truncated.push(k + 2);
+        }
         let frame = view(img.borrow()).map_err(|e| frame_err(k + 2, e.to_string()))?;
         let clock = Instant::now();
         let e = tracker.update(&frame);
@@ -140,5 +150,6 @@ fn run_frames<I: Borrow<Image>>(
         statuses,
         update_time,
         stages,
+        truncated,
     })
 }

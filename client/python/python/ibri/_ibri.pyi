@@ -16,7 +16,8 @@ def monotonic_ns() -> int:
 
 def read_image(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint8]:
     """A JPEG or PNG file as H x W x C uint8 (RGB, or one channel for grey),
-    decoded as `ibri camera` and `ibri track` decode it."""
+    decoded as `ibri camera` and `ibri track` decode it; a JPEG cut short
+    comes with a UserWarning."""
 
 class Connection:
     """A process's connection to one daemon instance."""
