@@ -139,9 +139,10 @@ pub fn replay(
         Duration::ZERO
     };
     let looped = match opts.duration {
-        Some(_) => (0..seq.frames.len())
-            .map(|k| decode_frame(seq, k))
-            .collect::<Result<Vec<_>, _>>()?,
+        // The first frame is decoded already (and warned of once).
+        Some(_) => std::iter::once(Ok(first.clone()))
+            .chain((1..seq.frames.len()).map(|k| decode_frame(seq, k)))
+            .collect::<anyhow::Result<Vec<_>>>()?,
         None => Vec::new(),
     };
     let start = Instant::now();
