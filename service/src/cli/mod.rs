@@ -37,6 +37,11 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Track image sequences and score them against their ground truth.
+    ///
+    /// A sequence that fails (a frame that does not decode) is named and left
+    /// without result files while the others are tracked; the command then
+    /// exits non-zero. A JPEG frame cut short is tracked as decoded, with a
+    /// warning.
     Track(track::TrackArgs),
     /// Time the tracker on one core: per-stage milliseconds and frames per
     /// second per sequence, and their median.
