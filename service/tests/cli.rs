@@ -300,6 +300,8 @@ fn bench_prints_per_stage_figures_as_json() {
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(v["rounds"], 2);
+    let host = v["host"].as_str().unwrap();
+    assert!(host.ends_with(" CPU") || host.ends_with(" CPUs"), "{host}");
     let seqs = v["sequences"].as_object().unwrap();
     assert_eq!(seqs.len(), 3);
     let mut fps: Vec<f64> = seqs

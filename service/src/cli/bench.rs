@@ -17,7 +17,7 @@ pub(crate) struct BenchArgs {
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Print one JSON object (`sequences`: name -> fps and per-stage
-    /// milliseconds, `median_fps`, `rounds`) instead of the table.
+    /// milliseconds, `median_fps`, `rounds`, `host`) instead of the table.
     #[arg(long)]
     json: bool,
     /// The core to run on [default: the last one this process may use].
@@ -41,8 +41,11 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let params = a.tracker.params()?;
     let table = a.tracker.colornames()?;
+    // Before pinning, which leaves this process one CPU.
+    let host = bench::host();
     let core = bench::pin_to_core(a.core).context("pinning to one core")?;
     if !a.json {
+        println!("host: {host}");
         let runs = match a.rounds {
             1 => String::new(),
             n => format!(", fastest of {n} runs"),
@@ -78,6 +81,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let fps: Vec<f64> = sequences.values().map(|s| s.fps).collect();
     let report = BenchReport {
         preset: a.tracker.preset.clone(),
+        host,
         core,
         rounds: a.rounds.into(),
         median_fps: bench::median(&fps),

@@ -46,12 +46,37 @@ pub struct SequenceSpeed {
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     pub preset: String,
+    /// The machine, as [`host`] describes it.
+    pub host: String,
     /// The core the run was pinned to.
     pub core: usize,
     /// Runs per sequence; each sequence's figures are its fastest run's.
     pub rounds: usize,
     pub sequences: BTreeMap<String, SequenceSpeed>,
     pub median_fps: f64,
+}
+
+/// The processor's model name, family and model, and the CPUs this process
+/// may use ("AMD EPYC (family 26, model 2), 2 CPUs"): figures name their host.
+pub fn host() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |key: &str| {
+        info.lines()
+            .filter_map(|l| l.split_once(':'))
+            .find(|(k, _)| k.trim() == key)
+            .map(|(_, v)| v.trim().to_owned())
+    };
+    let cpu = match (field("model name"), field("cpu family"), field("model")) {
+        (Some(name), Some(family), Some(model)) => {
+            format!("{name} (family {family}, model {model})")
+        }
+        (Some(name), ..) => name,
+        _ => "unknown processor".to_owned(),
+    };
+    match std::thread::available_parallelism().map_or(1, |n| n.get()) {
+        1 => format!("{cpu}, 1 CPU"),
+        cpus => format!("{cpu}, {cpus} CPUs"),
+    }
 }
 
 /// Pins the calling thread to `core`, by default the last core it may run
