@@ -9,6 +9,7 @@ opencv-contrib-python-headless; pin the process to one core with taskset.
 """
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -21,6 +22,22 @@ def first_box(sequence: Path) -> tuple[int, int, int, int]:
     x, y, w, h = (float(v) for v in line.replace("\t", ",").split(",")[:4])
     # The toolkits' boxes are 1-based; OpenCV's 0-based.
     return round(x - 1), round(y - 1), round(w), round(h)
+
+
+def host() -> str:
+    """The processor as `ibri bench` names it."""
+    fields = {}
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            fields.setdefault(key.strip(), value.strip())
+    except OSError:
+        pass
+    cpu = fields.get("model name", "unknown processor")
+    if "cpu family" in fields and "model" in fields:
+        cpu += f" (family {fields['cpu family']}, model {fields['model']})"
+    cpus = os.cpu_count() or 1
+    return f"{cpu}, {cpus} CPU{'s' if cpus > 1 else ''}"
 
 
 def fastest_fps(sequence: Path, rounds: int) -> tuple[int, float]:
@@ -48,6 +65,7 @@ def main() -> None:
     sequences = sorted(p for p in args.root.iterdir() if (p / "img").is_dir())
     if not sequences:
         parser.error(f"{args.root}: no sequence folders (with img/) in it")
+    print(f"host: {host()}")
     print(f"OpenCV {cv2.__version__} CSRT, one thread, fastest of {args.rounds} runs")
     print(f"{'sequence':12} {'updates':>8} {'fps':>8}")
     fps = []
