@@ -56,8 +56,11 @@ pub(crate) struct Resizer {
     /// Two horizontally resized source rows, with the source row each holds.
     hrows: [Vec<i32>; 2],
     hrow_of: [Option<usize>; 2],
-    /// Area shrink: the column terms, in destination order.
-    area_x: Vec<AreaTap>,
+    /// Area shrink: the column terms (source column, overlap) in
+    /// destination order, where each destination column's terms end, and
+    /// one destination row's row terms.
+    area_x: Vec<(usize, u32)>,
+    area_x_ends: Vec<usize>,
     area_y: Vec<(usize, u32)>,
     /// Area shrink's sums (a destination row's vertical sums over the
     /// source columns, and its totals) in the narrowest type they fit;
@@ -96,6 +99,7 @@ impl Resizer {
         }
         // Each destination column (row) overlaps at most 1 + its share.
         reserve_len(&mut self.area_x, cols + out_cols);
+        reserve_len(&mut self.area_x_ends, out_cols);
         reserve_len(&mut self.area_y, rows + out_rows);
         for v in self.sums32.iter_mut() {
             reserve_len(v, (cols.max(out_cols)) * ch);
@@ -302,20 +306,11 @@ impl Resizer {
             }
         }
         self.area_x.clear();
+        self.area_x_ends.clear();
         for dx in 0..out_cols {
             let taps = &mut self.area_x;
-            overlaps(w, out_cols, dx, |s, o| {
-                taps.push(AreaTap {
-                    src: s,
-                    dst: dx,
-                    weight: o,
-                    last: false,
-                })
-            });
-            // Every destination column overlaps some source column.
-            if let Some(t) = taps.last_mut() {
-                t.last = true;
-            }
+            overlaps(w, out_cols, dx, |s, o| taps.push((s, o)));
+            self.area_x_ends.push(taps.len());
         }
         let width = out_cols * ch;
         let denom = (h * w) as u64;
@@ -343,11 +338,12 @@ impl Resizer {
                     terms.for_each(|(v, &p)| *v += oy * S::from(p));
                 }
             }
+            let (taps, ends) = (&self.area_x, &self.area_x_ends);
             if ch == 3 {
-                sum_row::<S, 3>(&self.area_x, &vsum, &mut acc, ch, 0);
+                sum_row::<S, 3>(taps, ends, &vsum, &mut acc, ch, 0);
             } else {
                 for c in 0..ch {
-                    sum_row::<S, 1>(&self.area_x, &vsum, &mut acc, ch, c);
+                    sum_row::<S, 1>(taps, ends, &vsum, &mut acc, ch, c);
                 }
             }
             S::average(&acc, denom, &mut out[dy * width..][..width]);
@@ -449,39 +445,32 @@ macro_rules! area_sum {
 area_sum!(u32, i32, sums32);
 area_sum!(u64, i64, sums64);
 
-/// One (source column, destination column, overlap) term of an area shrink;
-/// a destination column's terms are consecutive, `last` marking the end.
-#[derive(Debug, Clone, Copy)]
-struct AreaTap {
-    src: usize,
-    dst: usize,
-    weight: u32,
-    last: bool,
-}
-
-/// `sums[dst] = sum of weight * row[src]` over the taps, for channels
+/// `sums[dst] = sum of weight * row[src]` over destination `dst`'s
+/// `(src, weight)` taps (those before `ends[dst]`), for channels
 /// `c0..c0 + C` of `ch`. Each destination is summed in registers and
 /// stored once: adding every term into memory chained each store to the
 /// next term's load (half the sampler's time on large targets).
 #[inline(always)]
 fn sum_row<S: AreaSum, const C: usize>(
-    taps: &[AreaTap],
+    taps: &[(usize, u32)],
+    ends: &[usize],
     row: &[S],
     sums: &mut [S],
     ch: usize,
     c0: usize,
 ) {
-    let mut v = [S::default(); C];
-    for t in taps {
-        let p = &row[t.src * ch + c0..][..C];
-        let weight = S::weight(t.weight);
-        for (v, &p) in v.iter_mut().zip(p) {
-            *v += weight * p;
+    let mut start = 0;
+    for (dst, &end) in ends.iter().enumerate() {
+        let mut v = [S::default(); C];
+        for &(src, weight) in &taps[start..end] {
+            let p = &row[src * ch + c0..][..C];
+            let weight = S::weight(weight);
+            for (v, &p) in v.iter_mut().zip(p) {
+                *v += weight * p;
+            }
         }
-        if t.last {
-            sums[t.dst * ch + c0..][..C].copy_from_slice(&v);
-            v = [S::default(); C];
-        }
+        sums[dst * ch + c0..][..C].copy_from_slice(&v);
+        start = end;
     }
 }
 
