@@ -84,10 +84,8 @@ fn sleep_until(t: Instant) {
 fn decode_frame(seq: &Sequence, k: usize) -> anyhow::Result<images::Image> {
     let img = images::decode(&seq.frames[k])?;
     if img.truncated {
-        eprintln!(
-            "warning: {}: the JPEG data ends early; its missing rows were decoded grey",
-            seq.frames[k].display()
-        );
+        let path = seq.frames[k].display();
+        eprintln!("warning: {path}: {}", images::TRUNCATED);
     }
     Ok(img)
 }

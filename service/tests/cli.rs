@@ -488,7 +488,10 @@ fn a_jpeg_frame_cut_short_is_tracked_with_a_warning() {
     let out = dir.path().join("results");
     let o = track(&seq, &out);
     assert!(o.status.success(), "{}", text(&o));
-    assert_says(&o, "warning: cut: the JPEG data of frame(s) 4 ends early");
+    assert_says(
+        &o,
+        "warning: cut: frame(s) 4: the JPEG data ends early; its missing rows were decoded grey",
+    );
     let results = std::fs::read_to_string(out.join("cut.txt")).unwrap();
     assert_eq!(results.lines().count(), 6);
 

@@ -92,10 +92,7 @@ fn read_image<'py>(
     let img =
         ibri_dataset::images::decode(&path).map_err(|e| PyValueError::new_err(e.to_string()))?;
     if img.truncated {
-        let message = format!(
-            "{}: the JPEG data ends early; its missing rows were decoded grey",
-            path.display()
-        );
+        let message = format!("{}: {}", path.display(), ibri_dataset::images::TRUNCATED);
         let message =
             std::ffi::CString::new(message).map_err(|e| PyValueError::new_err(e.to_string()))?;
         let category = py.get_type::<pyo3::exceptions::PyUserWarning>();

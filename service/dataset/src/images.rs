@@ -15,6 +15,9 @@ pub enum ImageError {
     Unsupported { path: String },
 }
 
+/// What the warning for a [`Image::truncated`] image says, after naming it.
+pub const TRUNCATED: &str = "the JPEG data ends early; its missing rows were decoded grey";
+
 /// A decoded 8-bit image, tightly packed.
 #[derive(Debug, Clone)]
 pub struct Image {

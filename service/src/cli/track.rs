@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::TrackerArgs;
 use crate::eval::run::run_sequence;
 use crate::eval::Score;
-use ibri_dataset::Sequence;
+use ibri_dataset::{images, Sequence};
 
 #[derive(Debug, Args)]
 pub(crate) struct TrackArgs {
@@ -102,11 +102,8 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
         if !run.truncated.is_empty() {
             let frames: Vec<String> = run.truncated.iter().map(|k| k.to_string()).collect();
-            eprintln!(
-                "warning: {}: the JPEG data of frame(s) {} ends early; their missing rows were decoded grey",
-                seq.name,
-                frames.join(", ")
-            );
+            let (name, frames) = (&seq.name, frames.join(", "));
+            eprintln!("warning: {name}: frame(s) {frames}: {}", images::TRUNCATED);
         }
         let score = run.score(&seq.groundtruth);
         let otb = Score::otb(&seq.groundtruth, &run.boxes);

@@ -106,7 +106,7 @@ fn run_frames<I: Borrow<Image>>(
     params: &Params,
     colornames: Arc<ColorNames>,
     seq: &Sequence,
-    mut frames: impl Iterator<Item = Result<I, ImageError>>,
+    frames: impl Iterator<Item = Result<I, ImageError>>,
     mut progress: impl FnMut(usize),
 ) -> Result<Run, RunError> {
     let frame_err = |frame: usize, message: String| RunError::Frame {
@@ -114,12 +114,15 @@ fn run_frames<I: Borrow<Image>>(
         frame,
         message,
     };
+    let mut truncated = Vec::new();
+    let mut frames = frames.enumerate().map(|(k, img)| {
+        if img.as_ref().is_ok_and(|img| img.borrow().truncated) {
+            truncated.push(k + 1);
+        }
+        img
+    });
     let no_frames = || frame_err(1, "the sequence has no frames".into());
     let first = frames.next().ok_or_else(no_frames)??;
-    let mut truncated = Vec::new();
-    if first.borrow().truncated {
-        truncated.push(1);
-    }
     let first = view(first.borrow()).map_err(|e| frame_err(1, e.to_string()))?;
     let mut tracker = Tracker::with_colornames(params, colornames, &first, seq.initial_box())
         .map_err(|error| RunError::Tracker {
@@ -133,9 +136,6 @@ fn run_frames<I: Borrow<Image>>(
     progress(1);
     for (k, img) in frames.enumerate() {
         let img = img?;
-        if img.borrow().truncated {
-            truncated.push(k + 2);
-        }
         let frame = view(img.borrow()).map_err(|e| frame_err(k + 2, e.to_string()))?;
         let clock = Instant::now();
         let e = tracker.update(&frame);
