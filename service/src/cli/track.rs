@@ -72,15 +72,16 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         bar.set_message(seq.name.clone());
         let result = run_sequence(&params, table.clone(), seq, |k| bar.set_position(k as u64));
         bar.finish_and_clear();
-        let path = out.join(format!("{}.txt", seq.name));
+        let boxes_path = out.join(format!("{}.txt", seq.name));
+        let status_path = out.join(format!("{}.status.txt", seq.name));
         let run = match result {
             Ok(run) => run,
             Err(e) => {
                 // One bad sequence costs only itself; a stale result file
                 // of an earlier run must not pass for this run's.
                 println!("{:<14} failed: {e}", seq.name);
-                for stale in [path.clone(), out.join(format!("{}.status.txt", seq.name))] {
-                    match std::fs::remove_file(&stale) {
+                for stale in [&boxes_path, &status_path] {
+                    match std::fs::remove_file(stale) {
                         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                             return Err(e).with_context(|| format!("removing {}", stale.display()));
                         }
@@ -91,15 +92,15 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
                 continue;
             }
         };
-        std::fs::write(&path, ibri_dataset::format_results(&run.boxes))
-            .with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&boxes_path, ibri_dataset::format_results(&run.boxes))
+            .with_context(|| format!("writing {}", boxes_path.display()))?;
         let statuses: String = run
             .statuses
             .iter()
             .map(|s| format!("{}\n", s.name()))
             .collect();
-        let path = out.join(format!("{}.status.txt", seq.name));
-        std::fs::write(&path, statuses).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&status_path, statuses)
+            .with_context(|| format!("writing {}", status_path.display()))?;
         if !run.truncated.is_empty() {
             let frames: Vec<String> = run.truncated.iter().map(|k| k.to_string()).collect();
             let (name, frames) = (&seq.name, frames.join(", "));
