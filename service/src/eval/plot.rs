@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use thiserror::Error;
@@ -49,131 +50,130 @@ fn register_font() -> Result<(), PlotError> {
     }
 }
 
-/// An RGB drawing surface, saved as PNG by the image crate (plotters' own
-/// encoder would add a second, older image crate to the build).
-struct Canvas {
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// Turns a plotters error into a [`PlotError`] naming the file drawn.
+type ErrFn<'a> = &'a dyn Fn(&dyn std::fmt::Display) -> PlotError;
+
+/// Draws with `draw` on a white canvas of `size` and saves it as PNG at
+/// `path`, by the image crate (plotters' own encoder would add a second,
+/// older image crate to the build).
+fn draw_png(
+    path: &Path,
     size: (u32, u32),
-    rgb: Vec<u8>,
-}
-
-impl Canvas {
-    fn new(size: (u32, u32)) -> Canvas {
-        Canvas {
-            size,
-            rgb: vec![0; size.0 as usize * size.1 as usize * 3],
-        }
-    }
-
-    fn area(&mut self) -> DrawingArea<BitMapBackend<'_>, Shift> {
-        BitMapBackend::with_buffer(&mut self.rgb, self.size).into_drawing_area()
-    }
-
-    fn save(self, path: &Path) -> Result<(), PlotError> {
-        let err = |message: String| PlotError::Draw {
-            path: path.to_path_buf(),
-            message,
-        };
-        let (w, h) = self.size;
-        image::RgbImage::from_raw(w, h, self.rgb)
-            .ok_or_else(|| err(format!("a {w} x {h} canvas without its pixels")))?
-            .save_with_format(path, image::ImageFormat::Png)
-            .map_err(|e| err(e.to_string()))
-    }
-}
-
-/// Draws the precision plot (left) and success plot (right) of the named
-/// overall scores into `path`.
-pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
+    draw: impl FnOnce(&Area<'_>, ErrFn<'_>) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
     register_font()?;
     let err = |e: &dyn std::fmt::Display| PlotError::Draw {
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let mut canvas = Canvas::new((1400, 600));
+    let (w, h) = size;
+    let mut rgb = vec![0; w as usize * h as usize * 3];
     {
-        let root = canvas.area();
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let (left, right) = root.split_horizontally(700);
-        let mut precision: Vec<&(String, Score)> = scores.iter().collect();
-        precision.sort_by(|a, b| b.1.precision.total_cmp(&a.1.precision));
-        let mut success: Vec<&(String, Score)> = scores.iter().collect();
-        success.sort_by(|a, b| b.1.auc.total_cmp(&a.1.auc));
-
-        let panels = [
-            (
-                left,
-                "Precision plot",
-                "Location error threshold (px)",
-                "Precision",
-                50.0,
-                &precision,
-                true,
-            ),
-            (
-                right,
-                "Success plot",
-                "Overlap threshold",
-                "Success rate",
-                1.0,
-                &success,
-                false,
-            ),
-        ];
-        for (area, title, xlabel, ylabel, xmax, list, is_precision) in panels {
-            let mut chart = ChartBuilder::on(&area)
-                .caption(title, ("sans-serif", 24))
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(55)
-                .build_cartesian_2d(0.0..xmax, 0.0..1.0)
-                .map_err(|e| err(&e))?;
-            chart
-                .configure_mesh()
-                .x_desc(xlabel)
-                .y_desc(ylabel)
-                .draw()
-                .map_err(|e| err(&e))?;
-            for (i, (name, s)) in list.iter().enumerate() {
-                let colour = Palette99::pick(i).to_rgba();
-                let points: Vec<(f64, f64)> = if is_precision {
-                    (0..PRECISION_STEPS)
-                        .map(|t| (t as f64, s.precision_curve[t]))
-                        .collect()
-                } else {
-                    (0..SUCCESS_STEPS)
-                        .map(|t| (t as f64 * 0.05, s.success_curve[t]))
-                        .collect()
-                };
-                let label = if is_precision {
-                    format!("{name} [{:.3}]", s.precision)
-                } else {
-                    format!("{name} [{:.3}]", s.auc)
-                };
-                chart
-                    .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                    .map_err(|e| err(&e))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                    });
-            }
-            let position = if is_precision {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::LowerLeft
-            };
-            chart
-                .configure_series_labels()
-                .position(position)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 16))
-                .draw()
-                .map_err(|e| err(&e))?;
-        }
+        draw(&root, &err)?;
         root.present().map_err(|e| err(&e))?;
     }
-    canvas.save(path)
+    image::RgbImage::from_raw(w, h, rgb)
+        .ok_or_else(|| err(&format!("a {w} x {h} canvas without its pixels")))?
+        .save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| err(&e))
+}
+
+/// Draws the precision plot (left) and success plot (right) of the named
+/// overall scores into `path`.
+pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
+    draw_png(path, (1400, 600), |root, err| {
+        draw_scores(root, scores, err)
+    })
+}
+
+fn draw_scores(
+    root: &Area<'_>,
+    scores: &[(String, Score)],
+    err: ErrFn<'_>,
+) -> Result<(), PlotError> {
+    let (left, right) = root.split_horizontally(700);
+    let mut precision: Vec<&(String, Score)> = scores.iter().collect();
+    precision.sort_by(|a, b| b.1.precision.total_cmp(&a.1.precision));
+    let mut success: Vec<&(String, Score)> = scores.iter().collect();
+    success.sort_by(|a, b| b.1.auc.total_cmp(&a.1.auc));
+
+    let panels = [
+        (
+            left,
+            "Precision plot",
+            "Location error threshold (px)",
+            "Precision",
+            50.0,
+            &precision,
+            true,
+        ),
+        (
+            right,
+            "Success plot",
+            "Overlap threshold",
+            "Success rate",
+            1.0,
+            &success,
+            false,
+        ),
+    ];
+    for (area, title, xlabel, ylabel, xmax, list, is_precision) in panels {
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..xmax, 0.0..1.0)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (i, (name, s)) in list.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let points: Vec<(f64, f64)> = if is_precision {
+                (0..PRECISION_STEPS)
+                    .map(|t| (t as f64, s.precision_curve[t]))
+                    .collect()
+            } else {
+                (0..SUCCESS_STEPS)
+                    .map(|t| (t as f64 * 0.05, s.success_curve[t]))
+                    .collect()
+            };
+            let label = if is_precision {
+                format!("{name} [{:.3}]", s.precision)
+            } else {
+                format!("{name} [{:.3}]", s.auc)
+            };
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+        }
+        let position = if is_precision {
+            SeriesLabelPosition::LowerRight
+        } else {
+            SeriesLabelPosition::LowerLeft
+        };
+        chart
+            .configure_series_labels()
+            .position(position)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 16))
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    Ok(())
 }
 
 /// One sample of a soak run's timeline.
@@ -190,80 +190,86 @@ pub struct TimelinePoint {
 
 /// Draws latency (left) and memory (right) over time into `path`.
 pub fn draw_timeline(path: &Path, title: &str, points: &[TimelinePoint]) -> Result<(), PlotError> {
-    register_font()?;
-    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let mut canvas = Canvas::new((1400, 500));
-    {
-        let root = canvas.area();
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let root = root
-            .titled(title, ("sans-serif", 22))
-            .map_err(|e| err(&e))?;
-        let (left, right) = root.split_horizontally(700);
-        let t_max = points.last().map_or(1.0, |p| p.t).max(1.0);
-        let lat_max = points.iter().map(|p| p.p99_ms).fold(1.0, f64::max) * 1.1;
-        let mut chart = ChartBuilder::on(&left)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .caption("end-to-end latency per window", ("sans-serif", 18))
-            .build_cartesian_2d(0.0..t_max, 0.0..lat_max)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("seconds")
-            .y_desc("ms")
-            .draw()
-            .map_err(|e| err(&e))?;
-        for (name, colour, pick) in [
-            (
-                "p50",
-                BLUE,
-                (|p: &TimelinePoint| p.p50_ms) as fn(&TimelinePoint) -> f64,
-            ),
-            ("p99", RED, |p: &TimelinePoint| p.p99_ms),
-        ] {
-            chart
-                .draw_series(LineSeries::new(
-                    points.iter().map(|p| (p.t, pick(p))),
-                    colour.stroke_width(2),
-                ))
-                .map_err(|e| err(&e))?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-        let rss_max = points.iter().map(|p| p.rss_mib).fold(1.0, f64::max) * 1.2;
-        let mut chart = ChartBuilder::on(&right)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .caption("daemon resident memory", ("sans-serif", 18))
-            .build_cartesian_2d(0.0..t_max, 0.0..rss_max)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("seconds")
-            .y_desc("MiB")
-            .draw()
-            .map_err(|e| err(&e))?;
+    draw_png(path, (1400, 500), |root, err| {
+        draw_timeline_on(root, title, points, err)
+    })
+}
+
+/// A chart of `y_desc` (0 to `y_max`) against seconds (0 to `t_max`) on
+/// `area`, its mesh drawn.
+fn time_chart<'a, 'b>(
+    area: &'a Area<'b>,
+    caption: &str,
+    (t_max, y_max): (f64, f64),
+    y_desc: &str,
+    err: ErrFn<'_>,
+) -> Result<
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    PlotError,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .caption(caption, ("sans-serif", 18))
+        .build_cartesian_2d(0.0..t_max, 0.0..y_max)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("seconds")
+        .y_desc(y_desc)
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(chart)
+}
+
+fn draw_timeline_on(
+    root: &Area<'_>,
+    title: &str,
+    points: &[TimelinePoint],
+    err: ErrFn<'_>,
+) -> Result<(), PlotError> {
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(&e))?;
+    let (left, right) = root.split_horizontally(700);
+    let t_max = points.last().map_or(1.0, |p| p.t).max(1.0);
+    let lat_max = points.iter().map(|p| p.p99_ms).fold(1.0, f64::max) * 1.1;
+    let caption = "end-to-end latency per window";
+    let mut chart = time_chart(&left, caption, (t_max, lat_max), "ms", err)?;
+    for (name, colour, pick) in [
+        (
+            "p50",
+            BLUE,
+            (|p: &TimelinePoint| p.p50_ms) as fn(&TimelinePoint) -> f64,
+        ),
+        ("p99", RED, |p: &TimelinePoint| p.p99_ms),
+    ] {
         chart
             .draw_series(LineSeries::new(
-                points.iter().map(|p| (p.t, p.rss_mib)),
-                GREEN.stroke_width(2),
+                points.iter().map(|p| (p.t, pick(p))),
+                colour.stroke_width(2),
             ))
-            .map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+            .map_err(|e| err(&e))?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
     }
-    canvas.save(path)
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    let rss_max = points.iter().map(|p| p.rss_mib).fold(1.0, f64::max) * 1.2;
+    let caption = "daemon resident memory";
+    let mut chart = time_chart(&right, caption, (t_max, rss_max), "MiB", err)?;
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().map(|p| (p.t, p.rss_mib)),
+            GREEN.stroke_width(2),
+        ))
+        .map_err(|e| err(&e))?;
+    Ok(())
 }
