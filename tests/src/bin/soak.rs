@@ -352,7 +352,9 @@ fn main() -> anyhow::Result<()> {
                 }
             }
         }
-        if start.elapsed() >= next_tick {
+        // Windows while the cameras publish: the drain after them has no
+        // frames, and its empty windows would read as 0 ms latency.
+        if drain_until.is_none() && start.elapsed() >= next_tick {
             let rss = rss_kib(daemon.pid());
             rss_peak = rss_peak.max(rss);
             timeline.push(TimelinePoint {
