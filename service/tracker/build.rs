@@ -3,7 +3,7 @@
 //! reported as ignored rather than passed.
 
 fn main() {
-    println!("cargo::rustc-check-cfg=cfg(test_avx, test_avx2_fma)");
+    println!("cargo::rustc-check-cfg=cfg(test_avx, test_avx2_fma, test_avx512)");
     println!("cargo::rerun-if-changed=build.rs");
     let native = std::env::var("HOST").ok() == std::env::var("TARGET").ok();
     #[cfg(target_arch = "x86_64")]
@@ -14,6 +14,10 @@ fn main() {
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             println!("cargo::rustc-cfg=test_avx2_fma");
+        }
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+            println!("cargo::rustc-cfg=test_avx512");
         }
     }
     let _ = native;

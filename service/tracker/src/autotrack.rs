@@ -170,11 +170,11 @@ impl SpatioTemporal {
         self.previous_disp = Some(disp);
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
     /// Trains the filter on the sample spectrum `x` (channels x n x n);
     /// `first` on the tracker's first frame, which has no previous filter
     /// to keep to.
-    pub(crate) fn train / train_avx2 / train_any<M>(
+    pub(crate) fn train / train_avx512 / train_avx2 / train_any<M>(
         &mut self,
         x: &[Complex32],
         p: &Params,
@@ -435,6 +435,8 @@ fn spectral_norm(a: &[f32], n: usize, scratch: &mut [f64]) -> f64 {
 mod tests {
     use super::*;
     use crate::fft::Fft2;
+    use crate::presets;
+    use crate::simd::noise_spectrum;
 
     #[test]
     fn spectral_norm_matches_known_matrices() {
@@ -469,5 +471,55 @@ mod tests {
             .unwrap();
         assert_eq!(peak, 3 * n + 1);
         assert!((x[peak].re - 1.0).abs() < 1e-5);
+    }
+
+    /// A vector copy of `train`.
+    #[cfg(target_arch = "x86_64")]
+    type Copy = unsafe fn(&mut SpatioTemporal, &[Complex32], &Params, bool);
+
+    /// `copy` learns the filters of the portable code with fused
+    /// multiply-adds to the bit, on a first frame and on one after it
+    /// (temporal term and a spatial weight refined from a response), for a
+    /// wide and a tall (transposed) target.
+    #[cfg(target_arch = "x86_64")]
+    fn trains_as_the_portable_code_with_fused_multiply_adds(copy: Copy) {
+        use crate::simd::{bits, Fused};
+        let (n, d) = (13, 5);
+        let t = n * n;
+        let p = presets::load("autotrack", &[]).unwrap();
+        let yhat = noise_spectrum(t, 7);
+        let response: Vec<f32> = crate::simd::noise_bytes(t, 8)
+            .iter()
+            .map(|&b| b as f32 / 255.0)
+            .collect();
+        let flat = |q: &[Complex32]| q.iter().flat_map(|v| [v.re, v.im]).collect::<Vec<_>>();
+        for (fh, fw) in [(4, 6), (7, 3)] {
+            let region = Crop::centred(n, fh, fw);
+            let [mut portable, mut vector] =
+                [(); 2].map(|_| SpatioTemporal::new(n, d, region, &yhat, &p));
+            for (frame, seed) in [(0, 1), (1, 2)] {
+                let x = noise_spectrum(d * t, seed);
+                if frame > 0 {
+                    portable.observe(&response, [1.0, -2.0], &p);
+                    vector.observe(&response, [1.0, -2.0], &p);
+                }
+                portable.train_any::<Fused>(&x, &p, frame == 0);
+                // SAFETY: the CPU has the copy's instruction sets (the
+                // callers are ignored elsewhere).
+                unsafe { copy(&mut vector, &x, &p, frame == 0) };
+                let what = format!("target {fh} x {fw}, frame {frame}");
+                assert_eq!(
+                    bits(&flat(&portable.filter)),
+                    bits(&flat(&vector.filter)),
+                    "{what}"
+                );
+            }
+        }
+    }
+
+    vector_copy_tests! {
+        trains_as_the_portable_code_with_fused_multiply_adds:
+            avx2_copy_trains_as_the_portable_code_with_fused_multiply_adds(SpatioTemporal::train_avx2),
+            avx512_copy_trains_as_the_portable_code_with_fused_multiply_adds(SpatioTemporal::train_avx512)
     }
 }

@@ -2,7 +2,7 @@
 //! features' forward transforms): linear combinations of rows and
 //! sum-and-difference passes, over arrays kept as separate real and
 //! imaginary planes. They are `#[inline(always)]`, so that each caller's
-//! AVX2 copy includes them, and the products' multiply-adds are `M`'s (see
+//! vector copies include them, and the products' multiply-adds are `M`'s (see
 //! `simd`).
 
 use super::simd::MulAdd;

@@ -131,11 +131,11 @@ impl Admm {
         self.projection.crop()
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
     /// Trains the filter on the model spectrum `x` with label spectrum
     /// `yhat`, history term `g` and `c = 1 + sum gamma`; the result is in
     /// `self.q`.
-    pub fn train / train_avx2 / train_any<M>(
+    pub fn train / train_avx512 / train_avx2 / train_any<M>(
         &mut self,
         x: &[Complex32],
         yhat: &[Complex32],
@@ -308,6 +308,7 @@ struct Step {
 mod tests {
     use super::*;
     use crate::presets;
+    use crate::simd::noise_spectrum;
     use rustfft::num_complex::Complex64;
 
     /// The ADMM objective the iterations minimise (spec 8.4, the augmented
@@ -369,14 +370,6 @@ mod tests {
             );
         }
         assert!(r[4] < 1e-3 * r[0], "residual {r:?}");
-    }
-
-    /// Complex values with parts in [-2, 2).
-    fn noise_spectrum(len: usize, seed: u32) -> Vec<Complex32> {
-        let b = crate::simd::noise_bytes(2 * len, seed);
-        b.chunks_exact(2)
-            .map(|p| Complex32::new(p[0] as f32 / 64.0 - 2.0, p[1] as f32 / 64.0 - 2.0))
-            .collect()
     }
 
     /// Spec 8.4 step by step, with full transforms, in f64.
@@ -504,13 +497,15 @@ mod tests {
         }
     }
 
-    /// The AVX2 copy of `train` learns the filter of the portable code with
-    /// fused multiply-adds to the bit, and the baseline's up to rounding, for
-    /// a wide and a tall (transposed) support, with a history term.
+    /// A vector copy of `train`.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
-    fn avx2_copy_trains_as_the_portable_code_with_fused_multiply_adds() {
+    type Copy = unsafe fn(&mut Admm, &[Complex32], &[Complex32], &[Complex32], f64, &Params);
+
+    /// `copy` learns the filter of the portable code with fused
+    /// multiply-adds to the bit, and the baseline's up to rounding, for a
+    /// wide and a tall (transposed) support, with a history term.
+    #[cfg(target_arch = "x86_64")]
+    fn trains_as_the_portable_code_with_fused_multiply_adds(copy: Copy) {
         use crate::simd::{assert_close, bits, Fused, Separate};
         let (n, d) = (13, 5);
         let t = n * n;
@@ -522,15 +517,22 @@ mod tests {
         let p = presets::load("ibri-reference", &[]).unwrap();
         let flat = |q: &[Complex32]| q.iter().flat_map(|v| [v.re, v.im]).collect::<Vec<_>>();
         for (fh, fw) in [(4, 6), (7, 3)] {
-            let [mut fused, mut separate, mut avx2] =
+            let [mut fused, mut separate, mut vector] =
                 [(); 3].map(|_| Admm::new(n, d, Crop::centred(n, fh, fw)));
             fused.train_any::<Fused>(&x, &y, &g, 1.726187307, &p);
             separate.train_any::<Separate>(&x, &y, &g, 1.726187307, &p);
-            // SAFETY: the CPU has AVX2 and FMA (checked above).
-            unsafe { avx2.train_avx2(&x, &y, &g, 1.726187307, &p) };
+            // SAFETY: the CPU has the copy's instruction sets (the callers
+            // are ignored elsewhere).
+            unsafe { copy(&mut vector, &x, &y, &g, 1.726187307, &p) };
             let what = format!("support {fh} x {fw}");
-            assert_eq!(bits(&flat(&fused.q)), bits(&flat(&avx2.q)), "{what}");
-            assert_close(&flat(&avx2.q), &flat(&separate.q), 1e-4, &what);
+            assert_eq!(bits(&flat(&fused.q)), bits(&flat(&vector.q)), "{what}");
+            assert_close(&flat(&vector.q), &flat(&separate.q), 1e-4, &what);
         }
+    }
+
+    vector_copy_tests! {
+        trains_as_the_portable_code_with_fused_multiply_adds:
+            avx2_copy_trains_as_the_portable_code_with_fused_multiply_adds(Admm::train_avx2),
+            avx512_copy_trains_as_the_portable_code_with_fused_multiply_adds(Admm::train_avx512)
     }
 }

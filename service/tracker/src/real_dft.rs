@@ -101,12 +101,12 @@ impl RealDft2 {
         }
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
     /// The spectra of `x.0 * window` and `x.1 * window` (real `n x n`
     /// arrays, row-major, the product element-wise) into `out` (`n x n`
     /// interleaved, the first's then the second's), unnormalised as
     /// `Fft2::forward`. An `out` of one spectrum takes the first only.
-    pub fn forward_pair / forward_pair_avx2 / forward_pair_any<M>(
+    pub fn forward_pair / forward_pair_avx512 / forward_pair_avx2 / forward_pair_any<M>(
         &mut self,
         x: (&[f32], &[f32]),
         window: &[f32],
@@ -355,27 +355,36 @@ mod tests {
         }
     }
 
-    /// The AVX2 copy gives the bits of the portable code with fused
-    /// multiply-adds (`f32::mul_add`, a software `fmaf` there), and the
-    /// baseline's results up to rounding.
+    /// A vector copy of `forward_pair`.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
-    fn avx2_copy_transforms_as_the_portable_code_with_fused_multiply_adds() {
+    type Copy = unsafe fn(&mut RealDft2, (&[f32], &[f32]), &[f32], &mut [Complex32]);
+
+    /// `copy` gives the bits of the portable code with fused multiply-adds
+    /// (`f32::mul_add`, a software `fmaf` there), and the baseline's
+    /// results up to rounding.
+    #[cfg(target_arch = "x86_64")]
+    fn transforms_as_the_portable_code_with_fused_multiply_adds(copy: Copy) {
         use crate::simd::{assert_close, bits, Fused, Separate};
         for n in [38, 39, 50, 7] {
             let (a, b) = (noise(n * n, 0.37), noise(n * n, 1.3));
             let window = noise(n * n, 0.11);
             let mut dft = RealDft2::new(n);
             let mut fused = vec![Complex32::default(); 2 * n * n];
-            let (mut separate, mut avx2) = (fused.clone(), fused.clone());
+            let (mut separate, mut vector) = (fused.clone(), fused.clone());
             dft.forward_pair_any::<Fused>((&a, &b), &window, &mut fused);
             dft.forward_pair_any::<Separate>((&a, &b), &window, &mut separate);
-            // SAFETY: the CPU has AVX2 and FMA (checked above).
-            unsafe { dft.forward_pair_avx2((&a, &b), &window, &mut avx2) };
+            // SAFETY: the CPU has the copy's instruction sets (the callers
+            // are ignored elsewhere).
+            unsafe { copy(&mut dft, (&a, &b), &window, &mut vector) };
             let flat = |v: &[Complex32]| v.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<_>>();
-            assert_eq!(bits(&flat(&fused)), bits(&flat(&avx2)), "n={n}");
-            assert_close(&flat(&avx2), &flat(&separate), 1e-6, &format!("n={n}"));
+            assert_eq!(bits(&flat(&fused)), bits(&flat(&vector)), "n={n}");
+            assert_close(&flat(&vector), &flat(&separate), 1e-6, &format!("n={n}"));
         }
+    }
+
+    vector_copy_tests! {
+        transforms_as_the_portable_code_with_fused_multiply_adds:
+            avx2_copy_transforms_as_the_portable_code_with_fused_multiply_adds(RealDft2::forward_pair_avx2),
+            avx512_copy_transforms_as_the_portable_code_with_fused_multiply_adds(RealDft2::forward_pair_avx512)
     }
 }

@@ -80,7 +80,7 @@ pub(crate) fn reserve_len<T>(v: &mut Vec<T>, n: usize) {
 }
 
 // The methods a resize runs are `#[inline(always)]` so that the
-// sampler's AVX2 copy (tracker/simd.rs) includes them.
+// sampler's vector copies (tracker/simd.rs) include them.
 impl Resizer {
     /// Reserves every buffer for sources up to `rows x cols` resized to
     /// `out_rows x out_cols` with `ch` channels, so that such resizes do

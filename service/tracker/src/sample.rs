@@ -177,12 +177,12 @@ impl Sampler {
         e.acc.reserve(source[1] * channels);
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
         /// The `patch_rows x patch_cols` patch whose 1-based integer centre is
         /// `centre` (row, col), resized to `out_rows x out_cols` into `out`
         /// (interleaved, `channels` 3 or 1).
         #[allow(clippy::too_many_arguments)]
-        pub fn sample / sample_avx2 / sample_any(
+        pub fn sample / sample_avx512 / sample_avx2 / sample_any(
             &mut self,
             frame: &Frame<'_>,
             centre: [i64; 2],
@@ -205,14 +205,14 @@ impl Sampler {
         }
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
         /// The `size` (rows, cols; any positive reals) patch centred at the
         /// continuous 1-based `centre`, resampled to `out_size` into `out`
         /// (interleaved, `channels` 3 or 1) with area weights when shrinking
         /// and bilinear ones when enlarging. Nothing is rounded to whole pixels,
         /// so patches of nearby sizes differ however small they are; outside
         /// the image the border pixels repeat.
-        pub fn sample_exact / sample_exact_avx2 / sample_exact_any(
+        pub fn sample_exact / sample_exact_avx512 / sample_exact_avx2 / sample_exact_any(
             &mut self,
             frame: &Frame<'_>,
             centre: [f64; 2],
@@ -363,12 +363,17 @@ mod tests {
         assert_ne!(a, b);
     }
 
-    /// The AVX2 copies of both samplers give the baseline's bytes, for
-    /// each resize method and at the borders.
+    /// Vector copies of `sample` and `sample_exact`.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
-    fn avx2_copies_sample_the_same_bytes() {
+    type Copies = (
+        unsafe fn(&mut Sampler, &Frame<'_>, [i64; 2], [usize; 2], [usize; 2], usize, &mut Vec<u8>),
+        unsafe fn(&mut Sampler, &Frame<'_>, [f64; 2], [f64; 2], [usize; 2], usize, &mut Vec<u8>),
+    );
+
+    /// The copies give the baseline's bytes, for each resize method and at
+    /// the borders.
+    #[cfg(target_arch = "x86_64")]
+    fn sample_the_baseline_bytes((sample, sample_exact): Copies) {
         let (w, h) = (200, 150);
         for (format, ch) in [(PixelFormat::Rgb8, 3), (PixelFormat::Gray8, 1)] {
             let img = crate::simd::noise_bytes(w * h * ch, 5);
@@ -382,22 +387,41 @@ mod tests {
                 ([75, 100], [80, 40], [64, 64]),
                 ([3, 198], [50, 50], [32, 32]),
             ] {
-                let (mut base, mut avx2) = (Vec::new(), Vec::new());
+                let (mut base, mut vector) = (Vec::new(), Vec::new());
                 Sampler::default().sample_any(&f, centre, patch, out, ch, &mut base);
-                // SAFETY: the CPU has AVX2 (checked above).
-                unsafe { Sampler::default().sample_avx2(&f, centre, patch, out, ch, &mut avx2) };
-                assert_eq!(base, avx2, "{centre:?} {patch:?}");
+                // SAFETY: the CPU has the copies' instruction sets (the
+                // callers are ignored elsewhere).
+                unsafe {
+                    sample(
+                        &mut Sampler::default(),
+                        &f,
+                        centre,
+                        patch,
+                        out,
+                        ch,
+                        &mut vector,
+                    )
+                };
+                assert_eq!(base, vector, "{centre:?} {patch:?}");
             }
             for (centre, size) in [([75.3, 100.6], [97.4, 61.2]), ([2.0, 197.5], [20.2, 20.2])] {
-                let (mut base, mut avx2) = (Vec::new(), Vec::new());
+                let (mut base, mut vector) = (Vec::new(), Vec::new());
                 Sampler::default().sample_exact_any(&f, centre, size, [32, 16], ch, &mut base);
-                // SAFETY: the CPU has AVX2 (checked above).
-                unsafe {
-                    Sampler::default().sample_exact_avx2(&f, centre, size, [32, 16], ch, &mut avx2)
-                };
-                assert_eq!(base, avx2, "{centre:?} {size:?}");
+                // SAFETY: as above.
+                let mut sampler = Sampler::default();
+                unsafe { sample_exact(&mut sampler, &f, centre, size, [32, 16], ch, &mut vector) };
+                assert_eq!(base, vector, "{centre:?} {size:?}");
             }
         }
+    }
+
+    vector_copy_tests! {
+        sample_the_baseline_bytes:
+            avx2_copies_sample_the_same_bytes((Sampler::sample_avx2, Sampler::sample_exact_avx2)),
+            avx512_copies_sample_the_same_bytes((
+                Sampler::sample_avx512,
+                Sampler::sample_exact_avx512
+            ))
     }
 
     #[test]

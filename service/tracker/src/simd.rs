@@ -8,21 +8,26 @@
 //! on a 38 x 38 grid with its arrays in cache (criterion `admm/train` 1.43
 //! -> 1.29 ms; 2 % on 50 x 50; in the tracker, where the features compete
 //! for the cache, about 3 %). So their entry points are written with
-//! [`avx2_dispatch!`]: compiled twice, the copy for AVX2 and FMA taken when
-//! the CPU has both. The helpers they call are `#[inline(always)]` so that
-//! the AVX2 copy includes them.
+//! [`simd_dispatch!`]: compiled three times, and the copy for AVX-512 or
+//! for AVX2 and FMA taken when the CPU has those. The AVX-512 copy is the
+//! same code with 16-lane vectors: the whole tracker 4 to 8 % faster on a
+//! CPU with full-width AVX-512 units (docs/performance.md). The helpers
+//! the entry points call are `#[inline(always)]` so that every copy
+//! includes them.
 //!
-//! Both copies are the same Rust with the same operations in the same
-//! order, and Rust never fuses a multiply and an add on its own. The
+//! The copies are the same Rust with the same operations in the same
+//! order, and Rust never fuses a multiply and an add on its own (nor
+//! reorders a sum, so the vector width changes no result). The
 //! linear-algebra kernels (the matrix DFTs and the ADMM) spell their
-//! multiply-adds as [`MulAdd::mul_add`] instead: fused in the AVX2 copy,
-//! where one instruction does both with one rounding (criterion
+//! multiply-adds as [`MulAdd::mul_add`] instead: fused in the vector
+//! copies, where one instruction does both with one rounding (criterion
 //! `admm/train` 1.67 -> 1.48 ms on 38 x 38 on the AMD host with the matrix
 //! DFTs' products fused), and two operations in the baseline, where a
 //! fused one would be a call to a software `fmaf`. So on CPUs with and
 //! without FMA these kernels differ in the last bits, as rustfft's
 //! transforms already do (its planner picks AVX code where it can, whose
-//! bins differ from its scalar code's in the last bit). The other copies give the baseline's bits.
+//! bins differ from its scalar code's in the last bit). The other kernels
+//! give the baseline's bits in every copy.
 
 /// How a kernel computes `a * b + c`.
 pub(crate) trait MulAdd {
@@ -49,18 +54,18 @@ impl MulAdd for Separate {
     }
 }
 
-/// A method `$name` that runs `$body`, compiled once more with AVX2 and
-/// FMA as `$avx2` and taken when the CPU has both; `$any` is the body
-/// itself. A body generic over `<M>` computes its multiply-adds with
-/// `M: MulAdd`, which is [`Fused`] in the AVX2 copy and [`Separate`] in the
-/// baseline.
-macro_rules! avx2_dispatch {
+/// A method `$name` that runs `$body`, compiled twice more: with AVX2 and
+/// FMA as `$avx2`, and with AVX-512 (F, VL, BW, DQ) as `$avx512`, the
+/// widest copy the CPU can run taken. `$any` is the body itself. A body
+/// generic over `<M>` computes its multiply-adds with `M: MulAdd`, which is
+/// [`Fused`] in the vector copies and [`Separate`] in the baseline.
+macro_rules! simd_dispatch {
     (
         $(#[$meta:meta])*
-        $vis:vis fn $name:ident / $avx2:ident / $any:ident <$m:ident>
+        $vis:vis fn $name:ident / $avx512:ident / $avx2:ident / $any:ident <$m:ident>
             (&mut $self:ident $(, $arg:ident : $ty:ty)* $(,)?) $body:block
     ) => {
-        avx2_dispatch!(@entries [$(#[$meta])*] $vis $name $avx2 $any
+        simd_dispatch!(@entries [$(#[$meta])*] $vis $name $avx512 $avx2 $any
             [::<$crate::simd::Fused>] [::<$crate::simd::Separate>]
             ($self $(, $arg: $ty)*));
 
@@ -70,10 +75,10 @@ macro_rules! avx2_dispatch {
     };
     (
         $(#[$meta:meta])*
-        $vis:vis fn $name:ident / $avx2:ident / $any:ident
+        $vis:vis fn $name:ident / $avx512:ident / $avx2:ident / $any:ident
             (&mut $self:ident $(, $arg:ident : $ty:ty)* $(,)?) $body:block
     ) => {
-        avx2_dispatch!(@entries [$(#[$meta])*] $vis $name $avx2 $any [] []
+        simd_dispatch!(@entries [$(#[$meta])*] $vis $name $avx512 $avx2 $any [] []
             ($self $(, $arg: $ty)*));
 
         #[inline(always)]
@@ -81,17 +86,27 @@ macro_rules! avx2_dispatch {
         fn $any(&mut $self $(, $arg: $ty)*) $body
     };
     (
-        @entries [$($meta:tt)*] $vis:vis $name:ident $avx2:ident $any:ident
+        @entries [$($meta:tt)*] $vis:vis $name:ident $avx512:ident $avx2:ident $any:ident
             [$($fused:tt)*] [$($separate:tt)*] ($self:ident $(, $arg:ident : $ty:ty)*)
     ) => {
         $($meta)*
         $vis fn $name(&mut $self $(, $arg: $ty)*) {
             #[cfg(target_arch = "x86_64")]
-            if $crate::simd::has_avx2_fma() {
-                // SAFETY: the CPU has AVX2 and FMA, checked just above.
-                return unsafe { $self.$avx2($($arg),*) };
+            match $crate::simd::widest() {
+                // SAFETY: the CPU has the copy's instruction sets, checked
+                // by `widest`.
+                $crate::simd::Isa::Avx512 => return unsafe { $self.$avx512($($arg),*) },
+                $crate::simd::Isa::Avx2 => return unsafe { $self.$avx2($($arg),*) },
+                $crate::simd::Isa::Baseline => {}
             }
             $self.$any $($separate)* ($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+        #[allow(clippy::too_many_arguments)]
+        fn $avx512(&mut $self $(, $arg: $ty)*) {
+            $self.$any $($fused)* ($($arg),*)
         }
 
         #[cfg(target_arch = "x86_64")]
@@ -103,10 +118,49 @@ macro_rules! avx2_dispatch {
     };
 }
 
-/// Whether the CPU can run the AVX2 copies (which use FMA too).
+/// The instruction sets of the copies [`simd_dispatch!`] makes.
 #[cfg(target_arch = "x86_64")]
-pub(crate) fn has_avx2_fma() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Isa {
+    Avx512,
+    Avx2,
+    Baseline,
+}
+
+/// The widest copy this CPU can run.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn widest() -> Isa {
+    use std::arch::is_x86_feature_detected as has;
+    if !(has!("avx2") && has!("fma")) {
+        Isa::Baseline
+    } else if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+        Isa::Avx512
+    } else {
+        Isa::Avx2
+    }
+}
+
+/// The tests `$avx2_test` and `$avx512_test`: `$check` run on a kernel's
+/// AVX2 and AVX-512 copies, each test ignored where the CPU lacks its
+/// copy's instruction sets (so that it is not reported as passed).
+#[cfg(test)]
+macro_rules! vector_copy_tests {
+    ($check:ident: $avx2_test:ident($avx2:expr), $avx512_test:ident($avx512:expr)) => {
+        #[cfg(target_arch = "x86_64")]
+        #[test]
+        #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
+        fn $avx2_test() {
+            $check($avx2);
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[test]
+        #[cfg_attr(not(test_avx512), ignore = "needs AVX-512")]
+        fn $avx512_test() {
+            $check($avx512);
+        }
+    };
 }
 
 /// Random bytes for tests (a linear congruential generator).
@@ -117,6 +171,17 @@ pub(crate) fn noise_bytes(len: usize, seed: u32) -> Vec<u8> {
         .map(|_| {
             state = state.wrapping_mul(1664525).wrapping_add(1013904223);
             (state >> 24) as u8
+        })
+        .collect()
+}
+
+/// Random complex values with parts in [-2, 2), for tests.
+#[cfg(test)]
+pub(crate) fn noise_spectrum(len: usize, seed: u32) -> Vec<rustfft::num_complex::Complex32> {
+    let b = noise_bytes(2 * len, seed);
+    b.chunks_exact(2)
+        .map(|p| {
+            rustfft::num_complex::Complex32::new(p[0] as f32 / 64.0 - 2.0, p[1] as f32 / 64.0 - 2.0)
         })
         .collect()
 }

@@ -222,12 +222,12 @@ pub const fn cells(n: usize) -> usize {
 }
 
 impl Fhog {
-    avx2_dispatch! {
+    simd_dispatch! {
         /// Computes fHOG of the `h x w x c` 8-bit image `img` (interleaved;
         /// `c` = 1, gray, or 3, colour) into `out`, channel-major:
         /// `out[(k * hb + y) * wb + x]` for channel `k` of cell `(y, x)`,
         /// `hb = h / 4`, `wb = w / 4`.
-        pub fn compute / compute_avx2 / compute_any
+        pub fn compute / compute_avx512 / compute_avx2 / compute_any
             (&mut self, img: &[u8], h: usize, w: usize, c: usize, out: &mut [f32]) {
             assert!(c == 1 || c == 3, "fHOG of {c} channels");
             let (hb, wb) = (cells(h), cells(w));
@@ -513,21 +513,30 @@ mod tests {
         }
     }
 
-    /// The AVX2 copy of `compute` gives the baseline's bits.
+    /// A vector copy of `compute`.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
-    fn avx2_copy_computes_the_same_bits() {
+    type Copy = unsafe fn(&mut Fhog, &[u8], usize, usize, usize, &mut [f32]);
+
+    /// `copy` gives the baseline's bits.
+    #[cfg(target_arch = "x86_64")]
+    fn computes_the_baseline_bits(copy: Copy) {
         use crate::simd::{bits, noise_bytes};
         for (h, w, c) in [(52, 44, 3), (37, 61, 1), (8, 8, 3)] {
             let img = noise_bytes(h * w * c, 99);
             let mut base = vec![0.0f32; HOG_CHANNELS * cells(h) * cells(w)];
-            let mut avx2 = vec![1.0f32; base.len()];
+            let mut vector = vec![1.0f32; base.len()];
             Fhog::default().compute_any(&img, h, w, c, &mut base);
-            // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { Fhog::default().compute_avx2(&img, h, w, c, &mut avx2) };
-            assert_eq!(bits(&base), bits(&avx2), "{h} x {w} x {c}");
+            // SAFETY: the CPU has the copy's instruction sets (the callers
+            // are ignored elsewhere).
+            unsafe { copy(&mut Fhog::default(), &img, h, w, c, &mut vector) };
+            assert_eq!(bits(&base), bits(&vector), "{h} x {w} x {c}");
         }
+    }
+
+    vector_copy_tests! {
+        computes_the_baseline_bits:
+            avx2_copy_computes_the_same_bits(Fhog::compute_avx2),
+            avx512_copy_computes_the_same_bits(Fhog::compute_avx512)
     }
 
     /// Against a plain per-pixel implementation written from the paper's

@@ -62,11 +62,11 @@ impl Extractor {
         self.set.channels()
     }
 
-    avx2_dispatch! {
+    simd_dispatch! {
         /// Writes the features of `patch` (`side x side x channels`, interleaved
         /// 8-bit, channels 3 or 1) into `out`, channel-major `D x n x n` with
         /// `n = side / 4`.
-        pub fn compute / compute_avx2 / compute_any
+        pub fn compute / compute_avx512 / compute_avx2 / compute_any
             (&mut self, patch: &[u8], side: usize, channels: usize, out: &mut [f32]) {
             let n = side / CELL;
             let plane = n * n;
@@ -149,12 +149,14 @@ mod tests {
     use super::*;
     use crate::simd;
 
-    /// The AVX2 copy of `compute` (gray and Color Names cell averages,
-    /// fHOG) gives the baseline's bits.
+    /// A vector copy of `compute`.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    #[cfg_attr(not(test_avx2_fma), ignore = "needs AVX2 and FMA")]
-    fn avx2_copy_computes_the_same_bits() {
+    type Copy = unsafe fn(&mut Extractor, &[u8], usize, usize, &mut [f32]);
+
+    /// `copy` (gray and Color Names cell averages, fHOG) gives the
+    /// baseline's bits.
+    #[cfg(target_arch = "x86_64")]
+    fn computes_the_baseline_bits(copy: Copy) {
         // Any table of the right size: the lookups are what is compared.
         let table = simd::noise_bytes(colornames::CN_TABLE_BYTES, 3)
             .chunks_exact(4)
@@ -169,10 +171,25 @@ mod tests {
         let side = 48;
         let patch = simd::noise_bytes(side * side * 3, 8);
         let len = set.channels() * (side / CELL) * (side / CELL);
-        let (mut base, mut avx2) = (vec![0.0f32; len], vec![1.0f32; len]);
+        let (mut base, mut vector) = (vec![0.0f32; len], vec![1.0f32; len]);
         Extractor::new(set, Some(table.clone())).compute_any(&patch, side, 3, &mut base);
-        // SAFETY: the CPU has AVX2 (checked above).
-        unsafe { Extractor::new(set, Some(table)).compute_avx2(&patch, side, 3, &mut avx2) };
-        assert_eq!(simd::bits(&base), simd::bits(&avx2));
+        // SAFETY: the CPU has the copy's instruction sets (the callers are
+        // ignored elsewhere).
+        unsafe {
+            copy(
+                &mut Extractor::new(set, Some(table)),
+                &patch,
+                side,
+                3,
+                &mut vector,
+            )
+        };
+        assert_eq!(simd::bits(&base), simd::bits(&vector));
+    }
+
+    vector_copy_tests! {
+        computes_the_baseline_bits:
+            avx2_copy_computes_the_same_bits(Extractor::compute_avx2),
+            avx512_copy_computes_the_same_bits(Extractor::compute_avx512)
     }
 }
