@@ -25,7 +25,8 @@ pub(crate) struct TuneArgs {
     #[command(flatten)]
     tracker: TrackerArgs,
     /// One axis of the grid: a parameter and its values, first value first
-    /// on a tie (repeatable; candidates are every combination).
+    /// on a tie (repeatable; candidates are every combination). A value
+    /// may be a TOML array: `experts=["ibri-reference","autotrack"],[...]`.
     #[arg(long = "grid", value_name = "KEY=V1,V2,...", required = true)]
     grid: Vec<String>,
     /// What the choice maximises, averaged over the sequences: `auc`, or

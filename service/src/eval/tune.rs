@@ -17,6 +17,8 @@ pub enum GridError {
     Syntax(String),
     #[error("--grid {0}: key given twice")]
     Repeated(String),
+    #[error("--grid {0}: a bracket or quote is not closed, or closes nothing")]
+    Unbalanced(String),
 }
 
 /// One axis of the grid: a parameter and the values it takes.
@@ -27,11 +29,12 @@ pub struct Axis {
 }
 
 impl Axis {
-    /// Parses `KEY=V1,V2,...`.
+    /// Parses `KEY=V1,V2,...`; a value may be a TOML array or string
+    /// with commas of its own (`experts=["a","b"],["a","c"]`).
     pub fn parse(spec: &str) -> Result<Axis, GridError> {
         let syntax = || GridError::Syntax(spec.to_string());
         let (key, values) = spec.split_once('=').ok_or_else(syntax)?;
-        let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+        let values = split_values(values).ok_or_else(|| GridError::Unbalanced(spec.to_string()))?;
         if key.trim().is_empty() || values.iter().any(|v| v.is_empty()) {
             return Err(syntax());
         }
@@ -40,6 +43,36 @@ impl Axis {
             values,
         })
     }
+}
+
+/// `values` split at the commas outside brackets and quotes, each trimmed;
+/// `None` if a bracket or quote is left open or closes what is not open.
+fn split_values(values: &str) -> Option<Vec<String>> {
+    let (mut out, mut start, mut depth) = (Vec::new(), 0, 0usize);
+    let mut quote: Option<char> = None;
+    let mut escaped = false;
+    for (i, ch) in values.char_indices() {
+        match (quote, ch) {
+            // TOML's basic strings escape with a backslash, literal ones do not.
+            (Some('"'), _) if escaped => escaped = false,
+            (Some('"'), '\\') => escaped = true,
+            (Some(q), _) if ch == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(ch),
+            (None, '[' | '{') => depth += 1,
+            (None, ']' | '}') => depth = depth.checked_sub(1)?,
+            (None, ',') if depth == 0 => {
+                out.push(values[start..i].trim().to_string());
+                start = i + 1;
+            }
+            (None, _) => {}
+        }
+    }
+    if quote.is_some() || depth > 0 {
+        return None;
+    }
+    out.push(values[start..].trim().to_string());
+    Some(out)
 }
 
 /// Every combination of the axes' values as `key=value` overrides, the
@@ -114,6 +147,16 @@ mod tests {
         assert_eq!(candidates(&[]).unwrap(), vec![Vec::<String>::new()]);
         assert!(Axis::parse("a").is_err());
         assert!(Axis::parse("a=1,,2").is_err());
+        // Arrays and strings keep their own commas.
+        let experts = Axis::parse(r#"experts=["a","b"], ['a', "c,d"],x"#).unwrap();
+        assert_eq!(experts.values, [r#"["a","b"]"#, r#"['a', "c,d"]"#, "x"]);
+        assert_eq!(
+            Axis::parse(r#"k="a\",b",c"#).unwrap().values,
+            [r#""a\",b""#, "c"]
+        );
+        for open in [r#"experts=["a","b""#, "a=1],[2", r#"k="a,b"#] {
+            assert_eq!(Axis::parse(open), Err(GridError::Unbalanced(open.into())));
+        }
         assert_eq!(
             candidates(&[Axis::parse("a=1").unwrap(), Axis::parse("a=2").unwrap()]),
             Err(GridError::Repeated("a".into()))
