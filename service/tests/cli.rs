@@ -302,6 +302,10 @@ fn bench_prints_per_stage_figures_as_json() {
     assert_eq!(v["rounds"], 2);
     let host = v["host"].as_str().unwrap();
     assert!(host.ends_with(" CPU") || host.ends_with(" CPUs"), "{host}");
+    assert!(
+        ["baseline", "avx2", "avx512"].contains(&v["vector_code"].as_str().unwrap()),
+        "{v}"
+    );
     let seqs = v["sequences"].as_object().unwrap();
     assert_eq!(seqs.len(), 3);
     let mut fps: Vec<f64> = seqs
@@ -463,6 +467,52 @@ fn a_sequence_that_fails_costs_only_itself() {
         assert_eq!(results.lines().count(), 8, "{name}");
     }
     assert!(!out.join("b.txt").exists(), "the stale result file is left");
+}
+
+/// The fused default on S0601 with the vector code capped at each set
+/// (`IBRI_MAX_ISA`): the AVX-512 and AVX2 copies give the same boxes to the
+/// bit, the baseline (no fused multiply-adds) the same up to rounding. A
+/// CPU without a set runs the next narrower one, so there the comparison
+/// is of a copy with itself; a bad cap is refused.
+#[test]
+fn every_vector_copy_tracks_the_same_boxes() {
+    let Some(root) = ibri_dataset::dev_data("sequences") else {
+        return;
+    };
+    let seq = root.join("S0601");
+    let dir = tempfile::tempdir().unwrap();
+    let boxes = |isa: &str| -> Vec<Vec<f64>> {
+        let out = dir.path().join(isa);
+        let args = [
+            "track",
+            seq.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let o = ibri(&args, &[("IBRI_MAX_ISA", isa)]);
+        assert!(o.status.success(), "{}", text(&o));
+        let text = std::fs::read_to_string(out.join("S0601.txt")).unwrap();
+        text.lines()
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let (wide, avx2, baseline) = (boxes("avx512"), boxes("avx2"), boxes("baseline"));
+    assert_eq!(wide.len(), 82);
+    assert_eq!(wide, avx2);
+    for (a, b) in avx2.iter().zip(&baseline) {
+        let apart = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(apart < 1e-3, "{a:?} against {b:?}");
+    }
+    let o = ibri(&["presets"], &[("IBRI_MAX_ISA", "sse9")]);
+    assert!(!o.status.success());
+    assert_says(
+        &o,
+        "IBRI_MAX_ISA=sse9: expected one of baseline, avx2, avx512",
+    );
 }
 
 #[test]

@@ -17,7 +17,8 @@ pub(crate) struct BenchArgs {
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Print one JSON object (`sequences`: name -> fps and per-stage
-    /// milliseconds, `median_fps`, `rounds`, `host`) instead of the table.
+    /// milliseconds, `median_fps`, `rounds`, `host`, `vector_code`) instead
+    /// of the table.
     #[arg(long)]
     json: bool,
     /// The core to run on [default: the last one this process may use].
@@ -43,9 +44,10 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let table = a.tracker.colornames()?;
     // Before pinning, which leaves this process one CPU.
     let host = bench::host();
+    let vector_code = ibri_tracker::VectorIsa::in_use().name();
     let core = bench::pin_to_core(a.core).context("pinning to one core")?;
     if !a.json {
-        println!("host: {host}");
+        println!("host: {host}; vector code: {vector_code}");
         let runs = match a.rounds {
             1 => String::new(),
             n => format!(", fastest of {n} runs"),
@@ -82,6 +84,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     let report = BenchReport {
         preset: a.tracker.preset.clone(),
         host,
+        vector_code,
         core,
         rounds: a.rounds.into(),
         median_fps: bench::median(&fps),

@@ -99,7 +99,7 @@ impl TrackerArgs {
 /// Runs the command line; errors are printed with their causes.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result = check_environment().and_then(|()| match cli.command {
         Command::Track(a) => track::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Eval(a) => eval::run(a),
@@ -112,12 +112,25 @@ pub fn main() -> ExitCode {
         Command::Follow(a) => follow::run(a),
         Command::Top(a) => top::run(a),
         Command::Mavlink(a) => mavlink::run(a),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Rejects a cap on the tracker's vector code that names no instruction set
+/// (the tracker itself would ignore it).
+fn check_environment() -> anyhow::Result<()> {
+    use ibri_tracker::{VectorIsa, MAX_ISA_VAR};
+    match std::env::var(MAX_ISA_VAR) {
+        Ok(v) if VectorIsa::from_name(&v).is_none() => {
+            let names: Vec<&str> = VectorIsa::ALL.iter().map(|i| i.name()).collect();
+            anyhow::bail!("{MAX_ISA_VAR}={v}: expected one of {}", names.join(", "))
+        }
+        _ => Ok(()),
     }
 }

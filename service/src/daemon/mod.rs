@@ -169,6 +169,7 @@ pub fn run(config: DaemonConfig) -> anyhow::Result<()> {
         instance = instance.as_str(),
         workers = workers.len(),
         pid = std::process::id(),
+        vector_code = ibri_tracker::VectorIsa::in_use().name(),
         "daemon ready"
     );
 

@@ -48,6 +48,8 @@ pub struct BenchReport {
     pub preset: String,
     /// The machine, as [`host`] describes it.
     pub host: String,
+    /// The tracker's vector code ([`ibri_tracker::VectorIsa::name`]).
+    pub vector_code: &'static str,
     /// The core the run was pinned to.
     pub core: usize,
     /// Runs per sequence; each sequence's figures are its fastest run's.

@@ -11,7 +11,9 @@
 //! [`simd_dispatch!`]: compiled three times, and the copy for AVX-512 or
 //! for AVX2 and FMA taken when the CPU has those. The AVX-512 copy is the
 //! same code with 16-lane vectors: the whole tracker 4 to 8 % faster on a
-//! CPU with full-width AVX-512 units (docs/performance.md). The helpers
+//! CPU with full-width AVX-512 units (docs/performance.md). The copy is
+//! chosen once per process ([`VectorIsa::in_use`]), and `IBRI_MAX_ISA`
+//! can cap it. The helpers
 //! the entry points call are `#[inline(always)]` so that every copy
 //! includes them.
 //!
@@ -92,12 +94,12 @@ macro_rules! simd_dispatch {
         $($meta)*
         $vis fn $name(&mut $self $(, $arg: $ty)*) {
             #[cfg(target_arch = "x86_64")]
-            match $crate::simd::widest() {
+            match $crate::simd::VectorIsa::in_use() {
                 // SAFETY: the CPU has the copy's instruction sets, checked
-                // by `widest`.
-                $crate::simd::Isa::Avx512 => return unsafe { $self.$avx512($($arg),*) },
-                $crate::simd::Isa::Avx2 => return unsafe { $self.$avx2($($arg),*) },
-                $crate::simd::Isa::Baseline => {}
+                // by `in_use`.
+                $crate::simd::VectorIsa::Avx512 => return unsafe { $self.$avx512($($arg),*) },
+                $crate::simd::VectorIsa::Avx2 => return unsafe { $self.$avx2($($arg),*) },
+                $crate::simd::VectorIsa::Baseline => {}
             }
             $self.$any $($separate)* ($($arg),*)
         }
@@ -118,26 +120,66 @@ macro_rules! simd_dispatch {
     };
 }
 
-/// The instruction sets of the copies [`simd_dispatch!`] makes.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Isa {
-    Avx512,
-    Avx2,
+/// The instruction sets of the vector code's copies, narrowest first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum VectorIsa {
+    /// The architecture's baseline (SSE2 on x86-64).
     Baseline,
+    /// AVX2 and FMA.
+    Avx2,
+    /// AVX-512 F, VL, BW and DQ.
+    Avx512,
 }
 
-/// The widest copy this CPU can run.
-#[cfg(target_arch = "x86_64")]
-#[inline]
-pub(crate) fn widest() -> Isa {
-    use std::arch::is_x86_feature_detected as has;
-    if !(has!("avx2") && has!("fma")) {
-        Isa::Baseline
-    } else if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
-        Isa::Avx512
-    } else {
-        Isa::Avx2
+/// The environment variable that caps [`VectorIsa::in_use`].
+pub const MAX_ISA_VAR: &str = "IBRI_MAX_ISA";
+
+impl VectorIsa {
+    pub const ALL: [VectorIsa; 3] = [VectorIsa::Baseline, VectorIsa::Avx2, VectorIsa::Avx512];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            VectorIsa::Baseline => "baseline",
+            VectorIsa::Avx2 => "avx2",
+            VectorIsa::Avx512 => "avx512",
+        }
+    }
+
+    /// The set called `name` (as [`VectorIsa::name`] spells it).
+    pub fn from_name(name: &str) -> Option<VectorIsa> {
+        VectorIsa::ALL.into_iter().find(|i| i.name() == name)
+    }
+
+    /// The widest set this CPU runs.
+    pub fn detected() -> VectorIsa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if !(has!("avx2") && has!("fma")) {
+                VectorIsa::Baseline
+            } else if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+                VectorIsa::Avx512
+            } else {
+                VectorIsa::Avx2
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        VectorIsa::Baseline
+    }
+
+    /// The copy the tracker runs: [`VectorIsa::detected`], or narrower if
+    /// `IBRI_MAX_ISA` names a narrower set (for CPUs whose wide vectors
+    /// lower their clock, and to compare the copies; the AVX-512 and AVX2
+    /// copies compute the same bits). A value that names no set is
+    /// ignored here; the `ibri` tool rejects it. Read once per process.
+    #[inline]
+    pub fn in_use() -> VectorIsa {
+        static IN_USE: std::sync::OnceLock<VectorIsa> = std::sync::OnceLock::new();
+        *IN_USE.get_or_init(|| {
+            let cap = std::env::var(MAX_ISA_VAR).ok();
+            let cap = cap.as_deref().and_then(VectorIsa::from_name);
+            VectorIsa::detected().min(cap.unwrap_or(VectorIsa::Avx512))
+        })
     }
 }
 
