@@ -12,10 +12,9 @@
 //! for AVX2 and FMA taken when the CPU has those. The AVX-512 copy is the
 //! same code with 16-lane vectors: the whole tracker 4 to 8 % faster on a
 //! CPU with full-width AVX-512 units (docs/performance.md). The copy is
-//! chosen once per process ([`VectorIsa::in_use`]), and `IBRI_MAX_ISA`
-//! can cap it. The helpers
-//! the entry points call are `#[inline(always)]` so that every copy
-//! includes them.
+//! chosen once per process ([`VectorIsa::in_use`]), and `IBRI_MAX_ISA` can
+//! cap it. The helpers the entry points call are `#[inline(always)]` so
+//! that every copy includes them.
 //!
 //! The copies are the same Rust with the same operations in the same
 //! order, and Rust never fuses a multiply and an add on its own (nor
@@ -135,8 +134,10 @@ pub enum VectorIsa {
 pub const MAX_ISA_VAR: &str = "IBRI_MAX_ISA";
 
 impl VectorIsa {
+    /// Every set, narrowest first.
     pub const ALL: [VectorIsa; 3] = [VectorIsa::Baseline, VectorIsa::Avx2, VectorIsa::Avx512];
 
+    /// `baseline`, `avx2` or `avx512`.
     pub fn name(self) -> &'static str {
         match self {
             VectorIsa::Baseline => "baseline",
