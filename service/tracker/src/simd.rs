@@ -173,6 +173,8 @@ impl VectorIsa {
     /// lower their clock, and to compare the copies; the AVX-512 and AVX2
     /// copies compute the same bits). A value that names no set is
     /// ignored here; the `ibri` tool rejects it. Read once per process.
+    /// rustfft and the tiled transposes (moves only, the same bits with
+    /// and without AVX) choose their code on their own.
     #[inline]
     pub fn in_use() -> VectorIsa {
         static IN_USE: std::sync::OnceLock<VectorIsa> = std::sync::OnceLock::new();
