@@ -125,12 +125,6 @@ pub fn main() -> ExitCode {
 /// Rejects a cap on the tracker's vector code that names no instruction set
 /// (the tracker itself would ignore it).
 fn check_environment() -> anyhow::Result<()> {
-    use ibri_tracker::{VectorIsa, MAX_ISA_VAR};
-    match std::env::var(MAX_ISA_VAR) {
-        Ok(v) if VectorIsa::from_name(&v).is_none() => {
-            let names: Vec<&str> = VectorIsa::ALL.iter().map(|i| i.name()).collect();
-            anyhow::bail!("{MAX_ISA_VAR}={v}: expected one of {}", names.join(", "))
-        }
-        _ => Ok(()),
-    }
+    ibri_tracker::VectorIsa::requested()?;
+    Ok(())
 }

@@ -79,7 +79,7 @@ pub use ibri_proto::{PixelFormat, Rect, TrackStatus};
 pub use params::{
     Algorithm, CosineWindow, HistoryShift, HistoryTerm, LossHandling, Params, ParamsError,
 };
-pub use simd::{VectorIsa, MAX_ISA_VAR};
+pub use simd::{UnknownIsa, VectorIsa};
 
 use autotrack::SpatioTemporal;
 use bucketing::Buckets;

@@ -131,11 +131,16 @@ pub enum VectorIsa {
 }
 
 /// The environment variable that caps [`VectorIsa::in_use`].
-pub const MAX_ISA_VAR: &str = "IBRI_MAX_ISA";
+const MAX_ISA_VAR: &str = "IBRI_MAX_ISA";
+
+/// An `IBRI_MAX_ISA` that names no instruction set.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("IBRI_MAX_ISA={0}: expected one of baseline, avx2, avx512")]
+pub struct UnknownIsa(pub String);
 
 impl VectorIsa {
     /// Every set, narrowest first.
-    pub const ALL: [VectorIsa; 3] = [VectorIsa::Baseline, VectorIsa::Avx2, VectorIsa::Avx512];
+    const ALL: [VectorIsa; 3] = [VectorIsa::Baseline, VectorIsa::Avx2, VectorIsa::Avx512];
 
     /// `baseline`, `avx2` or `avx512`.
     pub fn name(self) -> &'static str {
@@ -146,9 +151,13 @@ impl VectorIsa {
         }
     }
 
-    /// The set called `name` (as [`VectorIsa::name`] spells it).
-    pub fn from_name(name: &str) -> Option<VectorIsa> {
-        VectorIsa::ALL.into_iter().find(|i| i.name() == name)
+    /// The cap `IBRI_MAX_ISA` sets, if any.
+    pub fn requested() -> Result<Option<VectorIsa>, UnknownIsa> {
+        let Ok(name) = std::env::var(MAX_ISA_VAR) else {
+            return Ok(None);
+        };
+        let isa = VectorIsa::ALL.into_iter().find(|i| i.name() == name);
+        isa.map(Some).ok_or(UnknownIsa(name))
     }
 
     /// The widest set this CPU runs.
@@ -172,15 +181,15 @@ impl VectorIsa {
     /// `IBRI_MAX_ISA` names a narrower set (for CPUs whose wide vectors
     /// lower their clock, and to compare the copies; the AVX-512 and AVX2
     /// copies compute the same bits). A value that names no set is
-    /// ignored here; the `ibri` tool rejects it. Read once per process.
+    /// ignored here ([`VectorIsa::requested`] tells; the `ibri` tool
+    /// rejects it). Read once per process.
     /// rustfft and the tiled transposes (moves only, the same bits with
     /// and without AVX) choose their code on their own.
     #[inline]
     pub fn in_use() -> VectorIsa {
         static IN_USE: std::sync::OnceLock<VectorIsa> = std::sync::OnceLock::new();
         *IN_USE.get_or_init(|| {
-            let cap = std::env::var(MAX_ISA_VAR).ok();
-            let cap = cap.as_deref().and_then(VectorIsa::from_name);
+            let cap = VectorIsa::requested().ok().flatten();
             VectorIsa::detected().min(cap.unwrap_or(VectorIsa::Avx512))
         })
     }
