@@ -98,9 +98,10 @@ pub fn replay(
     seq: &Sequence,
     opts: &ReplayOptions,
 ) -> anyhow::Result<u64> {
-    let first = decode_frame(seq, 0)?;
+    // The first frame; with a duration, every frame (replayed in a loop).
+    let mut decoded = vec![decode_frame(seq, 0)?];
     let connection = Connection::open(instance)?;
-    let mut camera = connection.camera(name, first.data.len())?;
+    let mut camera = connection.camera(name, decoded[0].data.len())?;
     let lockstep = opts.lockstep && opts.wait_targets > 0;
     let mut updates = if lockstep {
         Some(connection.updates()?)
@@ -136,13 +137,11 @@ pub fn replay(
     } else {
         Duration::ZERO
     };
-    let looped = match opts.duration {
-        // The first frame is decoded already (and warned of once).
-        Some(_) => std::iter::once(Ok(first.clone()))
-            .chain((1..seq.frames.len()).map(|k| decode_frame(seq, k)))
-            .collect::<anyhow::Result<Vec<_>>>()?,
-        None => Vec::new(),
-    };
+    if opts.duration.is_some() {
+        for k in 1..seq.frames.len() {
+            decoded.push(decode_frame(seq, k)?);
+        }
+    }
     let start = Instant::now();
     let mut published = 0u64;
     for k in 0.. {
@@ -158,8 +157,8 @@ pub fn replay(
         sleep_until(due.checked_sub(period / 2).unwrap_or(due));
         let img = match opts.duration {
             Some(d) if start.elapsed() >= d => break,
-            Some(_) => std::borrow::Cow::Borrowed(&looped[looped_frame(k, looped.len())]),
-            None if k == 0 => std::borrow::Cow::Borrowed(&first),
+            Some(_) => std::borrow::Cow::Borrowed(&decoded[looped_frame(k, decoded.len())]),
+            None if k == 0 => std::borrow::Cow::Borrowed(&decoded[0]),
             None => std::borrow::Cow::Owned(decode_frame(seq, k)?),
         };
         let stride = (img.width * img.format.bytes_per_pixel()) as u32;
