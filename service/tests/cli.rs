@@ -448,11 +448,9 @@ fn a_sequence_that_fails_costs_only_itself() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("scenes");
     synth_scenes(&root, ["4", "5", "6"], "8");
-    let mut frames: Vec<_> = std::fs::read_dir(root.join("b/img"))
+    let frames = ibri_dataset::Sequence::open(&root.join("b"))
         .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    frames.sort();
+        .frames;
     std::fs::write(&frames[4], b"not an image").unwrap();
     let out = dir.path().join("results");
     std::fs::create_dir(&out).unwrap();
@@ -481,7 +479,8 @@ fn every_vector_copy_tracks_the_same_boxes() {
     };
     let seq = root.join("S0601");
     let dir = tempfile::tempdir().unwrap();
-    let boxes = |isa: &str| -> Vec<Vec<f64>> {
+    // The result file of a run capped at `isa`.
+    let results = |isa: &str| {
         let out = dir.path().join(isa);
         let args = [
             "track",
@@ -491,19 +490,19 @@ fn every_vector_copy_tracks_the_same_boxes() {
         ];
         let o = ibri(&args, &[("IBRI_MAX_ISA", isa)]);
         assert!(o.status.success(), "{}", text(&o));
-        let text = std::fs::read_to_string(out.join("S0601.txt")).unwrap();
-        text.lines()
-            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-            .collect()
+        out.join("S0601.txt")
     };
-    let (wide, avx2, baseline) = (boxes("avx512"), boxes("avx2"), boxes("baseline"));
-    assert_eq!(wide.len(), 82);
-    assert_eq!(wide, avx2);
+    let (wide, avx2) = (results("avx512"), results("avx2"));
+    let read = |path| std::fs::read_to_string(path).unwrap();
+    assert_eq!(read(&wide), read(&avx2));
+    let avx2 = ibri_dataset::read_results(&avx2).unwrap();
+    let baseline = ibri_dataset::read_results(&results("baseline")).unwrap();
+    assert_eq!((avx2.len(), baseline.len()), (82, 82));
     for (a, b) in avx2.iter().zip(&baseline) {
-        let apart = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
+        let (a, b) = (a.unwrap(), b.unwrap());
+        let apart = [a.x - b.x, a.y - b.y, a.width - b.width, a.height - b.height]
+            .map(f64::abs)
+            .into_iter()
             .fold(0.0, f64::max);
         assert!(apart < 1e-3, "{a:?} against {b:?}");
     }
