@@ -90,83 +90,81 @@ pub fn draw(path: &Path, scores: &[(String, Score)]) -> Result<(), PlotError> {
     })
 }
 
+/// One of the score plots: a curve per tracker against a threshold, the
+/// trackers listed by the summary `value` the legend gives.
+struct ScorePanel {
+    title: &'static str,
+    x_desc: &'static str,
+    y_desc: &'static str,
+    x_max: f64,
+    curve: fn(&Score) -> Vec<(f64, f64)>,
+    value: fn(&Score) -> f64,
+    legend: SeriesLabelPosition,
+}
+
+const PRECISION_PANEL: ScorePanel = ScorePanel {
+    title: "Precision plot",
+    x_desc: "Location error threshold (px)",
+    y_desc: "Precision",
+    x_max: 50.0,
+    curve: |s| {
+        (0..PRECISION_STEPS)
+            .map(|t| (t as f64, s.precision_curve[t]))
+            .collect()
+    },
+    value: |s| s.precision,
+    legend: SeriesLabelPosition::LowerRight,
+};
+
+const SUCCESS_PANEL: ScorePanel = ScorePanel {
+    title: "Success plot",
+    x_desc: "Overlap threshold",
+    y_desc: "Success rate",
+    x_max: 1.0,
+    curve: |s| {
+        (0..SUCCESS_STEPS)
+            .map(|t| (t as f64 * 0.05, s.success_curve[t]))
+            .collect()
+    },
+    value: |s| s.auc,
+    legend: SeriesLabelPosition::LowerLeft,
+};
+
 fn draw_scores(
     root: &Area<'_>,
     scores: &[(String, Score)],
     err: ErrFn<'_>,
 ) -> Result<(), PlotError> {
     let (left, right) = root.split_horizontally(700);
-    let mut precision: Vec<&(String, Score)> = scores.iter().collect();
-    precision.sort_by(|a, b| b.1.precision.total_cmp(&a.1.precision));
-    let mut success: Vec<&(String, Score)> = scores.iter().collect();
-    success.sort_by(|a, b| b.1.auc.total_cmp(&a.1.auc));
-
-    let panels = [
-        (
-            left,
-            "Precision plot",
-            "Location error threshold (px)",
-            "Precision",
-            50.0,
-            &precision,
-            true,
-        ),
-        (
-            right,
-            "Success plot",
-            "Overlap threshold",
-            "Success rate",
-            1.0,
-            &success,
-            false,
-        ),
-    ];
-    for (area, title, xlabel, ylabel, xmax, list, is_precision) in panels {
+    for (area, panel) in [(left, PRECISION_PANEL), (right, SUCCESS_PANEL)] {
+        let mut list: Vec<&(String, Score)> = scores.iter().collect();
+        list.sort_by(|a, b| (panel.value)(&b.1).total_cmp(&(panel.value)(&a.1)));
         let mut chart = ChartBuilder::on(&area)
-            .caption(title, ("sans-serif", 24))
+            .caption(panel.title, ("sans-serif", 24))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(55)
-            .build_cartesian_2d(0.0..xmax, 0.0..1.0)
+            .build_cartesian_2d(0.0..panel.x_max, 0.0..1.0)
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
-            .x_desc(xlabel)
-            .y_desc(ylabel)
+            .x_desc(panel.x_desc)
+            .y_desc(panel.y_desc)
             .draw()
             .map_err(|e| err(&e))?;
         for (i, (name, s)) in list.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
-            let points: Vec<(f64, f64)> = if is_precision {
-                (0..PRECISION_STEPS)
-                    .map(|t| (t as f64, s.precision_curve[t]))
-                    .collect()
-            } else {
-                (0..SUCCESS_STEPS)
-                    .map(|t| (t as f64 * 0.05, s.success_curve[t]))
-                    .collect()
-            };
-            let label = if is_precision {
-                format!("{name} [{:.3}]", s.precision)
-            } else {
-                format!("{name} [{:.3}]", s.auc)
-            };
             chart
-                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .draw_series(LineSeries::new((panel.curve)(s), colour.stroke_width(2)))
                 .map_err(|e| err(&e))?
-                .label(label)
+                .label(format!("{name} [{:.3}]", (panel.value)(s)))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                 });
         }
-        let position = if is_precision {
-            SeriesLabelPosition::LowerRight
-        } else {
-            SeriesLabelPosition::LowerLeft
-        };
         chart
             .configure_series_labels()
-            .position(position)
+            .position(panel.legend)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 16))
