@@ -348,6 +348,9 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
             &[
                 "tune",
                 root,
+                // A single tracker, whose candidates score differently.
+                "--preset",
+                "ibri-reference",
                 "--grid",
                 "admm_iterations=1,2",
                 "--strides",
@@ -383,6 +386,21 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
         let want = if others(1) > others(0) { 1 } else { 0 };
         assert_eq!(fold["chosen"], candidates[want], "{}", names[s]);
         assert_eq!(fold["out_of_fold"]["auc"].as_f64().unwrap(), auc(want, s));
+    }
+    // The in-sample table lists every candidate, best mean first.
+    let mean = |c: usize| (0..6).map(|t| auc(c, t)).sum::<f64>() / 6.0;
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let table: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("in sample"))
+        .skip(1)
+        .take(2)
+        .collect();
+    let best = if mean(1) > mean(0) { 1 } else { 0 };
+    for (line, c) in table.iter().zip([best, 1 - best]) {
+        let want = format!("{:.4}", mean(c));
+        assert!(line.trim_start().starts_with(&want), "{line}: {want}");
+        assert!(line.ends_with(candidates[c].as_array().unwrap()[0].as_str().unwrap()));
     }
     let stride2 = &v["by_stride"][1];
     assert_eq!(stride2["stride"], 2);

@@ -247,36 +247,48 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
             compare: compare[s],
         })
         .collect();
-    // Precision and AUC, out of fold and of the comparison, averaged over
-    // the columns of one stride (all of them with `None`).
-    let means = |stride: Option<usize>| {
-        let kept: Vec<&Fold> = (folds.iter().zip(&columns))
-            .filter(|(_, &(_, k))| stride.is_none_or(|s| s == k))
-            .map(|(f, _)| f)
-            .collect();
-        let mean =
-            |f: &dyn Fn(&Fold) -> f64| kept.iter().map(|x| f(x)).sum::<f64>() / kept.len() as f64;
-        (
-            [
-                mean(&|f| f.out_of_fold.precision),
-                mean(&|f| f.out_of_fold.auc),
-            ],
-            [mean(&|f| f.compare.precision), mean(&|f| f.compare.auc)],
-        )
-    };
-    let (oof, cmp) = means(None);
+    let (oof_cells, cmp_cells) = (
+        folds.iter().map(|f| f.out_of_fold).collect::<Vec<_>>(),
+        folds.iter().map(|f| f.compare).collect::<Vec<_>>(),
+    );
+    let (oof, cmp) = (
+        means(&oof_cells, &columns, None),
+        means(&cmp_cells, &columns, None),
+    );
     let by_stride: Vec<StrideMeans> = strides
         .iter()
-        .map(|&stride| {
-            let (out_of_fold, compare) = means(Some(stride));
-            StrideMeans {
-                stride,
-                out_of_fold,
-                compare,
-            }
+        .map(|&stride| StrideMeans {
+            stride,
+            out_of_fold: means(&oof_cells, &columns, Some(stride)),
+            compare: means(&cmp_cells, &columns, Some(stride)),
         })
         .collect();
     let on_all = tune::best(&score, &sequence_of, None);
+
+    // The landscape the choice is made on: a flat top or one run deciding
+    // it shows here.
+    let mean_score = |c: usize| score[c].iter().sum::<f64>() / columns.len() as f64;
+    let mut ranked: Vec<usize> = (0..candidates.len()).collect();
+    ranked.sort_by(|&x, &y| mean_score(y).total_cmp(&mean_score(x)));
+    println!(
+        "\nin sample, best first: mean {:?} over all runs, precision/AUC per stride",
+        a.objective
+    );
+    for &c in &ranked {
+        let per_stride: Vec<String> = strides
+            .iter()
+            .map(|&k| {
+                let [p, auc] = means(&cells[c], &columns, Some(k));
+                format!("{p:.3}/{auc:.3}")
+            })
+            .collect();
+        println!(
+            "  {:.4}  {}  {}",
+            mean_score(c),
+            per_stride.join(" "),
+            candidates[c].join(" ")
+        );
+    }
 
     println!(
         "\nout of fold: each sequence scored with the candidate chosen on the others \
@@ -333,7 +345,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         "chosen on all sequences (for a preset): {} (in-fold mean {:?} {:.3})",
         candidates[on_all].join(" "),
         a.objective,
-        score[on_all].iter().sum::<f64>() / columns.len() as f64
+        mean_score(on_all)
     );
     if let Some(path) = &a.json {
         let report = Report {
@@ -355,4 +367,18 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// Mean precision and AUC of the cells (one per column) of the columns at
+/// `stride`, or of all of them with `None`.
+fn means(cells: &[Cell], columns: &[(usize, usize)], stride: Option<usize>) -> [f64; 2] {
+    let kept: Vec<&Cell> = (cells.iter().zip(columns))
+        .filter(|(_, &(_, k))| stride.is_none_or(|s| s == k))
+        .map(|(c, _)| c)
+        .collect();
+    let n = kept.len() as f64;
+    [
+        kept.iter().map(|c| c.precision).sum::<f64>() / n,
+        kept.iter().map(|c| c.auc).sum::<f64>() / n,
+    ]
 }
