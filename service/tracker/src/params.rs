@@ -131,9 +131,14 @@ pub struct Params {
     /// AutoTrack: spatial weight inside the target on the first two frames.
     pub spatial_weight_min: f64,
 
-    /// Fused: the experts, as built-in preset names of a single algorithm;
-    /// the first is the one a tie goes to.
+    /// Fused: the experts, as presets of single trackers (built-in names or
+    /// `.toml` files); the first is the one a tie goes to.
     pub experts: Vec<String>,
+    /// Fused: `key=value` overrides applied to every expert's preset. A
+    /// `--set` of a single tracker's parameter on a fused preset lands
+    /// here, since the fused tracker itself reads only `experts` and the
+    /// `fusion_` parameters.
+    pub expert_overrides: Vec<String>,
     /// Fused: rate of the running mean of each expert's peak-to-sidelobe
     /// ratio, its response quality's baseline.
     pub fusion_rate: f64,
@@ -268,10 +273,8 @@ impl Params {
     /// presets'), each a single tracker.
     fn expert_params(&self) -> Result<Vec<Params>, ParamsError> {
         let expert = |name: &String| {
-            let preset: crate::presets::Preset = name
-                .parse()
-                .map_err(|e| ParamsError::Experts(format!("{e}")))?;
-            let p = preset.params();
+            let p = crate::presets::load(name, &self.expert_overrides)
+                .map_err(|e| ParamsError::Experts(format!("expert {name}: {e}")))?;
             if p.algorithm == Algorithm::Fused {
                 return Err(ParamsError::Experts(format!(
                     "expert {name} is itself fused"

@@ -190,6 +190,7 @@ pub enum PresetError {
 pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
     let mut table = resolve(name, 0)?;
     let known: Vec<String> = table.keys().cloned().collect();
+    let mut single = Vec::new();
     for o in overrides {
         let (key, value) = o
             .split_once('=')
@@ -202,6 +203,18 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
             });
         }
         table.insert(key.into(), parse_value(value.trim()));
+        if !(key.starts_with("fusion_")
+            || ["algorithm", "experts", "expert_overrides"].contains(&key))
+        {
+            single.push(Value::String(o.trim().into()));
+        }
+    }
+    // A fused tracker reads only its own parameters: a single tracker's
+    // goes to its experts.
+    if table.get("algorithm").and_then(Value::as_str) == Some("fused") {
+        if let Some(Value::Array(forwarded)) = table.get_mut("expert_overrides") {
+            forwarded.extend(single);
+        }
     }
     let params: Params = Value::Table(table)
         .try_into()
@@ -333,7 +346,7 @@ mod tests {
             load("nope", &[]),
             Err(PresetError::Unknown { .. })
         ));
-        // A fused preset's experts: two or more built-in single presets.
+        // A fused preset's experts: two or more single trackers' presets.
         for experts in [
             r#"["ibri"]"#,
             r#"["ibri", "ibri-fused"]"#,
@@ -347,6 +360,53 @@ mod tests {
         }
         let p = load("ibri-fused", &[r#"experts=["arcf", "autotrack"]"#.into()]).unwrap();
         assert_eq!(p.experts, ["arcf", "autotrack"]);
+    }
+
+    #[test]
+    fn a_single_trackers_override_on_a_fused_preset_reaches_every_expert() {
+        let p = load(
+            "ibri-fused",
+            &["search_area_scale = 4".into(), "fusion_bias=1".into()],
+        )
+        .unwrap();
+        assert_eq!(p.expert_overrides, ["search_area_scale = 4"]);
+        assert_eq!(p.fusion_bias, 1.0);
+        let experts = p.validated_experts().unwrap();
+        assert_eq!(experts.len(), 2);
+        for e in &experts {
+            assert_eq!(e.search_area_scale, 4.0);
+            assert_eq!(e.fusion_bias, 0.0, "the fused tracker's own stay its own");
+        }
+        assert_eq!(experts[1].algorithm, Algorithm::Autotrack);
+        // A single tracker keeps its overrides to itself.
+        let single = load("autotrack", &["search_area_scale=4".into()]).unwrap();
+        assert!(single.expert_overrides.is_empty());
+        // An override no expert takes names the expert.
+        let err = load("ibri-fused", &[r#"expert_overrides=["nope=1"]"#.into()]).unwrap_err();
+        assert!(
+            matches!(&err, PresetError::Invalid(m) if m.contains("expert ibri-reference")),
+            "{err}"
+        );
+        // An expert may be a preset file, the overrides on top of it.
+        let dir = std::env::temp_dir().join(format!("ibri-expert-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("wide.toml");
+        std::fs::write(&file, "base = \"autotrack\"\nsearch_area_scale = 6.0\n").unwrap();
+        let experts = format!(
+            r#"experts=["ibri-reference", {:?}]"#,
+            file.to_str().unwrap()
+        );
+        let p = load("ibri-fused", &[experts, "learning_rate=0.02".into()]).unwrap();
+        let experts = p.validated_experts().unwrap();
+        assert_eq!(
+            experts
+                .iter()
+                .map(|e| e.search_area_scale)
+                .collect::<Vec<_>>(),
+            [5.0, 6.0]
+        );
+        assert!(experts.iter().all(|e| e.learning_rate == 0.02));
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
