@@ -248,10 +248,11 @@ fn bad_presets_and_overrides_are_explained() {
         "ibri-shape",
         "arcf",
         "autotrack",
-        "ibri-fused (default)",
+        "ibri-fused (default)\n# A fused tracker reads only",
     ] {
         assert!(t.contains(name), "{name} missing from: {t}");
     }
+    assert_eq!(t.matches("# A fused tracker").count(), 1, "{t}");
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("a");
     assert!(

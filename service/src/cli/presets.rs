@@ -3,6 +3,14 @@
 use clap::Args;
 
 use ibri_tracker::presets::{self, Preset};
+use ibri_tracker::Algorithm;
+
+/// What a fused preset's printout would otherwise suggest: that its
+/// single-tracker fields are read.
+const FUSED_NOTE: &str = "\
+# A fused tracker reads only algorithm, experts, expert_overrides and the
+# fusion_ values; each expert takes its other parameters from its own preset,
+# with expert_overrides (\"key=value\" strings) on top.";
 
 #[derive(Debug, Args)]
 pub(crate) struct PresetsArgs {
@@ -22,7 +30,11 @@ pub(crate) fn run(args: PresetsArgs) -> anyhow::Result<()> {
         } else {
             ""
         };
-        println!("# preset: {name}{default}\n{}", presets::to_toml(&p));
+        println!("# preset: {name}{default}");
+        if p.algorithm == Algorithm::Fused {
+            println!("{FUSED_NOTE}");
+        }
+        println!("{}", presets::to_toml(&p));
     }
     Ok(())
 }
