@@ -135,9 +135,9 @@ pub struct Params {
     /// `.toml` files); the first is the one a tie goes to.
     pub experts: Vec<String>,
     /// Fused: `key=value` overrides applied to every expert's preset. A
-    /// `--set` of a single tracker's parameter on a fused preset lands
-    /// here, since the fused tracker itself reads only `experts` and the
-    /// `fusion_` parameters.
+    /// single tracker's parameter set on a fused preset (by `--set`, or by
+    /// a preset file on a base) lands here, since the fused tracker itself
+    /// reads only `experts` and the `fusion_` parameters.
     pub expert_overrides: Vec<String>,
     /// Fused: rate of the running mean of each expert's peak-to-sidelobe
     /// ratio, its response quality's baseline.

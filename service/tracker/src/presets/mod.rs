@@ -188,9 +188,17 @@ pub enum PresetError {
 /// Loads a preset by built-in name or from a `.toml` path, applies
 /// `key=value` overrides and validates the result.
 pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
-    let mut table = resolve(name, 0)?;
+    let (mut table, changed) = resolve(name, 0)?;
     let known: Vec<String> = table.keys().cloned().collect();
-    let mut single = Vec::new();
+    // What a file on a base and the overrides change of a single tracker's
+    // parameters, for a fused tracker's experts.
+    let is_single = |key: &str| {
+        !(key.starts_with("fusion_") || ["algorithm", "experts", "expert_overrides"].contains(&key))
+    };
+    let mut single: Vec<Value> = (changed.iter())
+        .filter(|(key, _)| is_single(key))
+        .map(|(key, value)| Value::String(format!("{key} = {value}")))
+        .collect();
     for o in overrides {
         let (key, value) = o
             .split_once('=')
@@ -203,9 +211,7 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
             });
         }
         table.insert(key.into(), parse_value(value.trim()));
-        if !(key.starts_with("fusion_")
-            || ["algorithm", "experts", "expert_overrides"].contains(&key))
-        {
+        if is_single(key) {
             single.push(Value::String(o.trim().into()));
         }
     }
@@ -234,7 +240,10 @@ fn parse_value(text: &str) -> Value {
     }
 }
 
-fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
+/// The preset's table with its bases', and the values that files on a base
+/// set (a built-in preset's are its own; a file without a base, such as a
+/// printed preset, is taken whole).
+fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), PresetError> {
     if depth > Preset::ALL.len() {
         return Err(PresetError::Cycle(name.into()));
     }
@@ -253,11 +262,14 @@ fn resolve(name: &str, depth: usize) -> Result<Table, PresetError> {
         error,
     })?;
     match table.remove("base") {
-        None => Ok(table),
+        None => Ok((table, Vec::new())),
         Some(Value::String(base)) => {
-            let mut merged = resolve(&base, depth + 1)?;
+            let (mut merged, mut changed) = resolve(&base, depth + 1)?;
+            if Preset::from_str(name).is_err() {
+                changed.extend(table.iter().map(|(k, v)| (k.clone(), v.clone())));
+            }
             merged.extend(table);
-            Ok(merged)
+            Ok((merged, changed))
         }
         Some(_) => Err(PresetError::BadBase(name.into())),
     }
@@ -406,6 +418,23 @@ mod tests {
             [5.0, 6.0]
         );
         assert!(experts.iter().all(|e| e.learning_rate == 0.02));
+        // A file on a fused base passes its single tracker's values on as
+        // --set does; a printed (whole) preset is taken as it is.
+        let delta = dir.join("delta.toml");
+        std::fs::write(&delta, "base = \"ibri-fused\"\nadmm_lambda = 2.5\n").unwrap();
+        let p = load(delta.to_str().unwrap(), &[]).unwrap();
+        assert_eq!(p.expert_overrides, ["admm_lambda = 2.5"]);
+        assert!(p
+            .validated_experts()
+            .unwrap()
+            .iter()
+            .all(|e| e.admm_lambda == 2.5));
+        let printed = dir.join("printed.toml");
+        std::fs::write(&printed, to_toml(&Preset::IbriFused.params())).unwrap();
+        assert_eq!(
+            load(printed.to_str().unwrap(), &[]).unwrap(),
+            Preset::IbriFused.params()
+        );
         std::fs::remove_dir_all(dir).unwrap();
     }
 
