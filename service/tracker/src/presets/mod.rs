@@ -186,7 +186,9 @@ pub enum PresetError {
 }
 
 /// Loads a preset by built-in name or from a `.toml` path, applies
-/// `key=value` overrides and validates the result.
+/// `key=value` overrides and validates the result. On a fused preset a
+/// single tracker's parameter, overridden or set by a file on a base, goes
+/// to the experts too ([`Params::expert_overrides`]).
 pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
     let (mut table, changed) = resolve(name, 0)?;
     let known: Vec<String> = table.keys().cloned().collect();
