@@ -248,7 +248,7 @@ fn bad_presets_and_overrides_are_explained() {
         "ibri-shape",
         "arcf",
         "autotrack",
-        "ibri-fused (default)\n# A fused tracker reads only",
+        "ibri-fused (default)\n# A fused tracker: the fields it reads",
     ] {
         assert!(t.contains(name), "{name} missing from: {t}");
     }

@@ -5,16 +5,16 @@ use clap::Args;
 use ibri_tracker::presets::{self, Preset};
 use ibri_tracker::Algorithm;
 
-/// What a fused preset's printout would otherwise suggest: that its
-/// single-tracker fields are read.
+/// How a fused preset's printout reads.
 const FUSED_NOTE: &str = "\
-# A fused tracker reads only algorithm, experts, expert_overrides and the
-# fusion_ values; each expert takes its other parameters from its own preset,
-# with expert_overrides (\"key=value\" strings) on top.";
+# A fused tracker: the fields it reads. Its experts take the others from
+# their own presets, with expert_overrides (\"key=value\" strings) on top; a
+# single tracker's parameter added to this file goes there too.";
 
 #[derive(Debug, Args)]
 pub(crate) struct PresetsArgs {
-    /// Print only this preset (a name or a .toml file), fully resolved.
+    /// Print only this preset (a name or a .toml file), fully resolved (a
+    /// fused one: the fields it reads, on a base).
     name: Option<String>,
 }
 

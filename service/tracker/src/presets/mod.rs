@@ -11,7 +11,11 @@ use std::str::FromStr;
 use thiserror::Error;
 use toml::{Table, Value};
 
-use crate::Params;
+use crate::{Algorithm, Params};
+
+/// The preset a printed fused preset is based on: it fills the fields the
+/// fused tracker does not read.
+const FUSED_BASE: &str = "ibri-reference";
 
 /// The built-in presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -194,11 +198,8 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
     let known: Vec<String> = table.keys().cloned().collect();
     // What a file on a base and the overrides change of a single tracker's
     // parameters, for a fused tracker's experts.
-    let is_single = |key: &str| {
-        !(key.starts_with("fusion_") || ["algorithm", "experts", "expert_overrides"].contains(&key))
-    };
     let mut single: Vec<Value> = (changed.iter())
-        .filter(|(key, _)| is_single(key))
+        .filter(|(key, _)| !fused_reads(key))
         .map(|(key, value)| Value::String(format!("{key} = {value}")))
         .collect();
     for o in overrides {
@@ -213,7 +214,7 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
             });
         }
         table.insert(key.into(), parse_value(value.trim()));
-        if is_single(key) {
+        if !fused_reads(key) {
             single.push(Value::String(o.trim().into()));
         }
     }
@@ -244,7 +245,7 @@ fn parse_value(text: &str) -> Value {
 
 /// The preset's table with its bases', and the values that files on a base
 /// set (a built-in preset's are its own; a file without a base, such as a
-/// printed preset, is taken whole).
+/// printed single tracker's preset, is taken whole).
 fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), PresetError> {
     if depth > Preset::ALL.len() {
         return Err(PresetError::Cycle(name.into()));
@@ -277,9 +278,24 @@ fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), Pr
     }
 }
 
-/// The fully resolved preset as TOML text (for `ibri presets`).
+/// Whether a fused tracker reads parameter `key` itself (the others are its
+/// experts').
+fn fused_reads(key: &str) -> bool {
+    key.starts_with("fusion_") || ["algorithm", "experts", "expert_overrides"].contains(&key)
+}
+
+/// The fully resolved preset as TOML text (for `ibri presets`). For a fused
+/// tracker only the fields it reads, on the base its built-in preset has:
+/// the others would be read by nothing.
 pub fn to_toml(params: &Params) -> String {
-    toml::to_string(params).expect("parameters serialise")
+    let text = toml::to_string(params).expect("parameters serialise");
+    if params.algorithm != Algorithm::Fused {
+        return text;
+    }
+    let mut own: Table = text.parse().expect("serialised parameters parse");
+    own.retain(|key, _| fused_reads(key));
+    own.insert("base".into(), Value::String(FUSED_BASE.into()));
+    toml::to_string(&own).expect("a table serialises")
 }
 
 #[cfg(test)]
@@ -421,7 +437,8 @@ mod tests {
         );
         assert!(experts.iter().all(|e| e.learning_rate == 0.02));
         // A file on a fused base passes its single tracker's values on as
-        // --set does; a printed (whole) preset is taken as it is.
+        // --set does; a printed fused preset has only its own fields, and
+        // loads back the same.
         let delta = dir.join("delta.toml");
         std::fs::write(&delta, "base = \"ibri-fused\"\nadmm_lambda = 2.5\n").unwrap();
         let p = load(delta.to_str().unwrap(), &[]).unwrap();
@@ -432,7 +449,9 @@ mod tests {
             .iter()
             .all(|e| e.admm_lambda == 2.5));
         let printed = dir.join("printed.toml");
-        std::fs::write(&printed, to_toml(&Preset::IbriFused.params())).unwrap();
+        let text = to_toml(&Preset::IbriFused.params());
+        assert!(!text.contains("learning_rate") && text.contains("fusion_bias"));
+        std::fs::write(&printed, text).unwrap();
         assert_eq!(
             load(printed.to_str().unwrap(), &[]).unwrap(),
             Preset::IbriFused.params()
