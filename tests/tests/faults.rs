@@ -1,5 +1,6 @@
 //! Faults with real processes: a camera killed mid-stream and restarted.
 
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use ibri_client::{Control, Updates};
@@ -22,20 +23,43 @@ fn dead_nodes(t: &TestInstance) -> usize {
     dead
 }
 
+/// A daemon of `t` started with the configuration `config`, and cameras
+/// `cam-a` and `cam-b` at 30 fps on scenes of the two seeds, all in `dir`.
+/// Dropped cameras first, then the daemon.
+struct TwoCameras {
+    cameras: [Process; 2],
+    _daemon: Process,
+    scenes: [PathBuf; 2],
+}
+
+impl TwoCameras {
+    fn start(t: &TestInstance, dir: &Path, config: &str, seeds: [u64; 2]) -> TwoCameras {
+        let file = dir.join("daemon.toml");
+        std::fs::write(&file, config).unwrap();
+        let daemon = daemon(t, &["--config", file.to_str().unwrap()]);
+        let scenes = [
+            synth(dir, "a", 600, seeds[0]),
+            synth(dir, "b", 600, seeds[1]),
+        ];
+        let cameras = [
+            camera(t, &scenes[0], "cam-a", 30),
+            camera(t, &scenes[1], "cam-b", 30),
+        ];
+        TwoCameras {
+            cameras,
+            _daemon: daemon,
+            scenes,
+        }
+    }
+}
+
 #[test]
 fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     let t = TestInstance::new("camkill");
     let dir = tempfile::tempdir().unwrap();
     // No periodic clean-up within the test: the camera's silence triggers it.
-    let config = dir.path().join("daemon.toml");
-    std::fs::write(&config, "cleanup_interval_ms = 600000\n").unwrap();
-    let _d = daemon(&t, &["--config", config.to_str().unwrap()]);
-    let (sa, sb) = (
-        synth(dir.path(), "a", 600, 1),
-        synth(dir.path(), "b", 600, 2),
-    );
-    let mut cam_a = camera(&t, &sa, "cam-a", 30);
-    let _cam_b = camera(&t, &sb, "cam-b", 30);
+    let mut two = TwoCameras::start(&t, dir.path(), "cleanup_interval_ms = 600000\n", [1, 2]);
+    let [sa, sb] = two.scenes.clone();
     let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
     let mut updates = ibri_tests::updates(&t.instance);
     let first = |seq: &std::path::Path| Sequence::open(seq).unwrap().initial_box();
@@ -67,7 +91,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
     );
     assert!(ok, "camera A's target never tracked");
 
-    cam_a.signal(Signal::KILL);
+    two.cameras[0].signal(Signal::KILL);
     let killed = Instant::now();
     let (ok, during) = seen(
         &mut updates,
@@ -87,7 +111,7 @@ fn killed_camera_reports_source_lost_is_cleaned_up_and_resumes() {
             .any(|u| u.target == tb && u.status() == TrackStatus::Tracking),
         "camera B's target stopped too"
     );
-    let _ = cam_a.wait(Duration::from_secs(2));
+    let _ = two.cameras[0].wait(Duration::from_secs(2));
 
     // The daemon removes the dead camera's resources once it finds the camera silent.
     let deadline = Instant::now() + Duration::from_secs(5);
@@ -518,17 +542,9 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
 fn configured_limits_are_enforced_with_typed_errors() {
     let t = TestInstance::new("limits");
     let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("daemon.toml");
-    std::fs::write(&config, "max_targets = 2\nmax_cameras = 1\n").unwrap();
-    let _d = daemon(&t, &["--config", config.to_str().unwrap()]);
-    let (sa, sb) = (
-        synth(dir.path(), "a", 600, 6),
-        synth(dir.path(), "b", 600, 7),
-    );
-    let _ca = camera(&t, &sa, "cam-a", 30);
-    let _cb = camera(&t, &sb, "cam-b", 30);
+    let two = TwoCameras::start(&t, dir.path(), "max_targets = 2\nmax_cameras = 1\n", [6, 7]);
     let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
-    let rect = Sequence::open(&sa).unwrap().initial_box();
+    let rect = Sequence::open(&two.scenes[0]).unwrap().initial_box();
     start_target(&mut c, "cam-a", rect, None, None);
     let refused = |r: Result<ibri_client::TargetId, ibri_client::ClientError>| match r {
         Err(ibri_client::ClientError::Rejected(e)) => e,
