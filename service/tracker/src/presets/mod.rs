@@ -198,9 +198,9 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
     let known: Vec<String> = table.keys().cloned().collect();
     // What a file on a base and the overrides change of a single tracker's
     // parameters, for a fused tracker's experts.
-    let mut single: Vec<Value> = (changed.iter())
+    let mut single: Vec<String> = (changed.iter())
         .filter(|(key, _)| !fused_reads(key))
-        .map(|(key, value)| Value::String(format!("{key} = {value}")))
+        .map(|(key, value)| format!("{key} = {value}"))
         .collect();
     for o in overrides {
         let (key, value) = o
@@ -215,19 +215,17 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Params, PresetError> {
         }
         table.insert(key.into(), parse_value(value.trim()));
         if !fused_reads(key) {
-            single.push(Value::String(o.trim().into()));
+            single.push(o.trim().into());
         }
     }
-    // A fused tracker reads only its own parameters: a single tracker's
-    // goes to its experts.
-    if table.get("algorithm").and_then(Value::as_str) == Some("fused") {
-        if let Some(Value::Array(forwarded)) = table.get_mut("expert_overrides") {
-            forwarded.extend(single);
-        }
-    }
-    let params: Params = Value::Table(table)
+    let mut params: Params = Value::Table(table)
         .try_into()
         .map_err(|e: toml::de::Error| PresetError::Invalid(e.to_string()))?;
+    // A fused tracker reads only its own parameters: a single tracker's
+    // goes to its experts.
+    if params.algorithm == Algorithm::Fused {
+        params.expert_overrides.extend(single);
+    }
     params
         .validate()
         .map_err(|e| PresetError::Invalid(e.to_string()))?;
@@ -285,14 +283,13 @@ fn fused_reads(key: &str) -> bool {
 }
 
 /// The fully resolved preset as TOML text (for `ibri presets`). For a fused
-/// tracker only the fields it reads, on the base its built-in preset has:
-/// the others would be read by nothing.
+/// tracker only the fields it reads, on [`FUSED_BASE`]: the others would be
+/// read by nothing.
 pub fn to_toml(params: &Params) -> String {
-    let text = toml::to_string(params).expect("parameters serialise");
     if params.algorithm != Algorithm::Fused {
-        return text;
+        return toml::to_string(params).expect("parameters serialise");
     }
-    let mut own: Table = text.parse().expect("serialised parameters parse");
+    let mut own = Table::try_from(params).expect("parameters serialise");
     own.retain(|key, _| fused_reads(key));
     own.insert("base".into(), Value::String(FUSED_BASE.into()));
     toml::to_string(&own).expect("a table serialises")
