@@ -300,6 +300,13 @@ mod tests {
     use super::*;
     use crate::{Algorithm, CosineWindow, HistoryShift, HistoryTerm};
 
+    /// A new folder for a test's preset files (the caller removes it).
+    fn scratch_dir(test: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("ibri-{test}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
     #[test]
     fn every_builtin_loads_and_validates() {
         for preset in Preset::ALL {
@@ -415,8 +422,7 @@ mod tests {
             "{err}"
         );
         // An expert may be a preset file, the overrides on top of it.
-        let dir = std::env::temp_dir().join(format!("ibri-expert-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch_dir("expert");
         let file = dir.join("wide.toml");
         std::fs::write(&file, "base = \"autotrack\"\nsearch_area_scale = 6.0\n").unwrap();
         let experts = format!(
@@ -459,8 +465,7 @@ mod tests {
     #[test]
     fn printed_preset_loads_back_identically() {
         let p = load("arcf", &[]).unwrap();
-        let dir = std::env::temp_dir().join(format!("ibri-preset-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch_dir("preset");
         let file = dir.join("mine.toml");
         std::fs::write(&file, to_toml(&p)).unwrap();
         assert_eq!(load(file.to_str().unwrap(), &[]).unwrap(), p);
