@@ -283,8 +283,8 @@ fn fused_reads(key: &str) -> bool {
 }
 
 /// The fully resolved preset as TOML text (for `ibri presets`). For a fused
-/// tracker only the fields it reads, on [`FUSED_BASE`]: the others would be
-/// read by nothing.
+/// tracker only the fields it reads, on the base `ibri-reference`: the
+/// others would be read by nothing.
 pub fn to_toml(params: &Params) -> String {
     if params.algorithm != Algorithm::Fused {
         return toml::to_string(params).expect("parameters serialise");
