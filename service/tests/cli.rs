@@ -362,7 +362,8 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
             &[],
         )
     };
-    let o = tune("1,2");
+    // Stride -2: every second frame, backwards from the last.
+    let o = tune("1,-2");
     assert!(o.status.success(), "{}", text(&o));
     let v = read_json(&json);
     let names: Vec<&str> = v["sequences"]
@@ -371,7 +372,7 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
         .iter()
         .map(|s| s.as_str().unwrap())
         .collect();
-    assert_eq!(names, ["a", "a@2", "b", "b@2", "c", "c@2"]);
+    assert_eq!(names, ["a", "a@-2", "b", "b@-2", "c", "c@-2"]);
     // Each column's choice is the best candidate on the other sequences'
     // columns, both strides of its own left out.
     let auc = |c: usize, s: usize| v["cells"][c][s]["auc"].as_f64().unwrap();
@@ -404,7 +405,7 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
         assert!(line.ends_with(candidates[c].as_array().unwrap()[0].as_str().unwrap()));
     }
     let stride2 = &v["by_stride"][1];
-    assert_eq!(stride2["stride"], 2);
+    assert_eq!(stride2["stride"], -2);
     let mean2 = [1, 3, 5]
         .iter()
         .map(|&s| folds[s]["out_of_fold"]["auc"].as_f64().unwrap())

@@ -120,20 +120,39 @@ impl Sequence {
         self.groundtruth[0].expect("first box checked when parsed")
     }
 
-    /// Every `stride`-th frame from the first, named `name@stride`: the same
-    /// footage with the camera and the target moving `stride` times as far
-    /// between frames (UAV123@10fps is UAV123 at stride 3). Stride 1 is the
-    /// sequence itself. Panics on stride 0 (callers check what users give).
-    pub fn every(&self, stride: usize) -> Sequence {
-        assert!(stride >= 1, "a stride is at least 1");
+    /// The frames (indices into `frames`) of the run at `stride`: every
+    /// `stride`-th frame from the first, or, for a negative stride, every
+    /// `-stride`-th frame backwards from the last one with ground truth (a
+    /// start the sequence's own run never has, and the motion reversed).
+    /// Panics on stride 0 (callers check what users give).
+    pub fn run_frames(&self, stride: isize) -> Vec<usize> {
+        assert!(stride != 0, "a stride is not 0");
+        let step = stride.unsigned_abs();
+        if stride > 0 {
+            return (0..self.frames.len()).step_by(step).collect();
+        }
+        let last = self
+            .groundtruth
+            .iter()
+            .rposition(Option::is_some)
+            .expect("the first box is checked when parsed");
+        (0..=last).rev().step_by(step).collect()
+    }
+
+    /// The run at `stride` (see [`Sequence::run_frames`]), named
+    /// `name@stride`: at stride `k` the camera and the target move `k`
+    /// times as far between frames (UAV123@10fps is UAV123 at stride 3).
+    /// Stride 1 is the sequence itself.
+    pub fn every(&self, stride: isize) -> Sequence {
         if stride == 1 {
             return self.clone();
         }
+        let kept = self.run_frames(stride);
         Sequence {
             name: format!("{}@{stride}", self.name),
             dir: self.dir.clone(),
-            frames: self.frames.iter().step_by(stride).cloned().collect(),
-            groundtruth: self.groundtruth.iter().step_by(stride).copied().collect(),
+            frames: kept.iter().map(|&i| self.frames[i].clone()).collect(),
+            groundtruth: kept.iter().map(|&i| self.groundtruth[i]).collect(),
         }
     }
 }
@@ -320,6 +339,31 @@ mod tests {
         let second = seq.every(2);
         assert_eq!((second.frames.len(), second.groundtruth[1]), (4, None));
         assert_eq!(seq.every(1).name, "walk");
+    }
+
+    #[test]
+    fn a_negative_stride_runs_backwards_from_the_last_box() {
+        // Frames 0..7, the target absent from frame 5 on.
+        let seq = Sequence {
+            name: "walk".into(),
+            dir: PathBuf::from("walk"),
+            frames: (0..7).map(|i| PathBuf::from(format!("{i}.jpg"))).collect(),
+            groundtruth: (0..7)
+                .map(|i| {
+                    (i < 5).then_some(Rect {
+                        x: i as f64,
+                        y: 0.0,
+                        width: 5.0,
+                        height: 5.0,
+                    })
+                })
+                .collect(),
+        };
+        assert_eq!(seq.run_frames(-1), [4, 3, 2, 1, 0]);
+        let back = seq.every(-2);
+        assert_eq!(back.name, "walk@-2");
+        assert_eq!(back.frames, ["4.jpg", "2.jpg", "0.jpg"].map(PathBuf::from));
+        assert_eq!(back.initial_box().x, 4.0);
     }
 
     #[test]

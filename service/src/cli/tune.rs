@@ -39,14 +39,16 @@ pub(crate) struct TuneArgs {
     /// Also run every sequence at these frame strides (every k-th frame:
     /// the camera and target moving k times as far between frames); the
     /// choice averages over all runs, and a sequence's strides are held out
-    /// together.
+    /// together. A negative stride runs backwards from the sequence's last
+    /// frame with ground truth: another start, and the motion reversed.
     #[arg(
         long,
         value_name = "K1,K2,...",
         value_delimiter = ',',
-        default_value = "1"
+        default_value = "1",
+        allow_negative_numbers = true
     )]
-    strides: Vec<usize>,
+    strides: Vec<isize>,
     /// A preset scored beside the out-of-fold figures, sequence by
     /// sequence.
     #[arg(long, default_value = "ibri-reference")]
@@ -97,7 +99,7 @@ struct Fold<'a> {
 
 #[derive(Debug, Serialize)]
 struct StrideMeans {
-    stride: usize,
+    stride: isize,
     out_of_fold: [f64; 2],
     compare: [f64; 2],
 }
@@ -111,7 +113,7 @@ struct Report<'a> {
     /// One column per sequence and stride (`name@stride`; stride 1 is
     /// the name alone).
     sequences: Vec<&'a str>,
-    strides: &'a [usize],
+    strides: &'a [isize],
     candidates: &'a [Vec<String>],
     /// `cells[candidate][sequence]`, in-fold.
     cells: &'a [Vec<Cell>],
@@ -134,16 +136,13 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         "cross-validation needs at least two sequences"
     );
     let strides = &a.strides;
-    anyhow::ensure!(
-        strides.iter().all(|&k| k >= 1),
-        "--strides: every stride is at least 1"
-    );
+    anyhow::ensure!(!strides.contains(&0), "--strides: a stride is not 0");
     anyhow::ensure!(
         (0..strides.len()).all(|i| !strides[..i].contains(&strides[i])),
         "--strides: a stride is given twice"
     );
     // The columns: every sequence at every stride, and each one's sequence.
-    let columns: Vec<(usize, usize)> = (0..seqs.len())
+    let columns: Vec<(usize, isize)> = (0..seqs.len())
         .flat_map(|s| strides.iter().map(move |&k| (s, k)))
         .collect();
     let sequence_of: Vec<usize> = columns.iter().map(|&(s, _)| s).collect();
@@ -182,7 +181,10 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         let frames = decode_all(seq)?;
         let runs: Vec<(Sequence, Vec<&Image>)> = strides
             .iter()
-            .map(|&k| (seq.every(k), frames.iter().step_by(k).collect()))
+            .map(|&k| {
+                let kept = seq.run_frames(k).into_iter().map(|i| &frames[i]);
+                (seq.every(k), kept.collect())
+            })
             .collect();
         // Work item `k`: parameters `k / strides`, stride `k % strides`.
         let next = AtomicUsize::new(0);
@@ -371,7 +373,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
 
 /// Mean precision and AUC of the cells (one per column) of the columns at
 /// `stride`, or of all of them with `None`.
-fn means(cells: &[Cell], columns: &[(usize, usize)], stride: Option<usize>) -> [f64; 2] {
+fn means(cells: &[Cell], columns: &[(usize, isize)], stride: Option<isize>) -> [f64; 2] {
     let kept: Vec<&Cell> = (cells.iter().zip(columns))
         .filter(|(_, &(_, k))| stride.is_none_or(|s| s == k))
         .map(|(c, _)| c)
