@@ -185,20 +185,25 @@ fn a_follow_counts_frames_not_the_notices_between_them() {
     assert_eq!(f.updates.len(), 31);
 }
 
-/// New frames on a camera's stream, read with a plain subscriber.
-fn frames_flow(t: &TestInstance, camera: &str, within: Duration) -> bool {
+/// A node of the test's own and a camera's frame service, opened through
+/// it as the daemon's peers open it.
+fn frames_service(
+    t: &TestInstance,
+    camera: &ibri_proto::CameraName,
+    how: ibri_proto::services::Open,
+) -> (Node<ipc::Service>, ibri_proto::services::FrameService) {
     let node = iceoryx2::prelude::NodeBuilder::new()
         .config(&t.instance.config())
         .create::<ipc::Service>()
         .unwrap();
+    let svc = ibri_proto::services::frames(&node, &t.instance, camera, how).unwrap();
+    (node, svc)
+}
+
+/// New frames on a camera's stream, read with a plain subscriber.
+fn frames_flow(t: &TestInstance, camera: &str, within: Duration) -> bool {
     let name = ibri_proto::CameraName::new(camera).unwrap();
-    let svc = ibri_proto::services::frames(
-        &node,
-        &t.instance,
-        &name,
-        ibri_proto::services::Open::Existing,
-    )
-    .unwrap();
+    let (_node, svc) = frames_service(t, &name, ibri_proto::services::Open::Existing);
     let sub = svc.subscriber_builder().create().unwrap();
     let _ = sub.receive();
     let deadline = Instant::now() + within;
@@ -371,18 +376,8 @@ fn bad_frames_are_rejected_counted_and_the_daemon_keeps_serving() {
     let t = TestInstance::new("badframes");
     let _d = daemon(&t, &["--workers", "1"]);
     // A hand-made camera that writes whatever header it likes.
-    let node = iceoryx2::prelude::NodeBuilder::new()
-        .config(&t.instance.config())
-        .create::<ipc::Service>()
-        .unwrap();
     let cam = ibri_proto::CameraName::new("raw").unwrap();
-    let svc = ibri_proto::services::frames(
-        &node,
-        &t.instance,
-        &cam,
-        ibri_proto::services::Open::OrCreate,
-    )
-    .unwrap();
+    let (node, svc) = frames_service(&t, &cam, ibri_proto::services::Open::OrCreate);
     let publisher = svc
         .publisher_builder()
         .initial_max_slice_len(640 * 360)
