@@ -250,10 +250,18 @@ fn autotrack_agrees_with_the_original_autotrack_results() {
     );
 }
 
+/// Besides its table: the default reports a target lost only where its
+/// box is off it (a loss detector firing on a visible target it still
+/// tracks is the failure a user sees first).
 #[test]
-fn ibri_fused_holds_its_scores() {
-    if let Some(run) = run_preset("ibri-fused") {
-        check_table("ibri-fused", &run, None);
+fn ibri_fused_holds_its_scores_and_never_reports_a_tracked_target_lost() {
+    let Some(run) = run_preset("ibri-fused") else {
+        return;
+    };
+    check_table("ibri-fused", &run, None);
+    for (seq, r) in run.seqs.iter().zip(&run.runs) {
+        let flags = r.loss_flags(&seq.groundtruth);
+        assert_eq!(flags.on_target_lost, 0.0, "{}: {flags:?}", seq.name);
     }
 }
 

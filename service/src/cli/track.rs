@@ -51,11 +51,20 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
     println!("preset {}, results in {}", t.preset, out.display());
     println!(
         "(OTB: frames without ground truth counted as the OTB toolkit does; absent: of those, \
-         the fraction reported uncertain or lost; vis lost: frames with ground truth reported lost)"
+         the fraction reported uncertain or lost; vis lost: frames with ground truth reported lost; \
+         false lost: those with the box within 20 px of the target)"
     );
     println!(
-        "{:<14} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8}",
-        "sequence", "frames", "fps", "precision", "AUC", "OTB prec/AUC", "absent", "vis lost"
+        "{:<14} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8} {:>10}",
+        "sequence",
+        "frames",
+        "fps",
+        "precision",
+        "AUC",
+        "OTB prec/AUC",
+        "absent",
+        "vis lost",
+        "false lost"
     );
     let mut scores = Vec::new();
     let mut failed = Vec::new();
@@ -110,7 +119,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         let otb = Score::otb(&seq.groundtruth, &run.boxes);
         let flags = run.loss_flags(&seq.groundtruth);
         println!(
-            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3}",
+            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3} {:>10.3}",
             seq.name,
             seq.frames.len(),
             run.fps(),
@@ -120,7 +129,8 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             flags
                 .absent_flagged
                 .map_or("-".into(), |f| format!("{f:.3}")),
-            flags.visible_lost
+            flags.visible_lost,
+            flags.on_target_lost
         );
         total_frames += run.boxes.len().saturating_sub(1);
         total_time += run.update_time.as_secs_f64();

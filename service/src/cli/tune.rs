@@ -72,6 +72,9 @@ struct Cell {
     auc: f64,
     /// Fraction of frames with ground truth reported lost.
     visible_lost: f64,
+    /// Of all frames with ground truth, those reported lost with the box
+    /// on the target (false alarms).
+    on_target_lost: f64,
     /// Fraction of frames without ground truth reported uncertain or lost.
     absent_flagged: Option<f64>,
 }
@@ -208,6 +211,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
                                 precision: score.precision,
                                 auc: score.auc,
                                 visible_lost: flags.visible_lost,
+                                on_target_lost: flags.on_target_lost,
                                 absent_flagged: flags.absent_flagged,
                             }
                         });
@@ -298,16 +302,17 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         a.objective, a.compare
     );
     println!(
-        "{:<14} {:>13} {:>8} {:>8} {:>13} {:>7}  chosen",
-        "sequence", "prec/AUC", "vis lost", "absent", "compare", "dAUC"
+        "{:<14} {:>13} {:>8} {:>10} {:>8} {:>13} {:>7}  chosen",
+        "sequence", "prec/AUC", "vis lost", "false lost", "absent", "compare", "dAUC"
     );
     for f in &folds {
         let o = f.out_of_fold;
         println!(
-            "{:<14} {:>13} {:>8.3} {:>8} {:>13} {:>+7.3}  {}",
+            "{:<14} {:>13} {:>8.3} {:>10.3} {:>8} {:>13} {:>+7.3}  {}",
             f.sequence,
             format!("{:.3}/{:.3}", o.precision, o.auc),
             o.visible_lost,
+            o.on_target_lost,
             o.absent_flagged.map_or("-".into(), |v| format!("{v:.3}")),
             format!("{:.3}/{:.3}", f.compare.precision, f.compare.auc),
             o.auc - f.compare.auc,
@@ -324,9 +329,10 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         .fold(f64::INFINITY, f64::min);
     let overall = |label: &str, oof: [f64; 2], cmp: [f64; 2]| {
         println!(
-            "{:<14} {:>13} {:>8} {:>8} {:>13} {:>+7.3}",
+            "{:<14} {:>13} {:>8} {:>10} {:>8} {:>13} {:>+7.3}",
             label,
             format!("{:.3}/{:.3}", oof[0], oof[1]),
+            "",
             "",
             "",
             format!("{:.3}/{:.3}", cmp[0], cmp[1]),

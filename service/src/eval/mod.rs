@@ -51,28 +51,49 @@ pub struct LossFlags {
     pub absent_flagged: Option<f64>,
     /// Fraction of frames with ground truth reported lost.
     pub visible_lost: f64,
+    /// Fraction of frames with ground truth reported lost while the box
+    /// is on the target (its centre within the precision threshold of the
+    /// target's): false alarms. The rest of `visible_lost` are frames the
+    /// tracker had indeed lost.
+    pub on_target_lost: f64,
 }
 
 impl LossFlags {
-    pub fn new(truth: &[Option<Rect>], statuses: &[TrackStatus]) -> LossFlags {
-        let (mut absent, mut flagged, mut visible, mut lost) = (0, 0, 0, 0);
-        for (gt, s) in truth.iter().zip(statuses) {
-            if gt.is_some() {
-                visible += 1;
-                lost += (*s == TrackStatus::Lost) as usize;
-            } else {
-                absent += 1;
-                flagged += (*s != TrackStatus::Tracking) as usize;
+    pub fn new<R: Copy + Into<Option<Rect>>>(
+        truth: &[Option<Rect>],
+        result: &[R],
+        statuses: &[TrackStatus],
+    ) -> LossFlags {
+        let (mut absent, mut flagged, mut visible) = (0, 0, 0);
+        let (mut lost, mut false_alarms) = (0, 0);
+        for (i, (gt, s)) in truth.iter().zip(statuses).enumerate() {
+            match gt {
+                Some(gt) => {
+                    visible += 1;
+                    if *s == TrackStatus::Lost {
+                        lost += 1;
+                        let (error, _) = frame_errors(gt, result, i);
+                        false_alarms += (error <= PRECISION_THRESHOLD) as usize;
+                    }
+                }
+                None => {
+                    absent += 1;
+                    flagged += (*s != TrackStatus::Tracking) as usize;
+                }
             }
         }
+        let of_visible = |k: usize| {
+            if visible > 0 {
+                k as f64 / visible as f64
+            } else {
+                0.0
+            }
+        };
         LossFlags {
             absent,
             absent_flagged: (absent > 0).then(|| flagged as f64 / absent as f64),
-            visible_lost: if visible > 0 {
-                lost as f64 / visible as f64
-            } else {
-                0.0
-            },
+            visible_lost: of_visible(lost),
+            on_target_lost: of_visible(false_alarms),
         }
     }
 }
@@ -311,18 +332,24 @@ mod tests {
         assert_eq!(s.precision, 1.0);
         assert_eq!(s.success_curve[0], 0.5);
         assert_eq!(Score::new(&gt, &[a, None, a, a]).success_curve[0], 1.0);
+        // Frame 4 is reported lost on the target, frame 5 lost off it.
+        let far = r(60.0, 0.0, 10.0, 10.0);
+        let gt = [gt, vec![a]].concat();
         let flags = LossFlags::new(
             &gt,
+            &[a, None, a, a, far],
             &[
                 TrackStatus::Tracking,
                 TrackStatus::Lost,
                 TrackStatus::Tracking,
                 TrackStatus::Lost,
+                TrackStatus::Lost,
             ],
         );
         assert_eq!(flags.absent, 2);
         assert_eq!(flags.absent_flagged, Some(0.5));
-        assert_eq!(flags.visible_lost, 0.5);
+        assert_eq!(flags.visible_lost, 2.0 / 3.0);
+        assert_eq!(flags.on_target_lost, 1.0 / 3.0);
     }
 
     #[test]

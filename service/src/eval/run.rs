@@ -55,7 +55,7 @@ impl Run {
 
     /// How the run's statuses match `truth`.
     pub fn loss_flags(&self, truth: &[Option<Rect>]) -> LossFlags {
-        LossFlags::new(truth, &self.statuses)
+        LossFlags::new(truth, &self.boxes, &self.statuses)
     }
 
     /// Frames per second of the update calls.
