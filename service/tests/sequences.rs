@@ -261,7 +261,7 @@ fn ibri_fused_holds_its_scores_and_never_reports_a_tracked_target_lost() {
     check_table("ibri-fused", &run, None);
     for (seq, r) in run.seqs.iter().zip(&run.runs) {
         let flags = r.loss_flags(&seq.groundtruth);
-        assert_eq!(flags.on_target_lost, 0.0, "{}: {flags:?}", seq.name);
+        assert_eq!(flags.false_lost, 0.0, "{}: {flags:?}", seq.name);
     }
 }
 

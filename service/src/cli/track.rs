@@ -130,7 +130,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
                 .absent_flagged
                 .map_or("-".into(), |f| format!("{f:.3}")),
             flags.visible_lost,
-            flags.on_target_lost
+            flags.false_lost
         );
         total_frames += run.boxes.len().saturating_sub(1);
         total_time += run.update_time.as_secs_f64();

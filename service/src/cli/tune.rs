@@ -74,7 +74,7 @@ struct Cell {
     visible_lost: f64,
     /// Of all frames with ground truth, those reported lost with the box
     /// on the target (false alarms).
-    on_target_lost: f64,
+    false_lost: f64,
     /// Fraction of frames without ground truth reported uncertain or lost.
     absent_flagged: Option<f64>,
 }
@@ -211,7 +211,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
                                 precision: score.precision,
                                 auc: score.auc,
                                 visible_lost: flags.visible_lost,
-                                on_target_lost: flags.on_target_lost,
+                                false_lost: flags.false_lost,
                                 absent_flagged: flags.absent_flagged,
                             }
                         });
@@ -312,7 +312,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
             f.sequence,
             format!("{:.3}/{:.3}", o.precision, o.auc),
             o.visible_lost,
-            o.on_target_lost,
+            o.false_lost,
             o.absent_flagged.map_or("-".into(), |v| format!("{v:.3}")),
             format!("{:.3}/{:.3}", f.compare.precision, f.compare.auc),
             o.auc - f.compare.auc,

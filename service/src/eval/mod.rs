@@ -55,7 +55,7 @@ pub struct LossFlags {
     /// is on the target (its centre within the precision threshold of the
     /// target's): false alarms. The rest of `visible_lost` are frames the
     /// tracker had indeed lost.
-    pub on_target_lost: f64,
+    pub false_lost: f64,
 }
 
 impl LossFlags {
@@ -93,7 +93,7 @@ impl LossFlags {
             absent,
             absent_flagged: (absent > 0).then(|| flagged as f64 / absent as f64),
             visible_lost: of_visible(lost),
-            on_target_lost: of_visible(false_alarms),
+            false_lost: of_visible(false_alarms),
         }
     }
 }
@@ -349,7 +349,7 @@ mod tests {
         assert_eq!(flags.absent, 2);
         assert_eq!(flags.absent_flagged, Some(0.5));
         assert_eq!(flags.visible_lost, 2.0 / 3.0);
-        assert_eq!(flags.on_target_lost, 1.0 / 3.0);
+        assert_eq!(flags.false_lost, 1.0 / 3.0);
     }
 
     #[test]
