@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::TrackerArgs;
 use crate::eval::run::run_sequence;
-use crate::eval::Score;
+use crate::eval::{Score, PRECISION_THRESHOLD};
 use ibri_dataset::{images, Sequence};
 
 #[derive(Debug, Args)]
@@ -52,7 +52,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
     println!(
         "(OTB: frames without ground truth counted as the OTB toolkit does; absent: of those, \
          the fraction reported uncertain or lost; vis lost: frames with ground truth reported lost; \
-         false lost: those with the box within 20 px of the target)"
+         false lost: those with the box within {PRECISION_THRESHOLD} px of the target)"
     );
     println!(
         "{:<14} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8} {:>10}",
