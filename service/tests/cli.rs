@@ -78,6 +78,46 @@ fn synth_scenes(root: &Path, seeds: [&str; 3], frames: &str) {
 }
 
 #[test]
+fn track_runs_a_sequence_backwards_at_a_stride() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("walk");
+    let o = ibri(&["synth", seq.to_str().unwrap(), "--frames", "9"], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("results");
+    let track = |stride: &str| {
+        let args = [
+            "track",
+            seq.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        ibri(&[&args[..], &["--stride", stride]].concat(), &[])
+    };
+    let o = track("-2");
+    assert!(o.status.success(), "{}", text(&o));
+    let row = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.starts_with("walk@-2"))
+        .map(str::to_string)
+        .unwrap_or_else(|| panic!("no walk@-2 row: {}", text(&o)));
+    assert_eq!(row.split_whitespace().nth(1), Some("5"), "{row}");
+    // Frames 9, 7, 5, 3, 1: the run starts from the last box.
+    let results = std::fs::read_to_string(out.join("walk@-2.txt")).unwrap();
+    let truth = std::fs::read_to_string(seq.join("groundtruth.txt")).unwrap();
+    assert_eq!(results.lines().count(), 5);
+    let numbers =
+        |line: &str| -> Vec<f64> { line.split(',').map(|v| v.parse().unwrap()).collect() };
+    let (first, last) = (
+        results.lines().next().unwrap(),
+        truth.lines().last().unwrap(),
+    );
+    assert_eq!(numbers(first), numbers(last));
+    let o = track("0");
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--stride"), "{}", text(&o));
+}
+
+#[test]
 fn synth_track_eval_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("scenes/synthetic");
