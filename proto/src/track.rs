@@ -67,7 +67,7 @@ impl TrackStatus {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("ibri::TelemetryV1")
+    type_name("ibri::TelemetryV2")
 )]
 #[repr(C)]
 pub struct Telemetry {
@@ -83,8 +83,11 @@ pub struct Telemetry {
     pub processing_end_ns: u64,
     /// This update was published.
     pub box_publish_ns: u64,
-    /// Tracker stages, in ns.
+    /// Tracker stages, in ns, as `ibri bench` names them: features (the
+    /// samples' feature maps), fft (their transforms), detection, scale,
+    /// training.
     pub features_ns: u64,
+    pub fft_ns: u64,
     pub detection_ns: u64,
     pub scale_ns: u64,
     pub training_ns: u64,
@@ -98,7 +101,7 @@ pub struct Telemetry {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("ibri::TrackUpdateV2")
+    type_name("ibri::TrackUpdateV3")
 )]
 #[repr(C)]
 pub struct TrackUpdate {

@@ -97,6 +97,25 @@ fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run, frame: (u
         );
         assert_eq!(u.rect, *r, "{what}: frame {}", k + 1);
         assert_eq!(u.status(), *status, "{what}: frame {}", k + 1);
+        // Every frame after the first runs every stage, each timed apart
+        // and within the tracker's time.
+        if k > 0 {
+            let t = &u.telemetry;
+            let stages = [
+                t.features_ns,
+                t.fft_ns,
+                t.detection_ns,
+                t.scale_ns,
+                t.training_ns,
+            ];
+            assert!(
+                stages.iter().all(|&ns| ns > 0)
+                    && stages.iter().sum::<u64>() <= t.processing_end_ns - t.processing_start_ns,
+                "{what}: frame {}: stages {stages:?}, tracker {} ns",
+                k + 1,
+                t.processing_end_ns - t.processing_start_ns
+            );
+        }
         assert_eq!(
             (u.frame_width, u.frame_height),
             frame,

@@ -610,8 +610,8 @@ impl Worker {
                 telemetry.skipped_frames = sequence - last - 1;
             }
             let e = tracker.update(frame);
-            // The wire's features stage includes their transforms.
-            telemetry.features_ns = (e.times.features + e.times.fft).as_nanos() as u64;
+            telemetry.features_ns = e.times.features.as_nanos() as u64;
+            telemetry.fft_ns = e.times.fft.as_nanos() as u64;
             telemetry.detection_ns = e.times.detection.as_nanos() as u64;
             telemetry.scale_ns = e.times.scale.as_nanos() as u64;
             telemetry.training_ns = e.times.training.as_nanos() as u64;

@@ -4,12 +4,13 @@ use hdrhistogram::Histogram;
 use ibri_proto::TrackUpdate;
 
 /// The stages a track update's telemetry splits into.
-pub const STAGES: [&str; 8] = [
+pub const STAGES: [&str; 9] = [
     "end-to-end",
     "overhead",
     "transport",
     "queue",
     "features",
+    "fft",
     "detection",
     "scale",
     "training",
@@ -36,7 +37,7 @@ impl Latency {
     /// capture to box publish; the service's overhead (frame publish to
     /// box publish, less the tracker's compute); publish to daemon
     /// receive; receive to processing start; then the tracker's stages.
-    pub fn stages(u: &TrackUpdate) -> [u64; 8] {
+    pub fn stages(u: &TrackUpdate) -> [u64; 9] {
         let t = &u.telemetry;
         let compute = t.processing_end_ns.saturating_sub(t.processing_start_ns);
         [
@@ -47,6 +48,7 @@ impl Latency {
             t.receive_ns.saturating_sub(t.publish_ns),
             t.processing_start_ns.saturating_sub(t.receive_ns),
             t.features_ns,
+            t.fft_ns,
             t.detection_ns,
             t.scale_ns,
             t.training_ns,

@@ -114,6 +114,7 @@ class Telemetry:
     processing_end_ns: int
     box_publish_ns: int
     features_ns: int
+    fft_ns: int
     detection_ns: int
     scale_ns: int
     training_ns: int
