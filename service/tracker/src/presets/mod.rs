@@ -179,6 +179,11 @@ pub enum PresetError {
     },
     #[error("preset {0}: 'base' must be a preset name")]
     BadBase(String),
+    #[error(
+        "preset {0}: a fused preset file needs a base (its single tracker's \
+         fields reach the experts as changes to the base's)"
+    )]
+    FusedWithoutBase(String),
     #[error("preset {0}: its bases form a cycle")]
     Cycle(String),
     #[error("--set {0}: expected key=value")]
@@ -243,7 +248,8 @@ fn parse_value(text: &str) -> Value {
 
 /// The preset's table with its bases', and the values that files on a base
 /// set (a built-in preset's are its own; a file without a base, such as a
-/// printed single tracker's preset, is taken whole).
+/// printed single tracker's preset, is taken whole; a fused one needs a
+/// base).
 fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), PresetError> {
     if depth > Preset::ALL.len() {
         return Err(PresetError::Cycle(name.into()));
@@ -263,6 +269,11 @@ fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), Pr
         error,
     })?;
     match table.remove("base") {
+        // Whole, its single tracker's fields would be what every expert
+        // ignores: the experts keep their own presets' values.
+        None if table.get("algorithm").and_then(Value::as_str) == Some("fused") => {
+            Err(PresetError::FusedWithoutBase(name.into()))
+        }
         None => Ok((table, Vec::new())),
         Some(Value::String(base)) => {
             let (mut merged, mut changed) = resolve(&base, depth + 1)?;
@@ -459,6 +470,14 @@ mod tests {
             load(printed.to_str().unwrap(), &[]).unwrap(),
             Preset::IbriFused.params()
         );
+        // A whole fused file, without a base, is refused: nothing would
+        // read its single tracker's fields.
+        let whole = dir.join("whole.toml");
+        let mut table = Table::try_from(Preset::IbriFused.params()).unwrap();
+        table.insert("search_area_scale".into(), Value::Float(6.0));
+        std::fs::write(&whole, toml::to_string(&table).unwrap()).unwrap();
+        let err = load(whole.to_str().unwrap(), &[]).unwrap_err();
+        assert!(matches!(err, PresetError::FusedWithoutBase(_)), "{err}");
         std::fs::remove_dir_all(dir).unwrap();
     }
 
