@@ -112,6 +112,30 @@ fn track_runs_a_sequence_backwards_at_a_stride() {
         truth.lines().last().unwrap(),
     );
     assert_eq!(numbers(first), numbers(last));
+    // `ibri eval --stride` scores that result file as `track` did.
+    let o = ibri(
+        &[
+            "eval",
+            "--sequences",
+            dir.path().to_str().unwrap(),
+            "--stride",
+            "-2",
+            "--results",
+            &format!("t={}", out.display()),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let scored = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("t ").map(str::to_string))
+        .unwrap_or_else(|| panic!("no score row: {}", text(&o)));
+    let tracked: Vec<&str> = row.split_whitespace().skip(3).take(2).collect();
+    assert_eq!(
+        scored.split_whitespace().next(),
+        Some(tracked.join("/").as_str()),
+        "{row}"
+    );
     let o = track("0");
     assert!(!o.status.success());
     assert!(text(&o).contains("--stride"), "{}", text(&o));

@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
+use super::StrideArgs;
 use crate::eval::{plot, Agreement, Score};
 use ibri_dataset::DatasetError;
 use ibri_tracker::Rect;
@@ -16,7 +17,10 @@ pub(crate) struct EvalArgs {
     /// Folder of sequence folders (img/ and groundtruth.txt each).
     #[arg(long)]
     sequences: PathBuf,
-    /// A tracker's results: NAME=DIR, DIR holding <seq>.txt (repeatable).
+    #[command(flatten)]
+    stride: StrideArgs,
+    /// A tracker's results: NAME=DIR, DIR holding <seq>.txt (<seq>@k.txt with
+    /// --stride k) (repeatable).
     #[arg(long = "results", value_name = "NAME=DIR", required = true)]
     results: Vec<String>,
     /// Also compare every other tracker's boxes with this one's (a NAME of
@@ -45,7 +49,7 @@ struct TrackerReport {
 }
 
 pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
-    let mut seqs = ibri_dataset::discover(&a.sequences)?;
+    let mut seqs = a.stride.discover(std::slice::from_ref(&a.sequences))?;
     // Per tracker and sequence its boxes, `None` without a result file.
     let mut found: Vec<(String, Vec<Option<Boxes>>)> = Vec::new();
     for spec in &a.results {

@@ -21,6 +21,7 @@ use std::sync::Arc;
 use clap::{Args, Parser, Subcommand};
 
 use crate::resources::{self, ResourceError};
+use ibri_dataset::Sequence;
 use ibri_tracker::{ColorNames, Params};
 
 #[derive(Debug, Parser)]
@@ -93,6 +94,34 @@ impl TrackerArgs {
     /// The Color Names table: the one named, else the built-in one.
     fn colornames(&self) -> Result<Arc<ColorNames>, ResourceError> {
         resources::colornames(self.colornames.as_deref())
+    }
+}
+
+/// The run of each sequence a command reads (`track` writes its result
+/// files, `eval` scores them).
+#[derive(Debug, Clone, Args)]
+pub(crate) struct StrideArgs {
+    /// Every k-th frame only, or with a negative k backwards from the last
+    /// frame with ground truth (as `ibri tune --strides` runs them); the
+    /// results are named `<seq>@k`.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+    stride: isize,
+}
+
+impl StrideArgs {
+    /// The sequences under `roots` (folders of sequences, or sequences) at
+    /// the stride.
+    fn discover(&self, roots: &[PathBuf]) -> anyhow::Result<Vec<Sequence>> {
+        anyhow::ensure!(self.stride != 0, "--stride: a stride is not 0");
+        let mut seqs = Vec::new();
+        for root in roots {
+            seqs.extend(
+                ibri_dataset::discover(root)?
+                    .iter()
+                    .map(|q| q.every(self.stride)),
+            );
+        }
+        Ok(seqs)
     }
 }
 

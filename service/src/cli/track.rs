@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::TrackerArgs;
+use super::{StrideArgs, TrackerArgs};
 use crate::eval::run::run_sequence;
 use crate::eval::{Score, PRECISION_THRESHOLD};
 use ibri_dataset::{images, Sequence};
@@ -22,19 +22,12 @@ pub(crate) struct TrackArgs {
     /// Where to write <seq>.txt result files [default: results/<preset>].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Track every k-th frame only, or with a negative k backwards from the
-    /// last frame with ground truth (as `ibri tune --strides` runs them);
-    /// results are named `<seq>@k`.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
-    stride: isize,
+    #[command(flatten)]
+    stride: StrideArgs,
 }
 
 pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.stride != 0, "--stride: a stride is not 0");
-    let mut seqs = Vec::new();
-    for s in &a.sequences {
-        seqs.extend(ibri_dataset::discover(s)?.iter().map(|q| q.every(a.stride)));
-    }
+    let seqs = a.stride.discover(&a.sequences)?;
     let preset_name = Path::new(&a.tracker.preset)
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned());
