@@ -388,6 +388,16 @@ fn bench_prints_per_stage_figures_as_json() {
         .collect();
     fps.sort_by(f64::total_cmp);
     assert_eq!(v["median_fps"].as_f64().unwrap(), fps[1]);
+    // Backwards at stride 2: frames 12, 10, ..., 2 of each scene.
+    let o = ibri(
+        &["bench", root.to_str().unwrap(), "--json", "--stride", "-2"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let seqs = v["sequences"].as_object().unwrap();
+    assert_eq!(seqs.keys().collect::<Vec<_>>(), ["a@-2", "b@-2", "c@-2"]);
+    assert!(seqs.values().all(|s| s["updates"] == 5), "{v}");
     // No run at all is not a benchmark.
     let o = ibri(&["bench", root.to_str().unwrap(), "--rounds", "0"], &[]);
     assert!(!o.status.success());

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use super::TrackerArgs;
+use super::{StrideArgs, TrackerArgs};
 use crate::eval::bench::{self, BenchReport};
 
 #[derive(Debug, Args)]
@@ -16,6 +16,8 @@ pub(crate) struct BenchArgs {
     sequences: Vec<PathBuf>,
     #[command(flatten)]
     tracker: TrackerArgs,
+    #[command(flatten)]
+    stride: StrideArgs,
     /// Print one JSON object (`sequences`: name -> fps and per-stage
     /// milliseconds, `median_fps`, `rounds`, `host`, `vector_code`) instead
     /// of the table.
@@ -36,10 +38,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     } else {
         a.sequences.clone()
     };
-    let mut seqs = Vec::new();
-    for r in &roots {
-        seqs.extend(ibri_dataset::discover(r)?);
-    }
+    let seqs = a.stride.discover(&roots)?;
     let params = a.tracker.params()?;
     let table = a.tracker.colornames()?;
     // Before pinning, which leaves this process one CPU.

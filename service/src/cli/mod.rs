@@ -98,12 +98,12 @@ impl TrackerArgs {
 }
 
 /// The run of each sequence a command reads (`track` writes its result
-/// files, `eval` scores them).
+/// files, `eval` scores them, `bench` times it).
 #[derive(Debug, Clone, Args)]
 pub(crate) struct StrideArgs {
     /// Every k-th frame only, or with a negative k backwards from the last
-    /// frame with ground truth (as `ibri tune --strides` runs them); the
-    /// results are named `<seq>@k`.
+    /// frame with ground truth (as `ibri tune --strides` runs them); such a
+    /// run of a sequence is named `<seq>@k`.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     stride: isize,
 }
