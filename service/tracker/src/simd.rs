@@ -119,6 +119,8 @@ macro_rules! simd_dispatch {
     };
 }
 
+include!("isa_features.rs");
+
 /// The instruction sets of the vector code's copies, narrowest first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum VectorIsa {
@@ -164,10 +166,9 @@ impl VectorIsa {
     pub fn detected() -> VectorIsa {
         #[cfg(target_arch = "x86_64")]
         {
-            use std::arch::is_x86_feature_detected as has;
-            if !(has!("avx2") && has!("fma")) {
+            if !has_avx2_fma() {
                 VectorIsa::Baseline
-            } else if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+            } else if has_avx512() {
                 VectorIsa::Avx512
             } else {
                 VectorIsa::Avx2
