@@ -13,10 +13,6 @@ use toml::{Table, Value};
 
 use crate::{Algorithm, Params};
 
-/// The preset a printed fused preset is based on: it fills the fields the
-/// fused tracker does not read.
-const FUSED_BASE: &str = "ibri-reference";
-
 /// The built-in presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Preset {
@@ -294,15 +290,21 @@ fn fused_reads(key: &str) -> bool {
 }
 
 /// The fully resolved preset as TOML text (for `ibri presets`). For a fused
-/// tracker only the fields it reads, on the base `ibri-reference`: the
-/// others would be read by nothing.
+/// tracker only the fields it reads, on the built-in fused preset's base:
+/// the others would be read by nothing.
 pub fn to_toml(params: &Params) -> String {
     if params.algorithm != Algorithm::Fused {
         return toml::to_string(params).expect("parameters serialise");
     }
     let mut own = Table::try_from(params).expect("parameters serialise");
     own.retain(|key, _| fused_reads(key));
-    own.insert("base".into(), Value::String(FUSED_BASE.into()));
+    // The built-in fused preset's base fills the fields the fused tracker
+    // does not read, so that the printed preset loads back the same.
+    let builtin: Table = Preset::IbriFused
+        .toml()
+        .parse()
+        .expect("a built-in preset parses");
+    own.insert("base".into(), builtin["base"].clone());
     toml::to_string(&own).expect("a table serialises")
 }
 
