@@ -264,10 +264,13 @@ fn resolve(name: &str, depth: usize) -> Result<(Table, Vec<(String, Value)>), Pr
         name: name.into(),
         error,
     })?;
+    let algorithm: Option<Algorithm> = table
+        .get("algorithm")
+        .and_then(|a| a.clone().try_into().ok());
     match table.remove("base") {
         // Whole, its single tracker's fields would be what every expert
         // ignores: the experts keep their own presets' values.
-        None if table.get("algorithm").and_then(Value::as_str) == Some("fused") => {
+        None if algorithm == Some(Algorithm::Fused) => {
             Err(PresetError::FusedWithoutBase(name.into()))
         }
         None => Ok((table, Vec::new())),
