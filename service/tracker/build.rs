@@ -11,7 +11,7 @@ fn main() {
     let native = std::env::var("HOST").ok() == std::env::var("TARGET").ok();
     #[cfg(target_arch = "x86_64")]
     if native {
-        if std::arch::is_x86_feature_detected!("avx") {
+        if has_avx() {
             println!("cargo::rustc-cfg=test_avx");
         }
         if has_avx2_fma() {

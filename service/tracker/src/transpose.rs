@@ -12,7 +12,7 @@ pub(crate) fn transposed_product(x: &[f32], window: &[f32], cols: usize, out: &m
     let rows = x.len() / cols;
     assert!(out.len() == x.len() && (window.is_empty() || window.len() == x.len()));
     #[cfg(target_arch = "x86_64")]
-    if rows >= 8 && cols >= 8 && std::arch::is_x86_feature_detected!("avx") {
+    if rows >= 8 && cols >= 8 && crate::simd::has_avx() {
         // SAFETY: the CPU has AVX (checked just above), and the sizes are
         // those `tiles_avx` requires (asserted above).
         return unsafe { tiles_avx(x, window, rows, cols, out) };
