@@ -108,12 +108,11 @@ fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run, frame: (u
                 t.scale_ns,
                 t.training_ns,
             ];
+            let tracker = t.processing_end_ns - t.processing_start_ns;
             assert!(
-                stages.iter().all(|&ns| ns > 0)
-                    && stages.iter().sum::<u64>() <= t.processing_end_ns - t.processing_start_ns,
-                "{what}: frame {}: stages {stages:?}, tracker {} ns",
-                k + 1,
-                t.processing_end_ns - t.processing_start_ns
+                stages.iter().all(|&ns| ns > 0) && stages.iter().sum::<u64>() <= tracker,
+                "{what}: frame {}: stages {stages:?}, tracker {tracker} ns",
+                k + 1
             );
         }
         assert_eq!(
