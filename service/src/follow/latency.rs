@@ -3,18 +3,47 @@
 use hdrhistogram::Histogram;
 use ibri_proto::TrackUpdate;
 
-/// The stages a track update's telemetry splits into.
-pub const STAGES: [&str; 9] = [
-    "end-to-end",
-    "overhead",
-    "transport",
-    "queue",
-    "features",
-    "fft",
-    "detection",
-    "scale",
-    "training",
+/// A stage a track update's telemetry splits into: its name and its
+/// duration (ns) in an update.
+#[derive(Debug, Clone, Copy)]
+pub struct Stage {
+    pub name: &'static str,
+    pub ns: fn(&TrackUpdate) -> u64,
+}
+
+/// The stages: capture to box publish; the service's overhead (frame
+/// publish to box publish, less the tracker's compute); publish to daemon
+/// receive; receive to processing start; then the tracker's own stages.
+pub const STAGES: [Stage; 9] = [
+    stage("end-to-end", |u| {
+        let t = &u.telemetry;
+        t.box_publish_ns.saturating_sub(t.capture_ns)
+    }),
+    stage("overhead", |u| {
+        let t = &u.telemetry;
+        let compute = t.processing_end_ns.saturating_sub(t.processing_start_ns);
+        t.box_publish_ns
+            .saturating_sub(t.publish_ns)
+            .saturating_sub(compute)
+    }),
+    stage("transport", |u| {
+        let t = &u.telemetry;
+        t.receive_ns.saturating_sub(t.publish_ns)
+    }),
+    stage("queue", |u| {
+        let t = &u.telemetry;
+        t.processing_start_ns.saturating_sub(t.receive_ns)
+    }),
+    stage("features", |u| u.telemetry.features_ns),
+    stage("fft", |u| u.telemetry.fft_ns),
+    stage("detection", |u| u.telemetry.detection_ns),
+    stage("scale", |u| u.telemetry.scale_ns),
+    stage("training", |u| u.telemetry.training_ns),
 ];
+
+const fn stage(name: &'static str, ns: fn(&TrackUpdate) -> u64) -> Stage {
+    Stage { name, ns }
+}
 
 /// One histogram (microseconds) per stage.
 #[derive(Debug)]
@@ -33,26 +62,9 @@ impl Default for Latency {
 }
 
 impl Latency {
-    /// Stage durations of one update, in ns, in [`STAGES`] order:
-    /// capture to box publish; the service's overhead (frame publish to
-    /// box publish, less the tracker's compute); publish to daemon
-    /// receive; receive to processing start; then the tracker's stages.
-    pub fn stages(u: &TrackUpdate) -> [u64; 9] {
-        let t = &u.telemetry;
-        let compute = t.processing_end_ns.saturating_sub(t.processing_start_ns);
-        [
-            t.box_publish_ns.saturating_sub(t.capture_ns),
-            t.box_publish_ns
-                .saturating_sub(t.publish_ns)
-                .saturating_sub(compute),
-            t.receive_ns.saturating_sub(t.publish_ns),
-            t.processing_start_ns.saturating_sub(t.receive_ns),
-            t.features_ns,
-            t.fft_ns,
-            t.detection_ns,
-            t.scale_ns,
-            t.training_ns,
-        ]
+    /// Stage durations of one update, in ns, in [`STAGES`] order.
+    pub fn stages(u: &TrackUpdate) -> [u64; STAGES.len()] {
+        STAGES.map(|stage| (stage.ns)(u))
     }
 
     /// Adds `u`'s stages; an update that carries no frame (source lost,
@@ -84,9 +96,10 @@ impl Latency {
     /// `stage p50/p99` lines.
     pub fn report(&self) -> String {
         let mut s = String::new();
-        for (i, name) in STAGES.iter().enumerate() {
+        for (i, stage) in STAGES.iter().enumerate() {
             s.push_str(&format!(
-                "  {name:<11} p50 {:>7} us   p99 {:>7} us   max {:>7} us\n",
+                "  {:<11} p50 {:>7} us   p99 {:>7} us   max {:>7} us\n",
+                stage.name,
                 self.quantile_us(i, 0.5),
                 self.quantile_us(i, 0.99),
                 self.hist[i].max()

@@ -23,7 +23,7 @@ use ibri_dataset::Sequence;
 use ibri_proto::{Instance, PixelFormat, TargetId, TrackStatus, TrackUpdate};
 use ibri_service::eval::plot::{draw_timeline, TimelinePoint};
 use ibri_service::eval::{centre_error, PRECISION_THRESHOLD};
-use ibri_service::follow::latency::{Latency, STAGES};
+use ibri_service::follow::latency::{Latency, Stage, STAGES};
 use ibri_service::replay::looped_frame;
 use ibri_tests::{
     cpu_seconds, ibri_bin, rss_kib, start_target, synth_sized, wait_for_daemon, Process,
@@ -480,8 +480,8 @@ fn main() -> anyhow::Result<()> {
     }
 
     let mut lat = BTreeMap::new();
-    for (i, name) in STAGES.iter().enumerate() {
-        lat.insert(name.to_string(), quantiles(latency.histogram(i)));
+    for (i, stage) in STAGES.iter().enumerate() {
+        lat.insert(stage.name.to_string(), quantiles(latency.histogram(i)));
     }
     let report = Report {
         cameras: a.cameras,
@@ -529,7 +529,7 @@ fn main() -> anyhow::Result<()> {
 
 fn print_report(r: &Report) {
     println!("latency (us)      p50      p90      p99    p99.9      max");
-    for name in STAGES {
+    for Stage { name, .. } in STAGES {
         let q = &r.latency[name];
         println!(
             "  {name:<11} {:>8} {:>8} {:>8} {:>8} {:>8}",
