@@ -113,18 +113,64 @@ fn track_runs_a_sequence_backwards_at_a_stride() {
     );
     assert_eq!(numbers(first), numbers(last));
     // `ibri eval --stride` scores that result file as `track` did.
+    assert_eval_scores_as_track(dir.path(), &out, &["--stride", "-2"], &row);
+    let o = track("0");
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--stride"), "{}", text(&o));
+}
+
+#[test]
+fn track_and_eval_run_a_colour_sequence_in_gray() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("walk");
     let o = ibri(
-        &[
-            "eval",
-            "--sequences",
-            dir.path().to_str().unwrap(),
-            "--stride",
-            "-2",
-            "--results",
-            &format!("t={}", out.display()),
-        ],
+        &["synth", seq.to_str().unwrap(), "--frames", "12", "--rgb"],
         &[],
     );
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("results");
+    let track = |extra: &[&str]| {
+        let args = [
+            "track",
+            seq.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        ibri(&[&args[..], extra].concat(), &[])
+    };
+    let o = track(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = track(&["--gray", "--stride", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let row = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.starts_with("walk~gray@2 "))
+        .map(str::to_string)
+        .unwrap_or_else(|| panic!("no walk~gray@2 row: {}", text(&o)));
+    // Without Color Names and with one channel's gradients the boxes are
+    // not the colour run's.
+    let colour = std::fs::read_to_string(out.join("walk.txt")).unwrap();
+    let gray = std::fs::read_to_string(out.join("walk~gray@2.txt")).unwrap();
+    assert_eq!(gray.lines().count(), 6);
+    let every_second: Vec<&str> = colour.lines().step_by(2).collect();
+    assert_ne!(gray.lines().collect::<Vec<_>>(), every_second);
+    // `ibri eval --gray` scores that result file as `track` did.
+    assert_eval_scores_as_track(dir.path(), &out, &["--gray", "--stride", "2"], &row);
+}
+
+/// `ibri eval` of the result files in `out`, the runs of the sequences
+/// under `sequences` chosen by `runs`, gives the precision and AUC of
+/// `track`'s table row `row`.
+fn assert_eval_scores_as_track(sequences: &Path, out: &Path, runs: &[&str], row: &str) {
+    let results = format!("t={}", out.display());
+    let args = [
+        "eval",
+        "--sequences",
+        sequences.to_str().unwrap(),
+        "--results",
+        &results,
+    ];
+    let o = ibri(&[&args[..], runs].concat(), &[]);
     assert!(o.status.success(), "{}", text(&o));
     let scored = String::from_utf8_lossy(&o.stdout)
         .lines()
@@ -136,9 +182,6 @@ fn track_runs_a_sequence_backwards_at_a_stride() {
         Some(tracked.join("/").as_str()),
         "{row}"
     );
-    let o = track("0");
-    assert!(!o.status.success());
-    assert!(text(&o).contains("--stride"), "{}", text(&o));
 }
 
 #[test]
@@ -418,77 +461,85 @@ fn tune_holds_out_every_stride_of_a_sequence_together() {
     synth_scenes(&root, ["4", "5", "6"], "16");
     let json = dir.path().join("tune.json");
     let root = root.to_str().unwrap();
-    let tune = |strides: &str| {
-        ibri(
-            &[
-                "tune",
-                root,
-                // A single tracker, whose candidates score differently.
-                "--preset",
-                "ibri-reference",
-                "--grid",
-                "admm_iterations=1,2",
-                "--strides",
-                strides,
-                "--json",
-                json.to_str().unwrap(),
-            ],
-            &[],
-        )
+    let tune = |runs: &[&str]| {
+        let args = [
+            "tune",
+            root,
+            // A single tracker, whose candidates score differently.
+            "--preset",
+            "ibri-reference",
+            "--grid",
+            "admm_iterations=1,2",
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        ibri(&[&args[..], runs].concat(), &[])
     };
-    // Stride -2: every second frame, backwards from the last.
-    let o = tune("1,-2");
-    assert!(o.status.success(), "{}", text(&o));
-    let v = read_json(&json);
-    let names: Vec<&str> = v["sequences"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s.as_str().unwrap())
-        .collect();
-    assert_eq!(names, ["a", "a@-2", "b", "b@-2", "c", "c@-2"]);
-    // Each column's choice is the best candidate on the other sequences'
-    // columns, both strides of its own left out.
-    let auc = |c: usize, s: usize| v["cells"][c][s]["auc"].as_f64().unwrap();
-    let candidates = v["candidates"].as_array().unwrap();
-    let folds = v["folds"].as_array().unwrap();
-    for (s, fold) in folds.iter().enumerate() {
-        let others = |c: usize| {
-            (0..6)
-                .filter(|t| t / 2 != s / 2)
-                .map(|t| auc(c, t))
+    // Stride -2: every second frame, backwards from the last; and each
+    // scene's frames in gray, a run of the same folder as well.
+    let runs: [(&[&str], [&str; 6]); 2] = [
+        (
+            &["--strides", "1,-2"],
+            ["a", "a@-2", "b", "b@-2", "c", "c@-2"],
+        ),
+        (&["--gray"], ["a", "a~gray", "b", "b~gray", "c", "c~gray"]),
+    ];
+    for (extra, expected) in runs {
+        let o = tune(extra);
+        assert!(o.status.success(), "{}", text(&o));
+        let v = read_json(&json);
+        let names: Vec<&str> = v["sequences"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap())
+            .collect();
+        assert_eq!(names, expected);
+        // Each column's choice is the best candidate on the other
+        // sequences' columns, both runs of its own folder left out.
+        let auc = |c: usize, s: usize| v["cells"][c][s]["auc"].as_f64().unwrap();
+        let candidates = v["candidates"].as_array().unwrap();
+        let folds = v["folds"].as_array().unwrap();
+        for (s, fold) in folds.iter().enumerate() {
+            let others = |c: usize| {
+                (0..6)
+                    .filter(|t| t / 2 != s / 2)
+                    .map(|t| auc(c, t))
+                    .sum::<f64>()
+            };
+            let want = if others(1) > others(0) { 1 } else { 0 };
+            assert_eq!(fold["chosen"], candidates[want], "{}", names[s]);
+            assert_eq!(fold["out_of_fold"]["auc"].as_f64().unwrap(), auc(want, s));
+        }
+        // The in-sample table lists every candidate, best mean first.
+        let mean = |c: usize| (0..6).map(|t| auc(c, t)).sum::<f64>() / 6.0;
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let table: Vec<&str> = stdout
+            .lines()
+            .skip_while(|l| !l.starts_with("in sample"))
+            .skip(1)
+            .take(2)
+            .collect();
+        let best = if mean(1) > mean(0) { 1 } else { 0 };
+        for (line, c) in table.iter().zip([best, 1 - best]) {
+            let want = format!("{:.4}", mean(c));
+            assert!(line.trim_start().starts_with(&want), "{line}: {want}");
+            assert!(line.ends_with(candidates[c].as_array().unwrap()[0].as_str().unwrap()));
+        }
+        if expected[1] == "a@-2" {
+            let stride2 = &v["by_stride"][1];
+            assert_eq!(stride2["stride"], -2);
+            let mean2 = [1, 3, 5]
+                .iter()
+                .map(|&s| folds[s]["out_of_fold"]["auc"].as_f64().unwrap())
                 .sum::<f64>()
-        };
-        let want = if others(1) > others(0) { 1 } else { 0 };
-        assert_eq!(fold["chosen"], candidates[want], "{}", names[s]);
-        assert_eq!(fold["out_of_fold"]["auc"].as_f64().unwrap(), auc(want, s));
+                / 3.0;
+            assert!((stride2["out_of_fold"][1].as_f64().unwrap() - mean2).abs() < 1e-12);
+        }
     }
-    // The in-sample table lists every candidate, best mean first.
-    let mean = |c: usize| (0..6).map(|t| auc(c, t)).sum::<f64>() / 6.0;
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let table: Vec<&str> = stdout
-        .lines()
-        .skip_while(|l| !l.starts_with("in sample"))
-        .skip(1)
-        .take(2)
-        .collect();
-    let best = if mean(1) > mean(0) { 1 } else { 0 };
-    for (line, c) in table.iter().zip([best, 1 - best]) {
-        let want = format!("{:.4}", mean(c));
-        assert!(line.trim_start().starts_with(&want), "{line}: {want}");
-        assert!(line.ends_with(candidates[c].as_array().unwrap()[0].as_str().unwrap()));
-    }
-    let stride2 = &v["by_stride"][1];
-    assert_eq!(stride2["stride"], -2);
-    let mean2 = [1, 3, 5]
-        .iter()
-        .map(|&s| folds[s]["out_of_fold"]["auc"].as_f64().unwrap())
-        .sum::<f64>()
-        / 3.0;
-    assert!((stride2["out_of_fold"][1].as_f64().unwrap() - mean2).abs() < 1e-12);
     // Bad strides are refused before any run.
     for bad in ["0", "2,2"] {
-        let o = tune(bad);
+        let o = tune(&["--strides", bad]);
         assert!(!o.status.success());
         assert!(text(&o).contains("--strides"), "{}", text(&o));
     }

@@ -43,6 +43,18 @@ pub fn is_image(path: &Path) -> bool {
 
 /// Decodes a JPEG or PNG file to RGB8 (colour) or Gray8.
 pub fn decode(path: &Path) -> Result<Image, ImageError> {
+    decode_as(path, false)
+}
+
+/// Decodes a JPEG or PNG file to Gray8, as a monochrome camera would see
+/// the scene: a colour JPEG's luma plane (the decoder skips the colour
+/// conversion), a colour PNG's pixels weighted as JPEG's luma is (ITU-R
+/// BT.601).
+pub fn decode_gray(path: &Path) -> Result<Image, ImageError> {
+    decode_as(path, true)
+}
+
+fn decode_as(path: &Path, gray: bool) -> Result<Image, ImageError> {
     let name = path.display().to_string();
     let err = |m: String| ImageError::Decode {
         path: name.clone(),
@@ -50,12 +62,20 @@ pub fn decode(path: &Path) -> Result<Image, ImageError> {
     };
     let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
     match extension(path).as_str() {
-        "jpg" | "jpeg" => decode_jpeg(&bytes).map_err(err),
+        "jpg" | "jpeg" => decode_jpeg(&bytes, gray).map_err(err),
         "png" => {
             let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
                 .map_err(|e| err(e.to_string()))?;
             let (width, height) = (img.width() as usize, img.height() as usize);
-            Ok(if img.color().has_color() {
+            Ok(if img.color().has_color() && gray {
+                Image {
+                    data: luma(img.into_rgb8().as_raw()),
+                    width,
+                    height,
+                    format: PixelFormat::Gray8,
+                    truncated: false,
+                }
+            } else if img.color().has_color() {
                 Image {
                     data: img.into_rgb8().into_raw(),
                     width,
@@ -77,12 +97,23 @@ pub fn decode(path: &Path) -> Result<Image, ImageError> {
     }
 }
 
-fn decode_jpeg(bytes: &[u8]) -> Result<Image, String> {
+/// Gray levels of RGB pixels with the weights and rounding of libjpeg's
+/// RGB to luma conversion (`jccolor.c`: 16-bit fixed point, half added).
+fn luma(rgb: &[u8]) -> Vec<u8> {
+    rgb.chunks_exact(3)
+        .map(|p| {
+            let y = 19595 * p[0] as u32 + 38470 * p[1] as u32 + 7471 * p[2] as u32;
+            ((y + 32768) >> 16) as u8
+        })
+        .collect()
+}
+
+fn decode_jpeg(bytes: &[u8], gray: bool) -> Result<Image, String> {
     // mozjpeg reports fatal libjpeg errors by unwinding; keep them errors.
     std::panic::catch_unwind(|| -> Result<Image, String> {
         let d = mozjpeg::Decompress::new_mem(bytes).map_err(|e| e.to_string())?;
         let (width, height) = (d.width(), d.height());
-        let (s, format) = if d.color_space() == mozjpeg::ColorSpace::JCS_GRAYSCALE {
+        let (s, format) = if gray || d.color_space() == mozjpeg::ColorSpace::JCS_GRAYSCALE {
             (d.grayscale(), PixelFormat::Gray8)
         } else {
             (d.rgb(), PixelFormat::Rgb8)
@@ -164,7 +195,7 @@ mod tests {
 
     fn assert_round_trip(color: mozjpeg::ColorSpace, channels: usize, format: PixelFormat) {
         let (pixels, jpeg) = encoded(color, channels);
-        let img = decode_jpeg(&jpeg).unwrap();
+        let img = decode_jpeg(&jpeg, false).unwrap();
         assert_eq!((img.width, img.height, img.format), (37, 21, format));
         assert_eq!(img.data.len(), pixels.len());
         let worst = pixels
@@ -187,15 +218,45 @@ mod tests {
     }
 
     #[test]
+    fn colour_jpeg_decodes_to_its_luma_when_asked_for_gray() {
+        let (pixels, jpeg) = encoded(mozjpeg::ColorSpace::JCS_RGB, 3);
+        let img = decode_jpeg(&jpeg, true).unwrap();
+        assert_eq!(
+            (img.width, img.height, img.format),
+            (37, 21, PixelFormat::Gray8)
+        );
+        let want = luma(&pixels);
+        assert_eq!(img.data.len(), want.len());
+        let worst = want
+            .iter()
+            .zip(&img.data)
+            .map(|(&a, &b)| a.abs_diff(b))
+            .max();
+        assert!(
+            worst.unwrap() <= 4,
+            "a pixel is off by {worst:?} grey levels"
+        );
+    }
+
+    #[test]
+    fn luma_weighs_the_channels_as_bt601() {
+        let rgb = [
+            0, 0, 0, 255, 255, 255, 255, 0, 0, 0, 255, 0, 0, 0, 255, 10, 200, 30,
+        ];
+        // 0.299, 0.587 and 0.114 of 255, and of the last pixel 3.0 + 117.4 + 3.4.
+        assert_eq!(luma(&rgb), [0, 255, 76, 150, 29, 124]);
+    }
+
+    #[test]
     fn a_jpeg_cut_in_its_scan_decodes_and_says_so() {
         let (pixels, jpeg) = encoded(mozjpeg::ColorSpace::JCS_RGB, 3);
-        assert!(!decode_jpeg(&jpeg).unwrap().truncated);
-        let cut = decode_jpeg(&jpeg[..jpeg.len() * 3 / 4]).unwrap();
+        assert!(!decode_jpeg(&jpeg, false).unwrap().truncated);
+        let cut = decode_jpeg(&jpeg[..jpeg.len() * 3 / 4], false).unwrap();
         assert!(cut.truncated);
         assert_eq!(cut.data.len(), pixels.len());
         // Bytes after the end-of-image marker are not a cut.
         let padded = [&jpeg[..], &[0; 16]].concat();
-        assert!(!decode_jpeg(&padded).unwrap().truncated);
+        assert!(!decode_jpeg(&padded, false).unwrap().truncated);
     }
 
     #[test]
@@ -203,7 +264,7 @@ mod tests {
         // libjpeg fails on a stream cut in its headers; one cut inside the
         // scan data decodes, the missing rows grey, as its warning says.
         let (_, jpeg) = encoded(mozjpeg::ColorSpace::JCS_RGB, 3);
-        assert!(decode_jpeg(&jpeg[..40]).is_err());
-        assert!(decode_jpeg(b"not a jpeg").is_err());
+        assert!(decode_jpeg(&jpeg[..40], false).is_err());
+        assert!(decode_jpeg(b"not a jpeg", false).is_err());
     }
 }

@@ -48,6 +48,8 @@ pub struct Sequence {
     pub dir: PathBuf,
     pub frames: Vec<PathBuf>,
     pub groundtruth: Vec<Option<Rect>>,
+    /// Its frames are decoded to gray ([`Sequence::in_gray`]).
+    pub gray: bool,
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
@@ -112,7 +114,27 @@ impl Sequence {
             dir: dir.to_path_buf(),
             frames,
             groundtruth,
+            gray: false,
         })
+    }
+
+    /// Frame `k`, decoded (to gray for a [`Sequence::in_gray`] run).
+    pub fn decode(&self, k: usize) -> Result<images::Image, images::ImageError> {
+        if self.gray {
+            images::decode_gray(&self.frames[k])
+        } else {
+            images::decode(&self.frames[k])
+        }
+    }
+
+    /// The sequence as a monochrome camera would film it (its frames
+    /// decoded with [`images::decode_gray`]), named `name~gray`.
+    pub fn in_gray(&self) -> Sequence {
+        Sequence {
+            name: format!("{}~gray", self.name),
+            gray: true,
+            ..self.clone()
+        }
     }
 
     /// The initial box (the first ground-truth row, checked when parsed).
@@ -153,6 +175,7 @@ impl Sequence {
             dir: self.dir.clone(),
             frames: kept.iter().map(|&i| self.frames[i].clone()).collect(),
             groundtruth: kept.iter().map(|&i| self.groundtruth[i]).collect(),
+            gray: self.gray,
         }
     }
 }
@@ -329,6 +352,7 @@ mod tests {
             dir: PathBuf::from("walk"),
             frames: (0..7).map(|i| PathBuf::from(format!("{i}.jpg"))).collect(),
             groundtruth: boxes,
+            gray: false,
         };
         let third = seq.every(3);
         assert_eq!(third.name, "walk@3");
@@ -339,6 +363,10 @@ mod tests {
         let second = seq.every(2);
         assert_eq!((second.frames.len(), second.groundtruth[1]), (4, None));
         assert_eq!(seq.every(1).name, "walk");
+        // A gray run keeps decoding to gray at every stride.
+        let gray = seq.in_gray().every(3);
+        assert_eq!((gray.name.as_str(), gray.gray), ("walk~gray@3", true));
+        assert_eq!(gray.frames, third.frames);
     }
 
     #[test]
@@ -358,6 +386,7 @@ mod tests {
                     })
                 })
                 .collect(),
+            gray: false,
         };
         assert_eq!(seq.run_frames(-1), [4, 3, 2, 1, 0]);
         let back = seq.every(-2);

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use super::{StrideArgs, TrackerArgs};
+use super::{RunArgs, TrackerArgs};
 use crate::eval::bench::{self, BenchReport};
 
 #[derive(Debug, Args)]
@@ -17,7 +17,7 @@ pub(crate) struct BenchArgs {
     #[command(flatten)]
     tracker: TrackerArgs,
     #[command(flatten)]
-    stride: StrideArgs,
+    run: RunArgs,
     /// Print one JSON object (`sequences`: name -> fps and per-stage
     /// milliseconds, `median_fps`, `rounds`, `host`, `vector_code`) instead
     /// of the table.
@@ -38,7 +38,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
     } else {
         a.sequences.clone()
     };
-    let seqs = a.stride.discover(&roots)?;
+    let seqs = a.run.discover(&roots)?;
     let params = a.tracker.params()?;
     let table = a.tracker.colornames()?;
     // Before pinning, which leaves this process one CPU.

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use super::StrideArgs;
+use super::RunArgs;
 use crate::eval::{plot, Agreement, Score};
 use ibri_dataset::DatasetError;
 use ibri_tracker::Rect;
@@ -18,7 +18,7 @@ pub(crate) struct EvalArgs {
     #[arg(long)]
     sequences: PathBuf,
     #[command(flatten)]
-    stride: StrideArgs,
+    run: RunArgs,
     /// A tracker's results: NAME=DIR, DIR holding <seq>.txt (<seq>@k.txt with
     /// --stride k) (repeatable).
     #[arg(long = "results", value_name = "NAME=DIR", required = true)]
@@ -49,7 +49,7 @@ struct TrackerReport {
 }
 
 pub(crate) fn run(a: EvalArgs) -> anyhow::Result<()> {
-    let mut seqs = a.stride.discover(std::slice::from_ref(&a.sequences))?;
+    let mut seqs = a.run.discover(std::slice::from_ref(&a.sequences))?;
     // Per tracker and sequence its boxes, `None` without a result file.
     let mut found: Vec<(String, Vec<Option<Boxes>>)> = Vec::new();
     for spec in &a.results {

@@ -100,26 +100,30 @@ impl TrackerArgs {
 /// The run of each sequence a command reads (`track` writes its result
 /// files, `eval` scores them, `bench` times it).
 #[derive(Debug, Clone, Args)]
-pub(crate) struct StrideArgs {
+pub(crate) struct RunArgs {
     /// Every k-th frame only, or with a negative k backwards from the last
     /// frame with ground truth (as `ibri tune --strides` runs them); such a
     /// run of a sequence is named `<seq>@k`.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     stride: isize,
+    /// The frames in gray, as a monochrome camera would give them (a colour
+    /// JPEG's luma; as `ibri tune --gray` runs them); the run is named
+    /// `<seq>~gray`.
+    #[arg(long)]
+    gray: bool,
 }
 
-impl StrideArgs {
-    /// The sequences under `roots` (folders of sequences, or sequences) at
-    /// the stride.
+impl RunArgs {
+    /// The runs of the sequences under `roots` (folders of sequences, or
+    /// sequences).
     fn discover(&self, roots: &[PathBuf]) -> anyhow::Result<Vec<Sequence>> {
         anyhow::ensure!(self.stride != 0, "--stride: a stride is not 0");
         let mut seqs = Vec::new();
         for root in roots {
-            seqs.extend(
-                ibri_dataset::discover(root)?
-                    .iter()
-                    .map(|q| q.every(self.stride)),
-            );
+            for q in ibri_dataset::discover(root)? {
+                let q = if self.gray { q.in_gray() } else { q };
+                seqs.push(q.every(self.stride));
+            }
         }
         Ok(seqs)
     }

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::{StrideArgs, TrackerArgs};
+use super::{RunArgs, TrackerArgs};
 use crate::eval::run::run_sequence;
 use crate::eval::{Score, PRECISION_THRESHOLD};
 use ibri_dataset::{images, Sequence};
@@ -23,11 +23,11 @@ pub(crate) struct TrackArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
-    stride: StrideArgs,
+    run: RunArgs,
 }
 
 pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
-    let seqs = a.stride.discover(&a.sequences)?;
+    let seqs = a.run.discover(&a.sequences)?;
     let preset_name = Path::new(&a.tracker.preset)
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned());

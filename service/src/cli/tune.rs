@@ -18,7 +18,8 @@ use ibri_dataset::Sequence;
 
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
-    /// Sequence folders, or folders of sequence folders (at least two).
+    /// Sequence folders, or folders of sequence folders (at least two
+    /// sequences; one given twice is one).
     #[arg(required = true)]
     sequences: Vec<PathBuf>,
     /// The preset the grid's overrides apply to (and its --set overrides).
@@ -49,6 +50,11 @@ pub(crate) struct TuneArgs {
         allow_negative_numbers = true
     )]
     strides: Vec<isize>,
+    /// Also run every sequence, at every stride, on its frames in gray (as
+    /// `ibri track --gray`: a monochrome camera's view); a fold holds out
+    /// a sequence's colour and gray runs together.
+    #[arg(long)]
+    gray: bool,
     /// A preset scored beside the out-of-fold figures, sequence by
     /// sequence.
     #[arg(long, default_value = "ibri-reference")]
@@ -134,8 +140,15 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
     for s in &a.sequences {
         seqs.extend(ibri_dataset::discover(s)?);
     }
+    if a.gray {
+        seqs = seqs.iter().flat_map(|q| [q.clone(), q.in_gray()]).collect();
+    }
+    // A fold holds out every run of one sequence folder.
+    let folder: Vec<usize> = (seqs.iter())
+        .map(|q| seqs.iter().position(|o| o.dir == q.dir).unwrap_or_default())
+        .collect();
     anyhow::ensure!(
-        seqs.len() >= 2,
+        folder.iter().any(|&f| f != folder[0]),
         "cross-validation needs at least two sequences"
     );
     let strides = &a.strides;
@@ -144,11 +157,11 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         (0..strides.len()).all(|i| !strides[..i].contains(&strides[i])),
         "--strides: a stride is given twice"
     );
-    // The columns: every sequence at every stride, and each one's sequence.
+    // The columns: every sequence at every stride, and each one's fold.
     let columns: Vec<(usize, isize)> = (0..seqs.len())
         .flat_map(|s| strides.iter().map(move |&k| (s, k)))
         .collect();
-    let sequence_of: Vec<usize> = columns.iter().map(|&(s, _)| s).collect();
+    let sequence_of: Vec<usize> = columns.iter().map(|&(s, _)| folder[s]).collect();
     let axes = a
         .grid
         .iter()

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use thiserror::Error;
 
 use super::{LossFlags, Score};
-use ibri_dataset::images::{self, Image, ImageError};
+use ibri_dataset::images::{Image, ImageError};
 use ibri_dataset::Sequence;
 use ibri_tracker::{
     ColorNames, Frame, FrameError, Params, Rect, StageTimes, TrackStatus, Tracker, TrackerError,
@@ -77,7 +77,7 @@ pub fn run_sequence(
     seq: &Sequence,
     progress: impl FnMut(usize),
 ) -> Result<Run, RunError> {
-    let frames = seq.frames.iter().map(|p| images::decode(p));
+    let frames = (0..seq.frames.len()).map(|k| seq.decode(k));
     run_frames(params, colornames, seq, frames, progress)
 }
 
@@ -99,7 +99,7 @@ pub fn view(image: &Image) -> Result<Frame<'_>, FrameError> {
 
 /// Decodes every frame of `seq`.
 pub fn decode_all(seq: &Sequence) -> Result<Vec<Image>, ImageError> {
-    seq.frames.iter().map(|p| images::decode(p)).collect()
+    (0..seq.frames.len()).map(|k| seq.decode(k)).collect()
 }
 
 fn run_frames<I: Borrow<Image>>(
