@@ -67,30 +67,17 @@ fn decode_as(path: &Path, gray: bool) -> Result<Image, ImageError> {
             let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
                 .map_err(|e| err(e.to_string()))?;
             let (width, height) = (img.width() as usize, img.height() as usize);
-            Ok(if img.color().has_color() && gray {
-                Image {
-                    data: luma(img.into_rgb8().as_raw()),
-                    width,
-                    height,
-                    format: PixelFormat::Gray8,
-                    truncated: false,
-                }
-            } else if img.color().has_color() {
-                Image {
-                    data: img.into_rgb8().into_raw(),
-                    width,
-                    height,
-                    format: PixelFormat::Rgb8,
-                    truncated: false,
-                }
-            } else {
-                Image {
-                    data: img.into_luma8().into_raw(),
-                    width,
-                    height,
-                    format: PixelFormat::Gray8,
-                    truncated: false,
-                }
+            let (data, format) = match (img.color().has_color(), gray) {
+                (true, true) => (luma(img.into_rgb8().as_raw()), PixelFormat::Gray8),
+                (true, false) => (img.into_rgb8().into_raw(), PixelFormat::Rgb8),
+                (false, _) => (img.into_luma8().into_raw(), PixelFormat::Gray8),
+            };
+            Ok(Image {
+                data,
+                width,
+                height,
+                format,
+                truncated: false,
             })
         }
         _ => Err(ImageError::Unsupported { path: name }),
@@ -236,6 +223,29 @@ mod tests {
             worst.unwrap() <= 4,
             "a pixel is off by {worst:?} grey levels"
         );
+    }
+
+    #[test]
+    fn colour_png_decodes_to_its_luma_when_asked_for_gray() {
+        let (w, h) = (5, 3);
+        let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 17 % 256) as u8).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frame.png");
+        let img = Image {
+            data: rgb.clone(),
+            width: w,
+            height: h,
+            format: PixelFormat::Rgb8,
+            truncated: false,
+        };
+        write_png(&path, &img).unwrap();
+        assert_eq!(decode(&path).unwrap().data, rgb);
+        let gray = decode_gray(&path).unwrap();
+        assert_eq!(
+            (gray.width, gray.height, gray.format),
+            (w, h, PixelFormat::Gray8)
+        );
+        assert_eq!(gray.data, luma(&rgb));
     }
 
     #[test]
