@@ -39,6 +39,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
         a.sequences.clone()
     };
     let seqs = a.run.discover(&roots)?;
+    let w = super::name_width(seqs.iter().map(|q| q.name.as_str()));
     let params = a.tracker.params()?;
     let table = a.tracker.colornames()?;
     // Before pinning, which leaves this process one CPU.
@@ -56,7 +57,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
             a.tracker.preset
         );
         println!(
-            "{:<14} {:>6} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8}",
+            "{:<w$} {:>6} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8}",
             "sequence", "frames", "fps", "features", "fft", "detection", "scale", "training"
         );
     }
@@ -66,7 +67,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<()> {
         if !a.json {
             let s = &speed.stages_ms;
             println!(
-                "{:<14} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>8.3} {:>8.3}",
+                "{:<w$} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>8.3} {:>8.3}",
                 seq.name,
                 speed.updates,
                 speed.fps,

@@ -129,6 +129,12 @@ impl RunArgs {
     }
 }
 
+/// The width of the tables' first column: the longest of `names`, and at
+/// least 14.
+fn name_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
+    names.map(str::len).fold(14, usize::max)
+}
+
 /// Runs the command line; errors are printed with their causes.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();

@@ -46,6 +46,7 @@ pub(crate) fn run(a: TrackArgs) -> anyhow::Result<()> {
 pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyhow::Result<Score> {
     let params = t.params()?;
     let table = t.colornames()?;
+    let w = super::name_width(seqs.iter().map(|q| q.name.as_str()));
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     println!("preset {}, results in {}", t.preset, out.display());
     println!(
@@ -54,7 +55,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
          false lost: those with the box within {PRECISION_THRESHOLD} px of the target)"
     );
     println!(
-        "{:<14} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8} {:>10}",
+        "{:<w$} {:>6} {:>9} {:>9} {:>7} {:>13} {:>8} {:>8} {:>10}",
         "sequence",
         "frames",
         "fps",
@@ -87,7 +88,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             Err(e) => {
                 // One bad sequence costs only itself; a stale result file
                 // of an earlier run must not pass for this run's.
-                println!("{:<14} failed: {e}", seq.name);
+                println!("{:<w$} failed: {e}", seq.name);
                 for stale in [&boxes_path, &status_path] {
                     match std::fs::remove_file(stale) {
                         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -118,7 +119,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
         let otb = Score::otb(&seq.groundtruth, &run.boxes);
         let flags = run.loss_flags(&seq.groundtruth);
         println!(
-            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3} {:>10.3}",
+            "{:<w$} {:>6} {:>9.1} {:>9.3} {:>7.3} {:>13} {:>8} {:>8.3} {:>10.3}",
             seq.name,
             seq.frames.len(),
             run.fps(),
@@ -144,7 +145,7 @@ pub(crate) fn track_all(t: &TrackerArgs, seqs: &[Sequence], out: &Path) -> anyho
             0.0
         };
         println!(
-            "{:<14} {:>6} {:>9.1} {:>9.3} {:>7.3}   (frame-weighted {:.3} / {:.3})",
+            "{:<w$} {:>6} {:>9.1} {:>9.3} {:>7.3}   (frame-weighted {:.3} / {:.3})",
             "overall",
             total_frames,
             fps,

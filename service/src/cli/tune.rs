@@ -309,19 +309,20 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         );
     }
 
+    let w = super::name_width(names.iter().map(String::as_str));
     println!(
         "\nout of fold: each sequence scored with the candidate chosen on the others \
          (highest mean {:?}); {} beside it",
         a.objective, a.compare
     );
     println!(
-        "{:<14} {:>13} {:>8} {:>10} {:>8} {:>13} {:>7}  chosen",
+        "{:<w$} {:>13} {:>8} {:>10} {:>8} {:>13} {:>7}  chosen",
         "sequence", "prec/AUC", "vis lost", "false lost", "absent", "compare", "dAUC"
     );
     for f in &folds {
         let o = f.out_of_fold;
         println!(
-            "{:<14} {:>13} {:>8.3} {:>10.3} {:>8} {:>13} {:>+7.3}  {}",
+            "{:<w$} {:>13} {:>8.3} {:>10.3} {:>8} {:>13} {:>+7.3}  {}",
             f.sequence,
             format!("{:.3}/{:.3}", o.precision, o.auc),
             o.visible_lost,
@@ -342,7 +343,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
         .fold(f64::INFINITY, f64::min);
     let overall = |label: &str, oof: [f64; 2], cmp: [f64; 2]| {
         println!(
-            "{:<14} {:>13} {:>8} {:>10} {:>8} {:>13} {:>+7.3}",
+            "{:<w$} {:>13} {:>8} {:>10} {:>8} {:>13} {:>+7.3}",
             label,
             format!("{:.3}/{:.3}", oof[0], oof[1]),
             "",
