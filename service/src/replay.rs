@@ -82,7 +82,7 @@ fn sleep_until(t: Instant) {
 /// Decodes frame `k` (0-based) of `seq`; one whose JPEG data ends early is
 /// published as decoded, with a warning.
 fn decode_frame(seq: &Sequence, k: usize) -> anyhow::Result<images::Image> {
-    let img = images::decode(&seq.frames[k])?;
+    let img = seq.decode(k)?;
     if img.truncated {
         let path = seq.frames[k].display();
         eprintln!("warning: {path}: {}", images::TRUNCATED);

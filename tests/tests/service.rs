@@ -69,8 +69,11 @@ fn collect(
 }
 
 /// What `ibri track` computes for `seq` started from `rect` with `preset`.
-fn single_run(seq: &Path, rect: Rect, preset: &str) -> Run {
+fn single_run(seq: &Path, rect: Rect, preset: &str, gray: bool) -> Run {
     let mut s = Sequence::open(seq).unwrap();
+    if gray {
+        s = s.in_gray();
+    }
     s.groundtruth[0] = Some(rect);
     let table = resources::colornames(None).unwrap();
     let params = presets::load(preset, &[]).unwrap();
@@ -126,26 +129,38 @@ fn assert_same_boxes(what: &str, service: &[TrackUpdate], track: &Run, frame: (u
 
 #[test]
 fn service_boxes_equal_ibri_track_frame_for_frame() {
-    served_as_ibri_track_computes(PRESET);
+    served_as_ibri_track_computes(PRESET, false);
 }
 
 #[test]
 fn the_fused_tracker_serves_what_ibri_track_computes() {
-    served_as_ibri_track_computes("ibri-fused");
+    served_as_ibri_track_computes("ibri-fused", false);
+}
+
+#[test]
+fn a_gray_camera_is_served_as_ibri_track_computes_in_gray() {
+    served_as_ibri_track_computes("ibri-fused", true);
 }
 
 /// A target of `preset` served by the daemon from a lock-step camera gets
 /// the boxes the `ibri track` process writes and the statuses the tracker
 /// reports, frame for frame.
-fn served_as_ibri_track_computes(preset: &str) {
+fn served_as_ibri_track_computes(preset: &str, gray: bool) {
     let Some(seq) = sequence("S0601") else {
         return;
     };
-    let t = TestInstance::new(&format!("equal-{preset}"));
+    // A gray run: the camera publishes the frames in gray, `track` tracks
+    // them so.
+    let (gray_arg, run, suffix) = if gray {
+        (&["--gray"][..], "S0601~gray", "-gray")
+    } else {
+        (&[][..], "S0601", "")
+    };
+    let t = TestInstance::new(&format!("equal-{preset}{suffix}"));
     let _d = daemon(&t, &["--workers", "1"]);
     let s = Sequence::open(&seq).unwrap();
     let mut updates = ibri_tests::updates(&t.instance);
-    let _cam = Process::spawn(&[
+    let camera = [
         "camera",
         seq.to_str().unwrap(),
         "--instance",
@@ -157,7 +172,8 @@ fn served_as_ibri_track_computes(preset: &str) {
         "--wait-targets",
         "1",
         "--lockstep",
-    ]);
+    ];
+    let _cam = Process::spawn(&[&camera[..], gray_arg].concat());
     let target = start_in_thread(&t.instance, "uavdt", s.initial_box(), preset)
         .join()
         .unwrap()
@@ -174,10 +190,12 @@ fn served_as_ibri_track_computes(preset: &str) {
             "--out",
             out.path().to_str().unwrap(),
         ])
+        .args(gray_arg)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let track: Vec<Rect> = ibri_dataset::read_results(&out.path().join("S0601.txt"))
+    let results = out.path().join(format!("{run}.txt"));
+    let track: Vec<Rect> = ibri_dataset::read_results(&results)
         .unwrap()
         .into_iter()
         .map(Option::unwrap)
@@ -187,9 +205,9 @@ fn served_as_ibri_track_computes(preset: &str) {
     let served: Vec<Rect> = got[&target].iter().map(|u| u.rect).collect();
     assert_eq!(
         served, track,
-        "{preset}: the service's boxes and ibri track's"
+        "{preset} on {run}: the service's boxes and ibri track's"
     );
-    let computed = single_run(&seq, s.initial_box(), preset);
+    let computed = single_run(&seq, s.initial_box(), preset, gray);
     assert_same_boxes(preset, &got[&target], &computed, frame_size(&seq));
 }
 
@@ -258,7 +276,12 @@ fn targets_on_two_cameras_are_independent() {
     let (size_a, size_b) = (frame_size(&a), frame_size(&b));
     assert_ne!(size_a, size_b);
     let same = |what, id: usize, seq, rect, size| {
-        assert_same_boxes(what, &got[&ids[id]], &single_run(seq, rect, PRESET), size)
+        assert_same_boxes(
+            what,
+            &got[&ids[id]],
+            &single_run(seq, rect, PRESET, false),
+            size,
+        )
     };
     same("cam-a target 1", 0, &a, a1, size_a);
     same("cam-a target 2", 1, &a, a2, size_a);

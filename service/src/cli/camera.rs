@@ -22,6 +22,10 @@ pub(crate) struct CameraArgs {
     /// Pixel format a pipeline's frames are published in: rgb8 or gray8.
     #[arg(long, default_value = "rgb8", requires = "pipeline")]
     format: String,
+    /// Publish the sequence's frames in gray, as a monochrome camera would
+    /// (a colour JPEG's luma: the frames `ibri track --gray` tracks).
+    #[arg(long, conflicts_with = "pipeline")]
+    gray: bool,
     #[arg(long, default_value = ibri_proto::names::DEFAULT_INSTANCE)]
     instance: String,
     /// Camera name.
@@ -63,6 +67,7 @@ pub(crate) fn run(a: CameraArgs) -> anyhow::Result<()> {
         return run_pipeline(&instance, &a.name, description, format);
     };
     let seq = Sequence::open(sequence)?;
+    let seq = if a.gray { seq.in_gray() } else { seq };
     let opts = ReplayOptions {
         fps: a.fps,
         wait_targets: a.wait_targets,
