@@ -121,13 +121,14 @@ fn track_runs_a_sequence_backwards_at_a_stride() {
 
 #[test]
 fn track_and_eval_run_a_colour_sequence_in_gray() {
+    // A real colour sequence: the tracker takes a frame whose channels are
+    // equal (the synthetic scenes') for gray anyway.
+    let Some(root) = ibri_dataset::dev_data("sequences") else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("walk");
-    let o = ibri(
-        &["synth", seq.to_str().unwrap(), "--frames", "12", "--rgb"],
-        &[],
-    );
-    assert!(o.status.success(), "{}", text(&o));
+    let seq = dir.path().join("S0601");
+    std::os::unix::fs::symlink(root.join("S0601"), &seq).unwrap();
     let out = dir.path().join("results");
     let track = |extra: &[&str]| {
         let args = [
@@ -138,22 +139,21 @@ fn track_and_eval_run_a_colour_sequence_in_gray() {
         ];
         ibri(&[&args[..], extra].concat(), &[])
     };
-    let o = track(&[]);
+    let o = track(&["--stride", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     let o = track(&["--gray", "--stride", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     let row = String::from_utf8_lossy(&o.stdout)
         .lines()
-        .find(|l| l.starts_with("walk~gray@2 "))
+        .find(|l| l.starts_with("S0601~gray@2 "))
         .map(str::to_string)
-        .unwrap_or_else(|| panic!("no walk~gray@2 row: {}", text(&o)));
+        .unwrap_or_else(|| panic!("no S0601~gray@2 row: {}", text(&o)));
     // Without Color Names and with one channel's gradients the boxes are
-    // not the colour run's.
-    let colour = std::fs::read_to_string(out.join("walk.txt")).unwrap();
-    let gray = std::fs::read_to_string(out.join("walk~gray@2.txt")).unwrap();
-    assert_eq!(gray.lines().count(), 6);
-    let every_second: Vec<&str> = colour.lines().step_by(2).collect();
-    assert_ne!(gray.lines().collect::<Vec<_>>(), every_second);
+    // not those of the colour run at the same stride.
+    let colour = std::fs::read_to_string(out.join("S0601@2.txt")).unwrap();
+    let gray = std::fs::read_to_string(out.join("S0601~gray@2.txt")).unwrap();
+    assert_eq!((gray.lines().count(), colour.lines().count()), (41, 41));
+    assert_ne!(gray, colour);
     // `ibri eval --gray` scores that result file as `track` did.
     assert_eval_scores_as_track(dir.path(), &out, &["--gray", "--stride", "2"], &row);
 }
