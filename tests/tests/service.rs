@@ -150,15 +150,15 @@ fn served_as_ibri_track_computes(preset: &str, gray: bool) {
         return;
     };
     // A gray run: the camera publishes the frames in gray, `track` tracks
-    // them so.
+    // them so and names the run as the sequence's gray run.
+    let s = Sequence::open(&seq).unwrap();
     let (gray_arg, run, suffix) = if gray {
-        (&["--gray"][..], "S0601~gray", "-gray")
+        (&["--gray"][..], s.in_gray().name, "-gray")
     } else {
-        (&[][..], "S0601", "")
+        (&[][..], s.name.clone(), "")
     };
     let t = TestInstance::new(&format!("equal-{preset}{suffix}"));
     let _d = daemon(&t, &["--workers", "1"]);
-    let s = Sequence::open(&seq).unwrap();
     let mut updates = ibri_tests::updates(&t.instance);
     let camera = [
         "camera",

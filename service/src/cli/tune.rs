@@ -145,7 +145,7 @@ pub(crate) fn run(a: TuneArgs) -> anyhow::Result<()> {
     }
     // A fold holds out every run of one sequence folder.
     let folder: Vec<usize> = (seqs.iter())
-        .map(|q| seqs.iter().position(|o| o.dir == q.dir).unwrap_or_default())
+        .map(|q| (seqs.iter().position(|o| o.dir == q.dir)).expect("a sequence is in its folder"))
         .collect();
     anyhow::ensure!(
         folder.iter().any(|&f| f != folder[0]),
