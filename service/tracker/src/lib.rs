@@ -662,8 +662,9 @@ impl Expert {
         let size = self.size(csf, self.aspect);
         if self.autotrack() {
             // AutoTrack reports whole-pixel sizes, the corner half of them
-            // from the centre.
-            let [h, w] = size.map(f64::round);
+            // from the centre; at least a pixel (a 1 px side shrunk by the
+            // scale filter would round to an empty box).
+            let [h, w] = size.map(|v| v.round().max(1.0));
             Rect {
                 x: pos[1] - w / 2.0 - 1.0,
                 y: pos[0] - h / 2.0 - 1.0,

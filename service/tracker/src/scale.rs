@@ -270,7 +270,10 @@ impl ScaleFilter {
         let (step, ln) = (p.scale_step, p.scale_step.ln());
         s.min_factor = step.powf(((5.0 / support as f64).ln() / ln).ceil());
         let room = (image[0] as f64 / base[0]).min(image[1] as f64 / base[1]);
-        s.max_factor = step.powf((room.ln() / ln).floor());
+        // A box far larger than the frame would give an upper limit below
+        // the lower one (where the code's if-elseif swings between the
+        // two): the upper limit is at least the lower one.
+        s.max_factor = step.powf((room.ln() / ln).floor()).max(s.min_factor);
         // The target never grows past the largest factor.
         let largest = base.map(|b| b * s.max_factor);
         reserve(&mut s.sampler, p, &s.sides, largest, s.model);

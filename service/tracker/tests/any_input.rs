@@ -1,0 +1,162 @@
+//! Whatever a camera sends and whatever box a client asks for, a tracker of
+//! any preset either refuses to start with the reason, or starts and then
+//! reports a finite box for every frame: frames flat or noisy, of any size
+//! and pixel format, changing from one frame to the next. The update is
+//! the service's hot path, where a panic would take down a worker.
+
+use ibri_tracker::presets::Preset;
+use ibri_tracker::{Frame, PixelFormat, Rect, TrackStatus, Tracker, TrackerError};
+use proptest::prelude::*;
+
+/// A frame's pixels: its size, format and content.
+#[derive(Debug, Clone)]
+struct Image {
+    width: usize,
+    height: usize,
+    format: PixelFormat,
+    pixels: Vec<u8>,
+}
+
+impl Image {
+    fn frame(&self) -> Frame<'_> {
+        Frame::packed(&self.pixels, self.width, self.height, self.format).expect("packed")
+    }
+}
+
+const FORMATS: [PixelFormat; 5] = [
+    PixelFormat::Gray8,
+    PixelFormat::Rgb8,
+    PixelFormat::Bgr8,
+    PixelFormat::Rgba8,
+    PixelFormat::Bgra8,
+];
+
+/// Flat (one value), a ramp, or random pixels.
+fn image() -> impl Strategy<Value = Image> {
+    (1usize..=160, 1usize..=120, 0..FORMATS.len(), 0u8..3).prop_flat_map(
+        |(width, height, f, content)| {
+            let format = FORMATS[f];
+            let len = width * height * format.bytes_per_pixel();
+            let pixels = match content {
+                0 => any::<u8>().prop_map(move |v| vec![v; len]).boxed(),
+                1 => Just((0..len).map(|i| (i % 251) as u8).collect()).boxed(),
+                _ => proptest::collection::vec(any::<u8>(), len).boxed(),
+            };
+            pixels.prop_map(move |pixels| Image {
+                width,
+                height,
+                format,
+                pixels,
+            })
+        },
+    )
+}
+
+/// Boxes inside, across the border of and outside a frame of up to 160 x
+/// 120, from a fraction of a pixel to larger than the frame.
+fn rect() -> impl Strategy<Value = Rect> {
+    let side = prop_oneof![0.2f64..4.0, 4.0f64..60.0, 60.0f64..300.0];
+    (-80.0f64..200.0, -80.0f64..160.0, side.clone(), side).prop_map(|(x, y, width, height)| Rect {
+        x,
+        y,
+        width,
+        height,
+    })
+}
+
+proptest! {
+    // A failing case is printed in full (shrunk); an integration test has no
+    // source file beside it for proptest's regression files.
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn any_preset_starts_or_says_why_and_then_reports_finite_boxes(
+        preset in 0..Preset::ALL.len(),
+        first in image(),
+        init in rect(),
+        later in proptest::collection::vec(image(), 1..4),
+        repeats in 1usize..4,
+    ) {
+        let preset = Preset::ALL[preset];
+        let (w, h) = (first.width as f64, first.height as f64);
+        let tracker = Tracker::new(&preset.params(), &first.frame(), init);
+        let outside = init.x >= w || init.y >= h || init.x + init.width <= 0.0
+            || init.y + init.height <= 0.0;
+        let mut tracker = match tracker {
+            Err(TrackerError::TooSmall(_)) => {
+                prop_assert!(init.width < 1.0 || init.height < 1.0);
+                return Ok(());
+            }
+            Err(TrackerError::OutsideFrame { .. }) => {
+                prop_assert!(outside && init.width >= 1.0 && init.height >= 1.0);
+                return Ok(());
+            }
+            Err(e) => return Err(TestCaseError::fail(format!("{}: {e}", preset.name()))),
+            Ok(t) => {
+                prop_assert!(!outside && init.width >= 1.0 && init.height >= 1.0);
+                t
+            }
+        };
+        for image in later.iter().cycle().take(repeats * later.len()) {
+            let e = tracker.update(&image.frame());
+            let what = format!("{} on {}x{} {:?}", preset.name(), image.width, image.height, image.format);
+            prop_assert!(e.rect.is_finite(), "{what}: {:?}", e.rect);
+            prop_assert!(e.rect.width > 0.0 && e.rect.height > 0.0, "{what}: {:?}", e.rect);
+            prop_assert!(e.confidence.is_finite() && e.scale.is_finite(), "{what}: {e:?}");
+            if !e.rect.overlaps_image(image.width, image.height) {
+                prop_assert_eq!(e.status, TrackStatus::Lost, "{}", what);
+            }
+            prop_assert_eq!(tracker.rect(), e.rect, "{}", what);
+        }
+    }
+}
+
+/// The cases the property first found: a box far larger than a small frame
+/// (its scale limits would cross) and a box a pixel and a half wide (which
+/// AutoTrack's whole-pixel box, shrunk, would round to nothing).
+#[test]
+fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
+    let noise = |width, height| Image {
+        width,
+        height,
+        format: PixelFormat::Gray8,
+        pixels: (0..width * height).map(|i| (i * 7 % 251) as u8).collect(),
+    };
+    let cases = [
+        (
+            noise(1, 27),
+            Rect {
+                x: 0.0,
+                y: 0.0,
+                width: 300.0,
+                height: 300.0,
+            },
+        ),
+        (
+            noise(74, 47),
+            Rect {
+                x: 0.0,
+                y: 0.0,
+                width: 1.6,
+                height: 185.0,
+            },
+        ),
+    ];
+    for preset in Preset::ALL {
+        for (image, init) in &cases {
+            let mut t = Tracker::new(&preset.params(), &image.frame(), *init).unwrap();
+            for _ in 0..3 {
+                let r = t.update(&noise(1, 1).frame()).rect;
+                assert!(
+                    r.is_finite() && r.width > 0.0 && r.height > 0.0,
+                    "{}: {r:?}",
+                    preset.name()
+                );
+            }
+        }
+    }
+}
