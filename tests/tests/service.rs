@@ -360,11 +360,27 @@ fn control_errors_are_typed_and_leave_the_daemon_serving() {
             ..
         }
     ));
+    // Samples grow with the box: one far larger than the frame would
+    // exhaust the daemon's memory.
+    let huge = Rect {
+        x: 0.0,
+        y: 0.0,
+        width: 1e9,
+        height: 1e9,
+    };
+    assert!(matches!(
+        rejected(c.start("synth", huge).send()),
+        ControlError::InvalidBox { .. }
+    ));
     assert!(matches!(
         rejected(c.start("synth", good).preset("no-such-preset").send()),
         ControlError::BadPreset { .. }
     ));
-    for (key, value) in [("no_such_parameter", "1"), ("learning_rate", "fast")] {
+    for (key, value) in [
+        ("no_such_parameter", "1"),
+        ("learning_rate", "fast"),
+        ("max_image_sample_size", "1e12"),
+    ] {
         assert!(matches!(
             rejected(c.start("synth", good).set(key, value).send()),
             ControlError::BadPreset { .. }

@@ -27,7 +27,7 @@ use tracing::{info, warn};
 
 use super::cadence::{soonest, Cadence};
 use super::registry::Registry;
-use ibri_tracker::{ColorNames, Frame, Params, Tracker};
+use ibri_tracker::{ColorNames, Frame, Params, Tracker, TrackerError};
 
 /// Capture times older than this are implausible (a minute, in ns).
 const STALE_CAPTURE_NS: u64 = 60_000_000_000;
@@ -567,8 +567,14 @@ impl Worker {
                 })
             } else {
                 Tracker::with_colornames(&t.params, self.setup.colornames.clone(), frame, rect)
-                    .map_err(|e| ControlError::TrackerFailed {
-                        reason: e.to_string(),
+                    .map_err(|e| match e {
+                        TrackerError::Params(_) => ControlError::TrackerFailed {
+                            reason: e.to_string(),
+                        },
+                        // The box, judged on this frame (too large for it).
+                        _ => ControlError::InvalidBox {
+                            reason: e.to_string(),
+                        },
                     })
             };
             let id = t.id;

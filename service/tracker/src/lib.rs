@@ -97,6 +97,12 @@ use scale::{ScaleFilter, Site};
 
 /// Side of a feature cell in pixels.
 const CELL: usize = 4;
+/// How many times the frame's width (height) an initial box may be wide
+/// (high): a target partly out of view may be larger than the frame, but
+/// the samples grow with the box, so a box of any size would let one start
+/// exhaust the memory.
+pub const MAX_BOX_FRAMES: f64 = 2.0;
+
 /// Half-width in cells of the window around the peak that the
 /// peak-to-sidelobe ratio leaves out.
 const PSR_EXCLUDE: i64 = 5;
@@ -157,6 +163,12 @@ pub enum TrackerError {
     TooSmall(Rect),
     #[error("initial box {rect:?} lies outside the {width}x{height} frame")]
     OutsideFrame {
+        rect: Rect,
+        width: usize,
+        height: usize,
+    },
+    #[error("initial box {rect:?} is more than {MAX_BOX_FRAMES} times the {width}x{height} frame")]
+    TooLarge {
         rect: Rect,
         width: usize,
         height: usize,
@@ -355,6 +367,13 @@ impl Expert {
             return Err(TrackerError::TooSmall(init));
         }
         let (fw, fh) = (frame.width() as f64, frame.height() as f64);
+        if init.width > MAX_BOX_FRAMES * fw || init.height > MAX_BOX_FRAMES * fh {
+            return Err(TrackerError::TooLarge {
+                rect: init,
+                width: frame.width(),
+                height: frame.height(),
+            });
+        }
         if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0
         {
             return Err(TrackerError::OutsideFrame {

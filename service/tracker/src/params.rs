@@ -348,7 +348,6 @@ impl Params {
             ("disruptor_factor", self.disruptor_factor),
             ("scale_sigma_factor", self.scale_sigma_factor),
             ("scale_lambda", self.scale_lambda),
-            ("scale_model_factor", self.scale_model_factor),
         ] {
             check(name, v, v > 0.0, "> 0")?;
         }
@@ -380,8 +379,30 @@ impl Params {
             ("aspect_rate", self.aspect_rate),
             ("loss_rate", self.loss_rate),
             ("redetect_spacing", self.redetect_spacing),
+            ("scale_model_factor", self.scale_model_factor),
         ] {
             check(name, v, v > 0.0 && v <= 1.0, "0 < value <= 1")?;
+        }
+        // Upper bounds keep a frame's work and memory bounded: a client's
+        // overrides reach a worker serving other targets too.
+        for (name, v, at_most) in [
+            ("search_area_scale", self.search_area_scale, 16.0),
+            (
+                "max_image_sample_size",
+                self.max_image_sample_size,
+                250_000.0,
+            ),
+            ("scale_model_max_area", self.scale_model_max_area, 1e5),
+        ] {
+            check(name, v, v <= at_most, &format!("<= {at_most}"))?;
+        }
+        for (name, step, count) in [
+            ("scale_step", self.scale_step, self.scale_count),
+            ("aspect_step", self.aspect_step, self.aspect_count),
+        ] {
+            // The pyramid's widest factor, step^(count / 2).
+            let widest = step.powf((count / 2) as f64);
+            check(name, step, widest <= 8.0, "with step^(count / 2) <= 8")?;
         }
         for (name, v, at_least, expected) in [
             ("search_area_scale", self.search_area_scale, 1.0, ">= 1"),
@@ -416,6 +437,12 @@ impl Params {
                 64.0,
                 ">= 64",
             ),
+            (
+                "scale_model_max_area",
+                self.scale_model_max_area,
+                self.scale_model_min_area,
+                ">= scale_model_min_area",
+            ),
             ("aspect_limit", self.aspect_limit, 1.0, ">= 1"),
         ] {
             check(name, v, v >= at_least, expected)?;
@@ -429,7 +456,13 @@ impl Params {
         check("fusion_bias", self.fusion_bias, true, "finite")?;
         // Counts: at least `lo`, at most `hi` where there is one.
         for (name, v, lo, hi) in [
-            ("admm_iterations", self.admm_iterations as u64, 1, None),
+            ("admm_iterations", self.admm_iterations as u64, 1, Some(100)),
+            (
+                "newton_iterations",
+                self.newton_iterations as u64,
+                0,
+                Some(100),
+            ),
             ("history_length", self.history_length as u64, 0, Some(16)),
             ("bucket_count", self.bucket_count as u64, 1, None),
             ("scale_count", self.scale_count as u64, 1, Some(255)),

@@ -1,11 +1,12 @@
-//! Whatever a camera sends and whatever box a client asks for, a tracker of
-//! any preset either refuses to start with the reason, or starts and then
-//! reports a finite box for every frame: frames flat or noisy, of any size
-//! and pixel format, changing from one frame to the next. The update is
-//! the service's hot path, where a panic would take down a worker.
+//! Whatever a camera sends and whatever box and overrides a client asks
+//! for, a tracker of any preset either refuses to start with the reason,
+//! or starts and then reports a finite box for every frame: frames flat or
+//! noisy, of any size and pixel format, changing from one frame to the
+//! next. The update is the service's hot path, where a panic would take
+//! down a worker and an unbounded allocation the daemon.
 
 use ibri_tracker::presets::Preset;
-use ibri_tracker::{Frame, PixelFormat, Rect, TrackStatus, Tracker, TrackerError};
+use ibri_tracker::{Frame, PixelFormat, Rect, TrackStatus, Tracker, TrackerError, MAX_BOX_FRAMES};
 use proptest::prelude::*;
 
 /// A frame's pixels: its size, format and content.
@@ -84,20 +85,27 @@ proptest! {
         let preset = Preset::ALL[preset];
         let (w, h) = (first.width as f64, first.height as f64);
         let tracker = Tracker::new(&preset.params(), &first.frame(), init);
+        // The checks in the order the tracker makes them.
+        let small = init.width < 1.0 || init.height < 1.0;
+        let large = init.width > MAX_BOX_FRAMES * w || init.height > MAX_BOX_FRAMES * h;
         let outside = init.x >= w || init.y >= h || init.x + init.width <= 0.0
             || init.y + init.height <= 0.0;
         let mut tracker = match tracker {
             Err(TrackerError::TooSmall(_)) => {
-                prop_assert!(init.width < 1.0 || init.height < 1.0);
+                prop_assert!(small);
+                return Ok(());
+            }
+            Err(TrackerError::TooLarge { .. }) => {
+                prop_assert!(!small && large);
                 return Ok(());
             }
             Err(TrackerError::OutsideFrame { .. }) => {
-                prop_assert!(outside && init.width >= 1.0 && init.height >= 1.0);
+                prop_assert!(!small && !large && outside);
                 return Ok(());
             }
             Err(e) => return Err(TestCaseError::fail(format!("{}: {e}", preset.name()))),
             Ok(t) => {
-                prop_assert!(!outside && init.width >= 1.0 && init.height >= 1.0);
+                prop_assert!(!small && !large && !outside);
                 t
             }
         };
@@ -113,11 +121,57 @@ proptest! {
             prop_assert_eq!(tracker.rect(), e.rect, "{}", what);
         }
     }
+
+    /// Overrides reach the daemon from any client: whatever values pass
+    /// validation, the tracker starts and tracks, in bounded time and
+    /// memory (a value the bounds miss would make this test slow or abort
+    /// it).
+    #[test]
+    fn any_overrides_are_refused_or_start_and_track(
+        preset in 0..Preset::ALL.len(),
+        sets in proptest::collection::vec((any::<prop::sample::Index>(), 0..VALUES.len()), 1..4),
+        image in image(),
+    ) {
+        let names = parameter_names();
+        let preset = Preset::ALL[preset];
+        let mut builder = preset.builder();
+        for (name, value) in &sets {
+            builder = builder.set(name.get(&names).as_str(), VALUES[*value]);
+        }
+        let Ok(params) = builder.build() else {
+            return Ok(());
+        };
+        let what = format!("{} {:?}", preset.name(), params);
+        let init = Rect { x: 0.0, y: 0.0, width: image.width as f64, height: image.height as f64 };
+        let mut tracker = Tracker::new(&params, &image.frame(), init).map_err(|e| TestCaseError::fail(format!("{what}: {e}")))?;
+        for _ in 0..3 {
+            let e = tracker.update(&image.frame());
+            prop_assert!(e.rect.is_finite(), "{what}: {:?}", e.rect);
+        }
+    }
 }
 
-/// The cases the property first found: a box far larger than a small frame
-/// (its scale limits would cross) and a box a pixel and a half wide (which
-/// AutoTrack's whole-pixel box, shrunk, would round to nothing).
+/// Values for any parameter: bounds, zeros, negatives, huge and tiny.
+const VALUES: [&str; 16] = [
+    "0", "1", "2", "3", "0.5", "1e-6", "1e6", "1e12", "-1", "255", "16", "8", "1.0001", "100",
+    "true", "false",
+];
+
+/// The numeric and boolean parameters, as `ibri presets` prints them.
+fn parameter_names() -> Vec<String> {
+    let printout = ibri_tracker::presets::to_toml(&Preset::IbriReference.params());
+    printout
+        .lines()
+        .filter_map(|l| l.split_once(" = "))
+        .filter(|(_, v)| !v.starts_with(['"', '[']))
+        .map(|(k, _)| k.to_string())
+        .collect()
+}
+
+/// The cases the property first found: a box twice as large as a
+/// one-pixel frame (its scale limits would cross) and a box a pixel and a
+/// half wide (which AutoTrack's whole-pixel box, shrunk, would round to
+/// nothing).
 #[test]
 fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
     let noise = |width, height| Image {
@@ -128,12 +182,12 @@ fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
     };
     let cases = [
         (
-            noise(1, 27),
+            noise(1, 1),
             Rect {
-                x: 0.0,
-                y: 0.0,
-                width: 300.0,
-                height: 300.0,
+                x: -1.0,
+                y: -1.0,
+                width: 2.0,
+                height: 2.0,
             },
         ),
         (
@@ -142,7 +196,7 @@ fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
                 x: 0.0,
                 y: 0.0,
                 width: 1.6,
-                height: 185.0,
+                height: 94.0,
             },
         ),
     ];
