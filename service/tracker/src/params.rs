@@ -131,8 +131,9 @@ pub struct Params {
     /// AutoTrack: spatial weight inside the target on the first two frames.
     pub spatial_weight_min: f64,
 
-    /// Fused: the experts, as presets of single trackers (built-in names or
-    /// `.toml` files); the first is the one a tie goes to.
+    /// Fused: the experts (2 to [`MAX_EXPERTS`]), as presets of single
+    /// trackers (built-in names or `.toml` files); the first is the one a
+    /// tie goes to.
     pub experts: Vec<String>,
     /// Fused: `key=value` overrides applied to every expert's preset. A
     /// single tracker's parameter set on a fused preset (by `--set`, or by
@@ -267,6 +268,9 @@ pub enum ParamsError {
     #[error("experts: {0}")]
     Experts(String),
 }
+
+/// The most experts a fused tracker runs.
+pub const MAX_EXPERTS: usize = 4;
 
 impl Params {
     /// The parameters of the fused tracker's experts (their built-in
@@ -506,9 +510,10 @@ impl Params {
             "0 or 2..=255",
         )?;
         if self.algorithm == Algorithm::Fused {
-            if self.experts.len() < 2 {
+            // Each expert costs a tracker's memory and work per frame.
+            if !(2..=MAX_EXPERTS).contains(&self.experts.len()) {
                 return Err(ParamsError::Experts(format!(
-                    "a fused tracker needs two experts or more, not {}",
+                    "a fused tracker runs 2 to {MAX_EXPERTS} experts, not {}",
                     self.experts.len()
                 )));
             }

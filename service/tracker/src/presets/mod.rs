@@ -396,9 +396,10 @@ mod tests {
             load("nope", &[]),
             Err(PresetError::Unknown { .. })
         ));
-        // A fused preset's experts: two or more single trackers' presets.
+        // A fused preset's experts: two to four single trackers' presets.
         for experts in [
             r#"["ibri"]"#,
+            r#"["ibri", "ibri", "ibri", "ibri", "ibri"]"#,
             r#"["ibri", "ibri-fused"]"#,
             r#"["ibri", "nope"]"#,
         ] {
