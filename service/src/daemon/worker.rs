@@ -23,7 +23,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
-use tracing::{info, warn};
+use tracing::{error, info, warn};
 
 use super::cadence::{soonest, Cadence};
 use super::registry::Registry;
@@ -566,16 +566,21 @@ impl Worker {
                     height: frame.height() as u32,
                 })
             } else {
-                Tracker::with_colornames(&t.params, self.setup.colornames.clone(), frame, rect)
-                    .map_err(|e| match e {
-                        TrackerError::Params(_) => ControlError::TrackerFailed {
-                            reason: e.to_string(),
-                        },
-                        // The box, judged on this frame (too large for it).
-                        _ => ControlError::InvalidBox {
-                            reason: e.to_string(),
-                        },
-                    })
+                let colornames = self.setup.colornames.clone();
+                let started = contained(t.id, || {
+                    Tracker::with_colornames(&t.params, colornames, frame, rect)
+                });
+                match started {
+                    Err(reason) => Err(ControlError::TrackerFailed { reason }),
+                    Ok(Err(e @ TrackerError::Params(_))) => Err(ControlError::TrackerFailed {
+                        reason: e.to_string(),
+                    }),
+                    // The box, judged on this frame (too large for it).
+                    Ok(Err(e)) => Err(ControlError::InvalidBox {
+                        reason: e.to_string(),
+                    }),
+                    Ok(Ok(tracker)) => Ok(tracker),
+                }
             };
             let id = t.id;
             match result {
@@ -615,16 +620,28 @@ impl Worker {
                 }
                 telemetry.skipped_frames = sequence - last - 1;
             }
-            let e = tracker.update(frame);
-            telemetry.features_ns = e.times.features.as_nanos() as u64;
-            telemetry.fft_ns = e.times.fft.as_nanos() as u64;
-            telemetry.detection_ns = e.times.detection.as_nanos() as u64;
-            telemetry.scale_ns = e.times.scale.as_nanos() as u64;
-            telemetry.training_ns = e.times.training.as_nanos() as u64;
+            let before = tracker.rect();
+            let estimate = contained(t.id, || tracker.update(frame));
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
-            (e.rect, e.status, e.confidence, e.peak, e.scale)
+            match estimate {
+                Ok(e) => {
+                    telemetry.features_ns = e.times.features.as_nanos() as u64;
+                    telemetry.fft_ns = e.times.fft.as_nanos() as u64;
+                    telemetry.detection_ns = e.times.detection.as_nanos() as u64;
+                    telemetry.scale_ns = e.times.scale.as_nanos() as u64;
+                    telemetry.training_ns = e.times.training.as_nanos() as u64;
+                    (e.rect, e.status, e.confidence, e.peak, e.scale)
+                }
+                // The tracker's state is suspect: it is dropped, and the
+                // target reported lost at its last box (once; re-initialise
+                // starts a new tracker).
+                Err(_) => {
+                    t.tracker = None;
+                    (before, TrackStatus::Lost, 0.0, 0.0, 1.0)
+                }
+            }
         };
         telemetry.processing_end_ns = clock::monotonic_ns();
         let t = &self.targets[i];
@@ -658,6 +675,19 @@ impl Worker {
     }
 }
 
+/// Runs a call into target `target`'s tracker, so that a panic there (a
+/// bug) costs that target only, not this worker and its other targets;
+/// the panic's message is logged and returned.
+fn contained<T>(target: TargetId, call: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(call)).map_err(|panic| {
+        let message = (panic.downcast_ref::<&str>().map(|m| m.to_string()))
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        error!(target = target.0, panic = %message, "tracker failed");
+        format!("the tracker failed: {message}")
+    })
+}
+
 /// Stays awake until a frame waits on one of the cameras or the clock
 /// reaches `end_ns` (see `cadence`). It yields rather than spins: on a
 /// 2-core machine the camera may need this core to publish the very frame
@@ -673,5 +703,27 @@ fn spin_until_frame(cameras: &[CameraPorts], end_ns: u64) {
             return;
         }
         std::thread::yield_now();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicking_tracker_call_is_contained_and_its_message_returned() {
+        assert_eq!(contained(TargetId(1), || 7), Ok(7));
+        let literal = contained(TargetId(1), || -> u32 { panic!("scale limits crossed") });
+        assert_eq!(
+            literal.unwrap_err(),
+            "the tracker failed: scale limits crossed"
+        );
+        let formatted = contained(TargetId(2), || -> u32 {
+            panic!("index {} out of range", 9)
+        });
+        assert_eq!(
+            formatted.unwrap_err(),
+            "the tracker failed: index 9 out of range"
+        );
     }
 }
