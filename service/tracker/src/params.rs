@@ -468,7 +468,7 @@ impl Params {
                 Some(100),
             ),
             ("history_length", self.history_length as u64, 0, Some(16)),
-            ("bucket_count", self.bucket_count as u64, 1, None),
+            ("bucket_count", self.bucket_count as u64, 1, Some(64)),
             ("scale_count", self.scale_count as u64, 1, Some(255)),
             (
                 "scale_interp_factor",

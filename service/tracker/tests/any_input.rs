@@ -151,10 +151,27 @@ proptest! {
     }
 }
 
-/// Values for any parameter: bounds, zeros, negatives, huge and tiny.
-const VALUES: [&str; 16] = [
-    "0", "1", "2", "3", "0.5", "1e-6", "1e6", "1e12", "-1", "255", "16", "8", "1.0001", "100",
-    "true", "false",
+/// Values for any parameter: bounds, zeros, negatives, huge and tiny, as
+/// reals and as integers (an integer parameter refuses `1e6`).
+const VALUES: [&str; 18] = [
+    "0",
+    "1",
+    "2",
+    "3",
+    "0.5",
+    "1e-6",
+    "1e6",
+    "1e12",
+    "-1",
+    "255",
+    "16",
+    "8",
+    "1.0001",
+    "100",
+    "100000",
+    "4000000000",
+    "true",
+    "false",
 ];
 
 /// The numeric and boolean parameters, as `ibri presets` prints them.
