@@ -190,8 +190,8 @@ fn parameter_names() -> Vec<String> {
 /// half wide (which AutoTrack's whole-pixel box, shrunk, would round to
 /// nothing).
 #[test]
-fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
-    let noise = |width, height| Image {
+fn a_box_twice_the_frame_or_a_pixel_wide_tracks_on() {
+    let ramp = |width, height| Image {
         width,
         height,
         format: PixelFormat::Gray8,
@@ -199,7 +199,7 @@ fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
     };
     let cases = [
         (
-            noise(1, 1),
+            ramp(1, 1),
             Rect {
                 x: -1.0,
                 y: -1.0,
@@ -208,7 +208,7 @@ fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
             },
         ),
         (
-            noise(74, 47),
+            ramp(74, 47),
             Rect {
                 x: 0.0,
                 y: 0.0,
@@ -221,7 +221,7 @@ fn a_box_far_larger_than_the_frame_or_a_pixel_wide_tracks_on() {
         for (image, init) in &cases {
             let mut t = Tracker::new(&preset.params(), &image.frame(), *init).unwrap();
             for _ in 0..3 {
-                let r = t.update(&noise(1, 1).frame()).rect;
+                let r = t.update(&ramp(1, 1).frame()).rect;
                 assert!(
                     r.is_finite() && r.width > 0.0 && r.height > 0.0,
                     "{}: {r:?}",
