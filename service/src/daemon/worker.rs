@@ -555,32 +555,29 @@ impl Worker {
             } else {
                 rect
             };
-            let result = if t.pending_normalized && (rect.width < 1.0 || rect.height < 1.0) {
-                Err(ControlError::InvalidBox {
-                    reason: format!("{rect:?} has a side shorter than 1 pixel on this frame"),
-                })
-            } else if !rect.overlaps_image(frame.width(), frame.height()) {
-                Err(ControlError::BoxOutsideFrame {
+            // The tracker judges the box on this frame.
+            let colornames = self.setup.colornames.clone();
+            let started = contained(t.id, || {
+                Tracker::with_colornames(&t.params, colornames, frame, rect)
+            });
+            let result = match started {
+                Err(reason) => Err(ControlError::TrackerFailed { reason }),
+                Ok(Ok(tracker)) => Ok(tracker),
+                Ok(Err(TrackerError::OutsideFrame {
                     rect,
-                    width: frame.width() as u32,
-                    height: frame.height() as u32,
-                })
-            } else {
-                let colornames = self.setup.colornames.clone();
-                let started = contained(t.id, || {
-                    Tracker::with_colornames(&t.params, colornames, frame, rect)
-                });
-                match started {
-                    Err(reason) => Err(ControlError::TrackerFailed { reason }),
-                    Ok(Err(e @ TrackerError::Params(_))) => Err(ControlError::TrackerFailed {
-                        reason: e.to_string(),
-                    }),
-                    // The box, judged on this frame (too large for it).
-                    Ok(Err(e)) => Err(ControlError::InvalidBox {
-                        reason: e.to_string(),
-                    }),
-                    Ok(Ok(tracker)) => Ok(tracker),
-                }
+                    width,
+                    height,
+                })) => Err(ControlError::BoxOutsideFrame {
+                    rect,
+                    width: width as u32,
+                    height: height as u32,
+                }),
+                Ok(Err(e @ TrackerError::Params(_))) => Err(ControlError::TrackerFailed {
+                    reason: e.to_string(),
+                }),
+                Ok(Err(e)) => Err(ControlError::InvalidBox {
+                    reason: e.to_string(),
+                }),
             };
             let id = t.id;
             match result {

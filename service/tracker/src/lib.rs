@@ -366,20 +366,21 @@ impl Expert {
         if init.width < 1.0 || init.height < 1.0 {
             return Err(TrackerError::TooSmall(init));
         }
-        let (fw, fh) = (frame.width() as f64, frame.height() as f64);
-        if init.width > MAX_BOX_FRAMES * fw || init.height > MAX_BOX_FRAMES * fh {
-            return Err(TrackerError::TooLarge {
-                rect: init,
-                width: frame.width(),
-                height: frame.height(),
-            });
-        }
-        if init.x >= fw || init.y >= fh || init.x + init.width <= 0.0 || init.y + init.height <= 0.0
-        {
+        let (width, height) = (frame.width(), frame.height());
+        if !init.overlaps_image(width, height) {
             return Err(TrackerError::OutsideFrame {
                 rect: init,
-                width: frame.width(),
-                height: frame.height(),
+                width,
+                height,
+            });
+        }
+        if init.width > MAX_BOX_FRAMES * width as f64
+            || init.height > MAX_BOX_FRAMES * height as f64
+        {
+            return Err(TrackerError::TooLarge {
+                rect: init,
+                width,
+                height,
             });
         }
         let colour = frame.is_colour();

@@ -8,6 +8,7 @@
 use ibri_tracker::presets::Preset;
 use ibri_tracker::{Frame, PixelFormat, Rect, TrackStatus, Tracker, TrackerError, MAX_BOX_FRAMES};
 use proptest::prelude::*;
+use std::sync::LazyLock;
 
 /// A frame's pixels: its size, format and content.
 #[derive(Debug, Clone)]
@@ -95,12 +96,12 @@ proptest! {
                 prop_assert!(small);
                 return Ok(());
             }
-            Err(TrackerError::TooLarge { .. }) => {
-                prop_assert!(!small && large);
+            Err(TrackerError::OutsideFrame { .. }) => {
+                prop_assert!(!small && outside);
                 return Ok(());
             }
-            Err(TrackerError::OutsideFrame { .. }) => {
-                prop_assert!(!small && !large && outside);
+            Err(TrackerError::TooLarge { .. }) => {
+                prop_assert!(!small && !outside && large);
                 return Ok(());
             }
             Err(e) => return Err(TestCaseError::fail(format!("{}: {e}", preset.name()))),
@@ -132,11 +133,10 @@ proptest! {
         sets in proptest::collection::vec((any::<prop::sample::Index>(), 0..VALUES.len()), 1..4),
         image in image(),
     ) {
-        let names = parameter_names();
         let preset = Preset::ALL[preset];
         let mut builder = preset.builder();
         for (name, value) in &sets {
-            builder = builder.set(name.get(&names).as_str(), VALUES[*value]);
+            builder = builder.set(name.get(&PARAMETER_NAMES).as_str(), VALUES[*value]);
         }
         let Ok(params) = builder.build() else {
             return Ok(());
@@ -175,7 +175,7 @@ const VALUES: [&str; 18] = [
 ];
 
 /// The numeric and boolean parameters, as `ibri presets` prints them.
-fn parameter_names() -> Vec<String> {
+static PARAMETER_NAMES: LazyLock<Vec<String>> = LazyLock::new(|| {
     let printout = ibri_tracker::presets::to_toml(&Preset::IbriReference.params());
     printout
         .lines()
@@ -183,7 +183,7 @@ fn parameter_names() -> Vec<String> {
         .filter(|(_, v)| !v.starts_with(['"', '[']))
         .map(|(k, _)| k.to_string())
         .collect()
-}
+});
 
 /// The cases the property first found: a box twice as large as a
 /// one-pixel frame (its scale limits would cross) and a box a pixel and a
