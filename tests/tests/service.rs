@@ -69,11 +69,8 @@ fn collect(
 }
 
 /// What `ibri track` computes for `seq` started from `rect` with `preset`.
-fn single_run(seq: &Path, rect: Rect, preset: &str, gray: bool) -> Run {
-    let mut s = Sequence::open(seq).unwrap();
-    if gray {
-        s = s.in_gray();
-    }
+fn single_run(seq: &Sequence, rect: Rect, preset: &str) -> Run {
+    let mut s = seq.clone();
     s.groundtruth[0] = Some(rect);
     let table = resources::colornames(None).unwrap();
     let params = presets::load(preset, &[]).unwrap();
@@ -152,10 +149,11 @@ fn served_as_ibri_track_computes(preset: &str, gray: bool) {
     // A gray run: the camera publishes the frames in gray, `track` tracks
     // them so and names the run as the sequence's gray run.
     let s = Sequence::open(&seq).unwrap();
-    let (gray_arg, run, suffix) = if gray {
-        (&["--gray"][..], s.in_gray().name, "-gray")
+    let s = if gray { s.in_gray() } else { s };
+    let (gray_arg, suffix) = if gray {
+        (&["--gray"][..], "-gray")
     } else {
-        (&[][..], s.name.clone(), "")
+        (&[][..], "")
     };
     let t = TestInstance::new(&format!("equal-{preset}{suffix}"));
     let _d = daemon(&t, &["--workers", "1"]);
@@ -194,7 +192,7 @@ fn served_as_ibri_track_computes(preset: &str, gray: bool) {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let results = out.path().join(format!("{run}.txt"));
+    let results = out.path().join(format!("{}.txt", s.name));
     let track: Vec<Rect> = ibri_dataset::read_results(&results)
         .unwrap()
         .into_iter()
@@ -205,9 +203,10 @@ fn served_as_ibri_track_computes(preset: &str, gray: bool) {
     let served: Vec<Rect> = got[&target].iter().map(|u| u.rect).collect();
     assert_eq!(
         served, track,
-        "{preset} on {run}: the service's boxes and ibri track's"
+        "{preset} on {}: the service's boxes and ibri track's",
+        s.name
     );
-    let computed = single_run(&seq, s.initial_box(), preset, gray);
+    let computed = single_run(&s, s.initial_box(), preset);
     assert_same_boxes(preset, &got[&target], &computed, frame_size(&seq));
 }
 
@@ -276,16 +275,11 @@ fn targets_on_two_cameras_are_independent() {
     let (size_a, size_b) = (frame_size(&a), frame_size(&b));
     assert_ne!(size_a, size_b);
     let same = |what, id: usize, seq, rect, size| {
-        assert_same_boxes(
-            what,
-            &got[&ids[id]],
-            &single_run(seq, rect, PRESET, false),
-            size,
-        )
+        assert_same_boxes(what, &got[&ids[id]], &single_run(seq, rect, PRESET), size)
     };
-    same("cam-a target 1", 0, &a, a1, size_a);
-    same("cam-a target 2", 1, &a, a2, size_a);
-    same("cam-b target", 2, &b, b1, size_b);
+    same("cam-a target 1", 0, &sa, a1, size_a);
+    same("cam-a target 2", 1, &sa, a2, size_a);
+    same("cam-b target", 2, &sb, b1, size_b);
 }
 
 #[test]
