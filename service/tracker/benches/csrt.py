@@ -86,7 +86,9 @@ def main() -> None:
         "--preset", action="append", default=[], help="a preset for --ibri (repeatable)"
     )
     parser.add_argument(
-        "--anchor", default="S0601", help="the sequence whose CSRT figure the medians are set against"
+        "--anchor",
+        default="S0601",
+        help="the sequence whose CSRT figure the medians are set against",
     )
     args = parser.parse_args()
     if not args.root.is_dir():
