@@ -67,11 +67,14 @@ fn rect() -> impl Strategy<Value = Rect> {
 }
 
 proptest! {
-    // A failing case is printed in full (shrunk); an integration test has no
-    // source file beside it for proptest's regression files.
+    // A failing case is printed in full (shrunk, for at most two minutes:
+    // each try of a case that runs on takes `CASE_TIME_LIMIT`); an
+    // integration test has no source file beside it for proptest's
+    // regression files.
     #![proptest_config(ProptestConfig {
         cases: 256,
         failure_persistence: None,
+        max_shrink_time: 120_000,
         ..ProptestConfig::default()
     })]
 
@@ -125,8 +128,9 @@ proptest! {
 
     /// Overrides reach the daemon from any client: whatever values pass
     /// validation, the tracker starts and tracks, in bounded time and
-    /// memory (a value the bounds miss would make this test slow or abort
-    /// it).
+    /// memory (a value the bounds miss fails the case after
+    /// `CASE_TIME_LIMIT`, naming the parameters, or aborts the test on its
+    /// allocation).
     #[test]
     fn any_overrides_are_refused_or_start_and_track(
         preset in 0..Preset::ALL.len(),
@@ -143,13 +147,28 @@ proptest! {
         };
         let what = format!("{} {:?}", preset.name(), params);
         let init = Rect { x: 0.0, y: 0.0, width: image.width as f64, height: image.height as f64 };
-        let mut tracker = Tracker::new(&params, &image.frame(), init).map_err(|e| TestCaseError::fail(format!("{what}: {e}")))?;
-        for _ in 0..3 {
-            let e = tracker.update(&image.frame());
-            prop_assert!(e.rect.is_finite(), "{what}: {:?}", e.rect);
+        // On a thread of its own, so that a case that runs on is a failure
+        // that names its parameters rather than a test that never ends.
+        let (done, outcome) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let rects = Tracker::new(&params, &image.frame(), init)
+                .map(|mut t| (0..3).map(|_| t.update(&image.frame()).rect).collect::<Vec<_>>());
+            let _ = done.send(rects.map_err(|e| e.to_string()));
+        });
+        let rects = match outcome.recv_timeout(CASE_TIME_LIMIT) {
+            Ok(Ok(rects)) => rects,
+            Ok(Err(e)) => return Err(TestCaseError::fail(format!("{what}: {e}"))),
+            Err(e) => return Err(TestCaseError::fail(format!("{what}: {e} after {CASE_TIME_LIMIT:?}"))),
+        };
+        for rect in rects {
+            prop_assert!(rect.is_finite(), "{what}: {rect:?}");
         }
     }
 }
+
+/// Far beyond what any case within the bounds takes (the whole test, 256
+/// cases of each property, runs in seconds).
+const CASE_TIME_LIMIT: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// Values for any parameter: bounds, zeros, negatives, huge and tiny, as
 /// reals and as integers (an integer parameter refuses `1e6`).
