@@ -15,9 +15,9 @@
 
 use std::sync::Arc;
 
-use super::{
-    row_col_centre, ColorNames, Estimate, Expert, FeatureCache, Frame, Params, Rect, StageTimes,
-    TrackStatus, TrackerError,
+use crate::expert::{row_col_centre, Expert};
+use crate::{
+    ColorNames, Estimate, FeatureCache, Frame, Params, Rect, StageTimes, TrackStatus, TrackerError,
 };
 
 #[derive(Debug)]
