@@ -80,8 +80,14 @@ pub struct Process {
 
 impl Process {
     pub fn spawn(args: &[&str]) -> Process {
+        Process::spawn_with_env(args, &[])
+    }
+
+    /// [`Process::spawn`] with `env` added to its environment.
+    pub fn spawn_with_env(args: &[&str], env: &[(&str, &str)]) -> Process {
         let child = Command::new(ibri_bin())
             .args(args)
+            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .spawn()
             .unwrap_or_else(|e| panic!("spawning ibri {args:?}: {e}"));
@@ -155,9 +161,14 @@ pub fn sequence(name: &str) -> Option<PathBuf> {
 
 /// Starts a daemon of `t` and waits until it answers.
 pub fn daemon(t: &TestInstance, extra: &[&str]) -> Process {
+    daemon_with_env(t, extra, &[])
+}
+
+/// [`daemon`] with `env` added to its environment.
+pub fn daemon_with_env(t: &TestInstance, extra: &[&str], env: &[(&str, &str)]) -> Process {
     let mut args = vec!["daemon", "--instance", t.name()];
     args.extend_from_slice(extra);
-    let p = Process::spawn(&args);
+    let p = Process::spawn_with_env(&args, env);
     wait_for_daemon(&t.instance, Duration::from_secs(20));
     p
 }

@@ -5,9 +5,11 @@ use std::time::{Duration, Instant};
 
 use ibri_client::{Control, Updates};
 use ibri_dataset::Sequence;
-use ibri_proto::TrackStatus;
+use ibri_proto::{TrackStatus, TrackUpdate};
 use ibri_service::follow::follow;
-use ibri_tests::{camera, daemon, rss_kib, start_target, synth, Process, TestInstance};
+use ibri_tests::{
+    camera, daemon, daemon_with_env, rss_kib, start_target, synth, Process, TestInstance,
+};
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use rustix::process::Signal;
@@ -688,11 +690,7 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
     let good = start_target(&mut c, "cam", rect, None, None);
     let bad_id = start_target(&mut c, "cam", rect, Some(bad.to_str().unwrap()), None);
     let (mut good_tracking, mut bad_lost, mut bad_tracking) = (0, 0, 0);
-    let until = Instant::now() + Duration::from_secs(3);
-    while Instant::now() < until {
-        let Some(u) = updates.next_timeout(Duration::from_millis(100)).unwrap() else {
-            continue;
-        };
+    for_updates(&mut updates, Duration::from_secs(3), |u| {
         if u.target == good {
             assert_eq!(u.status(), TrackStatus::Tracking, "{u:?}");
             good_tracking += 1;
@@ -705,7 +703,7 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
                 s => panic!("unexpected status {s:?}"),
             }
         }
-    }
+    });
     assert!(
         good_tracking >= 30,
         "the good target went on: {good_tracking}"
@@ -715,4 +713,64 @@ fn a_tracker_whose_numbers_go_bad_is_lost_and_the_others_go_on() {
     assert!(bad_tracking <= 1, "{bad_tracking}");
     let status = c.status().unwrap();
     assert_eq!(status.targets, 2, "{status:?}");
+}
+
+/// A tracker's bug costs its own target only. Debug builds of the daemon
+/// make every update of the targets of the camera `IBRI_PANIC_CAMERA`
+/// panic (no input is known to): that target reports lost at its last box
+/// once and gets no more updates, the worker (one for both cameras) serves
+/// the other target on, and a re-initialise starts a new tracker.
+#[test]
+fn a_panicking_tracker_costs_only_its_own_target() {
+    let t = TestInstance::new("panic");
+    let _d = daemon_with_env(&t, &["--workers", "1"], &[("IBRI_PANIC_CAMERA", "faulty")]);
+    let dir = tempfile::tempdir().unwrap();
+    let seq = synth(dir.path(), "cam", 300, 5);
+    let rect = Sequence::open(&seq).unwrap().initial_box();
+    let mut updates = ibri_tests::updates(&t.instance);
+    let (_cam, _faulty) = (camera(&t, &seq, "cam", 30), camera(&t, &seq, "faulty", 30));
+    let mut c = ibri_tests::control(&t.instance).with_timeout(Duration::from_secs(10));
+    let good = start_target(&mut c, "cam", rect, None, None);
+    let bad = start_target(&mut c, "faulty", rect, None, None);
+    // The bad target's statuses, and how many updates the good one had.
+    let watch = |updates: &mut Updates, seconds: u64| {
+        let (mut statuses, mut good_tracking) = (Vec::new(), 0);
+        for_updates(updates, Duration::from_secs(seconds), |u| {
+            if u.target == good {
+                assert_eq!(u.status(), TrackStatus::Tracking, "{u:?}");
+                good_tracking += 1;
+            } else if u.target == bad {
+                if u.status() == TrackStatus::Lost {
+                    assert!(u.rect.iou(&rect) > 0.9, "lost at its last box: {u:?}");
+                }
+                statuses.push(u.status());
+            }
+        });
+        (statuses, good_tracking)
+    };
+    let (statuses, good_tracking) = watch(&mut updates, 3);
+    assert_eq!(
+        statuses,
+        [TrackStatus::Tracking, TrackStatus::Lost],
+        "the start, then one lost update (a release build of ibri injects no fault)"
+    );
+    assert!(
+        good_tracking >= 30,
+        "the other target went on: {good_tracking}"
+    );
+    assert_eq!(c.status().unwrap().targets, 2);
+    c.reinitialise(bad, rect).unwrap();
+    let (statuses, good_tracking) = watch(&mut updates, 2);
+    assert_eq!(statuses, [TrackStatus::Tracking, TrackStatus::Lost]);
+    assert!(good_tracking >= 20, "{good_tracking}");
+}
+
+/// Every update that arrives `within` the next while, to `each`.
+fn for_updates(updates: &mut Updates, within: Duration, mut each: impl FnMut(TrackUpdate)) {
+    let until = Instant::now() + within;
+    while Instant::now() < until {
+        if let Some(u) = updates.next_timeout(Duration::from_millis(100)).unwrap() {
+            each(u);
+        }
+    }
 }

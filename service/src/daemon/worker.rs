@@ -193,11 +193,21 @@ pub(crate) fn run(setup: WorkerSetup) {
             return;
         }
     };
+    #[cfg(debug_assertions)]
+    let panic_camera = std::env::var("IBRI_PANIC_CAMERA")
+        .ok()
+        .and_then(|name| CameraName::new(&name).ok());
+    #[cfg(debug_assertions)]
+    if let Some(camera) = panic_camera {
+        warn!(worker = setup.index, %camera, "fault injection: this camera's tracker updates panic");
+    }
     let mut w = Worker {
         setup,
         ports,
         targets: Vec::new(),
         shutdown: false,
+        #[cfg(debug_assertions)]
+        panic_camera,
     };
     let mut cameras: Vec<CameraPorts> = Vec::new();
     while !w.shutdown {
@@ -242,6 +252,12 @@ struct Worker {
     ports: Ports,
     targets: Vec<Target>,
     shutdown: bool,
+    /// Debug builds only: the camera whose targets' updates panic
+    /// (`IBRI_PANIC_CAMERA`), so that a multi-process test can show what a
+    /// tracker's bug costs (tests/tests/faults.rs); no input is known to
+    /// make a tracker panic.
+    #[cfg(debug_assertions)]
+    panic_camera: Option<CameraName>,
 }
 
 impl Worker {
@@ -618,7 +634,15 @@ impl Worker {
                 telemetry.skipped_frames = sequence - last - 1;
             }
             let before = tracker.rect();
-            let estimate = contained(t.id, || tracker.update(frame));
+            #[cfg(debug_assertions)]
+            let injected = self.panic_camera == Some(t.camera);
+            let estimate = contained(t.id, || {
+                #[cfg(debug_assertions)]
+                if injected {
+                    panic!("injected by IBRI_PANIC_CAMERA");
+                }
+                tracker.update(frame)
+            });
             t.last_sequence = Some(sequence);
             t.processed += 1;
             t.skipped += telemetry.skipped_frames;
