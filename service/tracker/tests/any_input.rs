@@ -8,6 +8,7 @@
 use ibri_tracker::presets::Preset;
 use ibri_tracker::{Frame, PixelFormat, Rect, TrackStatus, Tracker, TrackerError, MAX_BOX_FRAMES};
 use proptest::prelude::*;
+use std::sync::mpsc::RecvTimeoutError;
 use std::sync::LazyLock;
 
 /// A frame's pixels: its size, format and content.
@@ -158,7 +159,8 @@ proptest! {
         let rects = match outcome.recv_timeout(CASE_TIME_LIMIT) {
             Ok(Ok(rects)) => rects,
             Ok(Err(e)) => return Err(TestCaseError::fail(format!("{what}: {e}"))),
-            Err(e) => return Err(TestCaseError::fail(format!("{what}: {e} after {CASE_TIME_LIMIT:?}"))),
+            Err(RecvTimeoutError::Timeout) => return Err(TestCaseError::fail(format!("{what}: still running after {CASE_TIME_LIMIT:?}"))),
+            Err(RecvTimeoutError::Disconnected) => return Err(TestCaseError::fail(format!("{what}: panicked (its message above)"))),
         };
         for rect in rects {
             prop_assert!(rect.is_finite(), "{what}: {rect:?}");
