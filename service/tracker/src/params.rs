@@ -1,6 +1,9 @@
 //! Tracker parameters. Every number the algorithm uses is a field here, and
 //! the named presets in `presets/` are data, loaded from TOML.
 
+use std::ops::Bound::{self, Excluded, Included, Unbounded};
+use std::ops::RangeBounds;
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -324,7 +327,7 @@ impl Params {
             name: &'static str,
             value: f64,
             ok: bool,
-            expected: &str,
+            expected: impl FnOnce() -> String,
         ) -> Result<(), ParamsError> {
             if ok && value.is_finite() {
                 Ok(())
@@ -332,73 +335,135 @@ impl Params {
                 Err(ParamsError::OutOfRange {
                     name,
                     value,
-                    expected: expected.to_string(),
+                    expected: expected(),
                 })
+            }
+        }
+        /// A range as the error gives it.
+        fn describe((lo, hi): (Bound<f64>, Bound<f64>)) -> String {
+            match (lo, hi) {
+                (Unbounded, Unbounded) => "finite".into(),
+                (Included(a), Unbounded) => format!(">= {a}"),
+                (Excluded(a), Unbounded) => format!("> {a}"),
+                (Unbounded, Included(b)) => format!("<= {b}"),
+                (Unbounded, Excluded(b)) => format!("< {b}"),
+                (Included(a), Included(b)) => format!("{a}..={b}"),
+                (Excluded(a), Included(b)) => format!("{a} < value <= {b}"),
+                (Included(a), Excluded(b)) => format!("{a} <= value < {b}"),
+                (Excluded(a), Excluded(b)) => format!("{a} < value < {b}"),
             }
         }
         if !(self.feature_gray || self.feature_hog || self.feature_colornames) {
             return Err(ParamsError::NoFeatures);
         }
-        // Values of one kind, checked alike.
-        for (name, v) in [
-            ("output_sigma_factor", self.output_sigma_factor),
-            ("admm_mu0", self.admm_mu0),
-            ("temporal_reference", self.temporal_reference),
-            ("temporal_nu", self.temporal_nu),
-            ("temporal_epsilon", self.temporal_epsilon),
-            ("variation_threshold", self.variation_threshold),
-            ("spatial_delta", self.spatial_delta),
-            ("spatial_weight_min", self.spatial_weight_min),
-            ("disruptor_factor", self.disruptor_factor),
-            ("scale_sigma_factor", self.scale_sigma_factor),
-            ("scale_lambda", self.scale_lambda),
-        ] {
-            check(name, v, v > 0.0, "> 0")?;
-        }
-        for (name, v) in [
-            ("admm_lambda", self.admm_lambda),
-            ("fusion_motion_weight", self.fusion_motion_weight),
-            ("fusion_status_weight", self.fusion_status_weight),
-            ("fusion_cross_weight", self.fusion_cross_weight),
-            ("history_gamma_base", self.history_gamma_base),
-            ("scale_model_min_area", self.scale_model_min_area),
-            ("uncertain_ratio", self.uncertain_ratio),
-            ("lost_ratio", self.lost_ratio),
-            ("recover_ratio", self.recover_ratio),
-        ] {
-            check(name, v, v >= 0.0, ">= 0")?;
-        }
-        for (name, v) in [
-            ("learning_rate", self.learning_rate),
-            ("learning_rate_early", self.learning_rate_early),
-            ("fusion_agree_iou", self.fusion_agree_iou),
-            ("disruptor_threshold", self.disruptor_threshold),
-            ("scale_learning_rate", self.scale_learning_rate),
-            ("uncertain_learning", self.uncertain_learning),
-        ] {
-            check(name, v, (0.0..=1.0).contains(&v), "0..=1")?;
-        }
-        for (name, v) in [
-            ("fusion_rate", self.fusion_rate),
-            ("aspect_rate", self.aspect_rate),
-            ("loss_rate", self.loss_rate),
-            ("redetect_spacing", self.redetect_spacing),
-            ("scale_model_factor", self.scale_model_factor),
-        ] {
-            check(name, v, v > 0.0 && v <= 1.0, "0 < value <= 1")?;
-        }
-        // Upper bounds keep a frame's work and memory bounded: a client's
-        // overrides reach a worker serving other targets too.
-        for (name, v, at_most) in [
-            ("search_area_scale", self.search_area_scale, 16.0),
+        // Every real parameter's range. The upper bounds keep a frame's work
+        // and memory bounded: a client's overrides reach a worker serving
+        // other targets too.
+        let positive = (Excluded(0.0), Unbounded);
+        let non_negative = (Included(0.0), Unbounded);
+        let fraction = (Included(0.0), Included(1.0));
+        let rate = (Excluded(0.0), Included(1.0));
+        let at_least_one = (Included(1.0), Unbounded);
+        let above_one = (Excluded(1.0), Unbounded);
+        for (name, v, range) in [
+            ("output_sigma_factor", self.output_sigma_factor, positive),
+            ("admm_mu0", self.admm_mu0, positive),
+            ("temporal_reference", self.temporal_reference, positive),
+            ("temporal_nu", self.temporal_nu, positive),
+            ("temporal_epsilon", self.temporal_epsilon, positive),
+            ("variation_threshold", self.variation_threshold, positive),
+            ("spatial_delta", self.spatial_delta, positive),
+            ("spatial_weight_min", self.spatial_weight_min, positive),
+            ("disruptor_factor", self.disruptor_factor, positive),
+            ("scale_sigma_factor", self.scale_sigma_factor, positive),
+            ("scale_lambda", self.scale_lambda, positive),
+            ("admm_lambda", self.admm_lambda, non_negative),
+            (
+                "fusion_motion_weight",
+                self.fusion_motion_weight,
+                non_negative,
+            ),
+            (
+                "fusion_status_weight",
+                self.fusion_status_weight,
+                non_negative,
+            ),
+            (
+                "fusion_cross_weight",
+                self.fusion_cross_weight,
+                non_negative,
+            ),
+            ("history_gamma_base", self.history_gamma_base, non_negative),
+            (
+                "scale_model_min_area",
+                self.scale_model_min_area,
+                non_negative,
+            ),
+            ("uncertain_ratio", self.uncertain_ratio, non_negative),
+            ("lost_ratio", self.lost_ratio, non_negative),
+            ("recover_ratio", self.recover_ratio, non_negative),
+            ("learning_rate", self.learning_rate, fraction),
+            ("learning_rate_early", self.learning_rate_early, fraction),
+            ("fusion_agree_iou", self.fusion_agree_iou, fraction),
+            ("disruptor_threshold", self.disruptor_threshold, fraction),
+            ("scale_learning_rate", self.scale_learning_rate, fraction),
+            ("uncertain_learning", self.uncertain_learning, fraction),
+            ("fusion_rate", self.fusion_rate, rate),
+            ("aspect_rate", self.aspect_rate, rate),
+            ("loss_rate", self.loss_rate, rate),
+            ("redetect_spacing", self.redetect_spacing, rate),
+            ("scale_model_factor", self.scale_model_factor, rate),
+            ("admm_beta", self.admm_beta, at_least_one),
+            ("aspect_limit", self.aspect_limit, at_least_one),
+            ("scale_step", self.scale_step, above_one),
+            ("aspect_step", self.aspect_step, above_one),
+            ("fusion_bias", self.fusion_bias, (Unbounded, Unbounded)),
+            (
+                "search_area_scale",
+                self.search_area_scale,
+                (Included(1.0), Included(16.0)),
+            ),
+            (
+                "min_image_sample_size",
+                self.min_image_sample_size,
+                (Included(64.0), Unbounded),
+            ),
             (
                 "max_image_sample_size",
                 self.max_image_sample_size,
-                250_000.0,
+                (Unbounded, Included(250_000.0)),
             ),
-            ("scale_model_max_area", self.scale_model_max_area, 1e5),
+            (
+                "scale_model_max_area",
+                self.scale_model_max_area,
+                (Included(64.0), Included(1e5)),
+            ),
         ] {
-            check(name, v, v <= at_most, &format!("<= {at_most}"))?;
+            check(name, v, range.contains(&v), || describe(range))?;
+        }
+        // Lower bounds set by another parameter.
+        for (name, v, other, at_least) in [
+            (
+                "max_image_sample_size",
+                self.max_image_sample_size,
+                "min_image_sample_size",
+                self.min_image_sample_size,
+            ),
+            ("admm_mu_max", self.admm_mu_max, "admm_mu0", self.admm_mu0),
+            (
+                "spatial_weight_max",
+                self.spatial_weight_max,
+                "spatial_weight_min",
+                self.spatial_weight_min,
+            ),
+            (
+                "scale_model_max_area",
+                self.scale_model_max_area,
+                "scale_model_min_area",
+                self.scale_model_min_area,
+            ),
+        ] {
+            check(name, v, v >= at_least, || format!(">= {other}"))?;
         }
         for (name, step, count) in [
             ("scale_step", self.scale_step, self.scale_count),
@@ -406,58 +471,10 @@ impl Params {
         ] {
             // The pyramid's widest factor, step^(count / 2).
             let widest = step.powf((count / 2) as f64);
-            check(name, step, widest <= 8.0, "with step^(count / 2) <= 8")?;
+            check(name, step, widest <= 8.0, || {
+                "with step^(count / 2) <= 8".into()
+            })?;
         }
-        for (name, v, at_least, expected) in [
-            ("search_area_scale", self.search_area_scale, 1.0, ">= 1"),
-            (
-                "min_image_sample_size",
-                self.min_image_sample_size,
-                64.0,
-                ">= 64",
-            ),
-            (
-                "max_image_sample_size",
-                self.max_image_sample_size,
-                self.min_image_sample_size,
-                ">= min_image_sample_size",
-            ),
-            ("admm_beta", self.admm_beta, 1.0, ">= 1"),
-            (
-                "admm_mu_max",
-                self.admm_mu_max,
-                self.admm_mu0,
-                ">= admm_mu0",
-            ),
-            (
-                "spatial_weight_max",
-                self.spatial_weight_max,
-                self.spatial_weight_min,
-                ">= spatial_weight_min",
-            ),
-            (
-                "scale_model_max_area",
-                self.scale_model_max_area,
-                64.0,
-                ">= 64",
-            ),
-            (
-                "scale_model_max_area",
-                self.scale_model_max_area,
-                self.scale_model_min_area,
-                ">= scale_model_min_area",
-            ),
-            ("aspect_limit", self.aspect_limit, 1.0, ">= 1"),
-        ] {
-            check(name, v, v >= at_least, expected)?;
-        }
-        for (name, v) in [
-            ("scale_step", self.scale_step),
-            ("aspect_step", self.aspect_step),
-        ] {
-            check(name, v, v > 1.0, "> 1")?;
-        }
-        check("fusion_bias", self.fusion_bias, true, "finite")?;
         // Counts: at least `lo`, at most `hi` where there is one.
         for (name, v, lo, hi) in [
             ("admm_iterations", self.admm_iterations as u64, 1, Some(100)),
@@ -496,18 +513,17 @@ impl Params {
                 Some(8),
             ),
         ] {
-            let expected = match hi {
+            let ok = v >= lo && hi.is_none_or(|hi| v <= hi);
+            check(name, v as f64, ok, || match hi {
                 Some(hi) => format!("{lo}..={hi}"),
                 None => format!(">= {lo}"),
-            };
-            let ok = v >= lo && hi.is_none_or(|hi| v <= hi);
-            check(name, v as f64, ok, &expected)?;
+            })?;
         }
         check(
             "aspect_count",
             self.aspect_count as f64,
             self.aspect_count != 1 && self.aspect_count <= 255,
-            "0 or 2..=255",
+            || "0 or 2..=255".into(),
         )?;
         if self.algorithm == Algorithm::Fused {
             // Each expert costs a tracker's memory and work per frame.
