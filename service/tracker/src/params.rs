@@ -356,7 +356,7 @@ impl Params {
         if !(self.feature_gray || self.feature_hog || self.feature_colornames) {
             return Err(ParamsError::NoFeatures);
         }
-        // Every real parameter's range. The upper bounds keep a frame's work
+        // Every numeric parameter's range. The upper bounds keep a frame's work
         // and memory bounded: a client's overrides reach a worker serving
         // other targets too.
         let positive = (Excluded(0.0), Unbounded);
@@ -438,6 +438,53 @@ impl Params {
                 self.scale_model_max_area,
                 (Included(64.0), Included(1e5)),
             ),
+            // Counts, as reals (every bound is exact).
+            (
+                "admm_iterations",
+                self.admm_iterations as f64,
+                (Included(1.0), Included(100.0)),
+            ),
+            (
+                "newton_iterations",
+                self.newton_iterations as f64,
+                (Included(0.0), Included(100.0)),
+            ),
+            (
+                "history_length",
+                self.history_length as f64,
+                (Included(0.0), Included(16.0)),
+            ),
+            (
+                "bucket_count",
+                self.bucket_count as f64,
+                (Included(1.0), Included(64.0)),
+            ),
+            (
+                "scale_count",
+                self.scale_count as f64,
+                (Included(1.0), Included(255.0)),
+            ),
+            (
+                "scale_interp_factor",
+                self.scale_interp_factor as f64,
+                (Included(1.0), Included(16.0)),
+            ),
+            ("lost_frames", self.lost_frames as f64, at_least_one),
+            (
+                "redetect_windows",
+                self.redetect_windows as f64,
+                (Included(0.0), Included(24.0)),
+            ),
+            (
+                "redetect_grow_frames",
+                self.redetect_grow_frames as f64,
+                at_least_one,
+            ),
+            (
+                "redetect_max_rings",
+                self.redetect_max_rings as f64,
+                (Included(1.0), Included(8.0)),
+            ),
         ] {
             check(name, v, range.contains(&v), || describe(range))?;
         }
@@ -473,50 +520,6 @@ impl Params {
             let widest = step.powf((count / 2) as f64);
             check(name, step, widest <= 8.0, || {
                 "with step^(count / 2) <= 8".into()
-            })?;
-        }
-        // Counts: at least `lo`, at most `hi` where there is one.
-        for (name, v, lo, hi) in [
-            ("admm_iterations", self.admm_iterations as u64, 1, Some(100)),
-            (
-                "newton_iterations",
-                self.newton_iterations as u64,
-                0,
-                Some(100),
-            ),
-            ("history_length", self.history_length as u64, 0, Some(16)),
-            ("bucket_count", self.bucket_count as u64, 1, Some(64)),
-            ("scale_count", self.scale_count as u64, 1, Some(255)),
-            (
-                "scale_interp_factor",
-                self.scale_interp_factor as u64,
-                1,
-                Some(16),
-            ),
-            ("lost_frames", self.lost_frames as u64, 1, None),
-            (
-                "redetect_windows",
-                self.redetect_windows as u64,
-                0,
-                Some(24),
-            ),
-            (
-                "redetect_grow_frames",
-                self.redetect_grow_frames as u64,
-                1,
-                None,
-            ),
-            (
-                "redetect_max_rings",
-                self.redetect_max_rings as u64,
-                1,
-                Some(8),
-            ),
-        ] {
-            let ok = v >= lo && hi.is_none_or(|hi| v <= hi);
-            check(name, v as f64, ok, || match hi {
-                Some(hi) => format!("{lo}..={hi}"),
-                None => format!(">= {lo}"),
             })?;
         }
         check(
