@@ -365,127 +365,66 @@ impl Params {
         let rate = (Excluded(0.0), Included(1.0));
         let at_least_one = (Included(1.0), Unbounded);
         let above_one = (Excluded(1.0), Unbounded);
-        for (name, v, range) in [
-            ("output_sigma_factor", self.output_sigma_factor, positive),
-            ("admm_mu0", self.admm_mu0, positive),
-            ("temporal_reference", self.temporal_reference, positive),
-            ("temporal_nu", self.temporal_nu, positive),
-            ("temporal_epsilon", self.temporal_epsilon, positive),
-            ("variation_threshold", self.variation_threshold, positive),
-            ("spatial_delta", self.spatial_delta, positive),
-            ("spatial_weight_min", self.spatial_weight_min, positive),
-            ("disruptor_factor", self.disruptor_factor, positive),
-            ("scale_sigma_factor", self.scale_sigma_factor, positive),
-            ("scale_lambda", self.scale_lambda, positive),
-            ("admm_lambda", self.admm_lambda, non_negative),
-            (
-                "fusion_motion_weight",
-                self.fusion_motion_weight,
-                non_negative,
-            ),
-            (
-                "fusion_status_weight",
-                self.fusion_status_weight,
-                non_negative,
-            ),
-            (
-                "fusion_cross_weight",
-                self.fusion_cross_weight,
-                non_negative,
-            ),
-            ("history_gamma_base", self.history_gamma_base, non_negative),
-            (
-                "scale_model_min_area",
-                self.scale_model_min_area,
-                non_negative,
-            ),
-            ("uncertain_ratio", self.uncertain_ratio, non_negative),
-            ("lost_ratio", self.lost_ratio, non_negative),
-            ("recover_ratio", self.recover_ratio, non_negative),
-            ("learning_rate", self.learning_rate, fraction),
-            ("learning_rate_early", self.learning_rate_early, fraction),
-            ("fusion_agree_iou", self.fusion_agree_iou, fraction),
-            ("disruptor_threshold", self.disruptor_threshold, fraction),
-            ("scale_learning_rate", self.scale_learning_rate, fraction),
-            ("uncertain_learning", self.uncertain_learning, fraction),
-            ("fusion_rate", self.fusion_rate, rate),
-            ("aspect_rate", self.aspect_rate, rate),
-            ("loss_rate", self.loss_rate, rate),
-            ("redetect_spacing", self.redetect_spacing, rate),
-            ("scale_model_factor", self.scale_model_factor, rate),
-            ("admm_beta", self.admm_beta, at_least_one),
-            ("aspect_limit", self.aspect_limit, at_least_one),
-            ("scale_step", self.scale_step, above_one),
-            ("aspect_step", self.aspect_step, above_one),
-            ("fusion_bias", self.fusion_bias, (Unbounded, Unbounded)),
-            (
-                "search_area_scale",
-                self.search_area_scale,
-                (Included(1.0), Included(16.0)),
-            ),
-            (
-                "min_image_sample_size",
-                self.min_image_sample_size,
-                (Included(64.0), Unbounded),
-            ),
-            (
-                "max_image_sample_size",
-                self.max_image_sample_size,
-                (Unbounded, Included(250_000.0)),
-            ),
-            (
-                "scale_model_max_area",
-                self.scale_model_max_area,
-                (Included(64.0), Included(1e5)),
-            ),
-            // Counts, as reals (every bound is exact).
-            (
-                "admm_iterations",
-                self.admm_iterations as f64,
-                (Included(1.0), Included(100.0)),
-            ),
-            (
-                "newton_iterations",
-                self.newton_iterations as f64,
-                (Included(0.0), Included(100.0)),
-            ),
-            (
-                "history_length",
-                self.history_length as f64,
-                (Included(0.0), Included(16.0)),
-            ),
-            (
-                "bucket_count",
-                self.bucket_count as f64,
-                (Included(1.0), Included(64.0)),
-            ),
-            (
-                "scale_count",
-                self.scale_count as f64,
-                (Included(1.0), Included(255.0)),
-            ),
-            (
-                "scale_interp_factor",
-                self.scale_interp_factor as f64,
-                (Included(1.0), Included(16.0)),
-            ),
-            ("lost_frames", self.lost_frames as f64, at_least_one),
-            (
-                "redetect_windows",
-                self.redetect_windows as f64,
-                (Included(0.0), Included(24.0)),
-            ),
-            (
-                "redetect_grow_frames",
-                self.redetect_grow_frames as f64,
-                at_least_one,
-            ),
-            (
-                "redetect_max_rings",
-                self.redetect_max_rings as f64,
-                (Included(1.0), Included(8.0)),
-            ),
-        ] {
+        // Each row names its field once; counts are checked as reals (every
+        // bound is exact).
+        macro_rules! ranges {
+            ($params:expr; $($field:ident: $range:expr,)*) => {
+                [$((stringify!($field), $params.$field as f64, $range)),*]
+            };
+        }
+        let table = ranges![self;
+            output_sigma_factor: positive,
+            admm_mu0: positive,
+            temporal_reference: positive,
+            temporal_nu: positive,
+            temporal_epsilon: positive,
+            variation_threshold: positive,
+            spatial_delta: positive,
+            spatial_weight_min: positive,
+            disruptor_factor: positive,
+            scale_sigma_factor: positive,
+            scale_lambda: positive,
+            admm_lambda: non_negative,
+            fusion_motion_weight: non_negative,
+            fusion_status_weight: non_negative,
+            fusion_cross_weight: non_negative,
+            history_gamma_base: non_negative,
+            scale_model_min_area: non_negative,
+            uncertain_ratio: non_negative,
+            lost_ratio: non_negative,
+            recover_ratio: non_negative,
+            learning_rate: fraction,
+            learning_rate_early: fraction,
+            fusion_agree_iou: fraction,
+            disruptor_threshold: fraction,
+            scale_learning_rate: fraction,
+            uncertain_learning: fraction,
+            fusion_rate: rate,
+            aspect_rate: rate,
+            loss_rate: rate,
+            redetect_spacing: rate,
+            scale_model_factor: rate,
+            admm_beta: at_least_one,
+            aspect_limit: at_least_one,
+            scale_step: above_one,
+            aspect_step: above_one,
+            fusion_bias: (Unbounded, Unbounded),
+            search_area_scale: (Included(1.0), Included(16.0)),
+            min_image_sample_size: (Included(64.0), Unbounded),
+            max_image_sample_size: (Unbounded, Included(250_000.0)),
+            scale_model_max_area: (Included(64.0), Included(1e5)),
+            admm_iterations: (Included(1.0), Included(100.0)),
+            newton_iterations: (Included(0.0), Included(100.0)),
+            history_length: (Included(0.0), Included(16.0)),
+            bucket_count: (Included(1.0), Included(64.0)),
+            scale_count: (Included(1.0), Included(255.0)),
+            scale_interp_factor: (Included(1.0), Included(16.0)),
+            lost_frames: at_least_one,
+            redetect_windows: (Included(0.0), Included(24.0)),
+            redetect_grow_frames: at_least_one,
+            redetect_max_rings: (Included(1.0), Included(8.0)),
+        ];
+        for (name, v, range) in table {
             check(name, v, range.contains(&v), || describe(range))?;
         }
         // Lower bounds set by another parameter.
